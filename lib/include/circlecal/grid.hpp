@@ -1,0 +1,42 @@
+#pragma once
+// Circle-grid targets: kinds, sizes and the object-point layout (docs/conventions.md).
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace circlecal {
+
+enum class GridKind {
+  symmetric,   // OpenCV CALIB_CB_SYMMETRIC_GRID
+  asymmetric,  // OpenCV CALIB_CB_ASYMMETRIC_GRID
+  hexagonal,   // BoofCV CIRCLE_HEXAGONAL: alternate rows offset by half a spacing, 60 deg
+};
+
+const char* to_string(GridKind kind);
+std::optional<GridKind> grid_kind_from_string(std::string_view name);
+
+// Size as OpenCV's patternSize: cols = dots per row, rows = number of rows.
+// spacing_m: symmetric, the centre distance along rows and columns;
+//            asymmetric, OpenCV's squareSize (row pitch; dots in a row are 2*spacing apart);
+//            hexagonal, the distance between neighbouring centres.
+struct GridSpec {
+  GridKind kind = GridKind::symmetric;
+  int cols = 0;
+  int rows = 0;
+  double spacing_m = 0.0;
+  double radius_m = 0.0;  // dot radius
+  bool IsValid(std::string* error) const;
+  int num_points() const { return cols * rows; }
+};
+
+// Parses "KIND:COLSxROWS", e.g. "symmetric:10x8". Spacing and radius stay zero.
+std::optional<GridSpec> parse_grid_size(std::string_view text, std::string* error);
+
+// Board-frame centres (z = 0) in canonical order: row-major, row i then dot j, point index
+// i*cols + j. See docs/conventions.md for the layout of each kind.
+std::vector<Eigen::Vector3d> grid_object_points(const GridSpec& grid);
+
+}  // namespace circlecal

@@ -1,0 +1,83 @@
+#include <circlecal/grid.hpp>
+
+#include <charconv>
+#include <cmath>
+
+namespace circlecal {
+
+const char* to_string(GridKind kind) {
+  switch (kind) {
+    case GridKind::symmetric: return "symmetric";
+    case GridKind::asymmetric: return "asymmetric";
+    case GridKind::hexagonal: return "hexagonal";
+  }
+  return "?";
+}
+
+std::optional<GridKind> grid_kind_from_string(std::string_view name) {
+  for (GridKind k : {GridKind::symmetric, GridKind::asymmetric, GridKind::hexagonal})
+    if (name == to_string(k)) return k;
+  return std::nullopt;
+}
+
+bool GridSpec::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (cols < 2 || rows < 2) return fail("a grid needs at least 2 columns and 2 rows");
+  if (cols > 1000 || rows > 1000) return fail("grid size above 1000 dots per side");
+  if (!(spacing_m > 0.0) || !std::isfinite(spacing_m)) return fail("spacing must be positive");
+  if (!(radius_m > 0.0) || !std::isfinite(radius_m)) return fail("dot radius must be positive");
+  // Neighbouring dots must not touch: the nearest neighbour distance per kind.
+  double nearest = spacing_m;
+  if (kind == GridKind::asymmetric) nearest = spacing_m * std::sqrt(2.0);
+  if (2.0 * radius_m >= nearest) return fail("dots overlap: diameter must be below the neighbour distance");
+  return true;
+}
+
+std::optional<GridSpec> parse_grid_size(std::string_view text, std::string* error) {
+  auto fail = [&](const std::string& m) -> std::optional<GridSpec> {
+    if (error) *error = m;
+    return std::nullopt;
+  };
+  const auto colon = text.find(':');
+  if (colon == std::string_view::npos) return fail("expected KIND:COLSxROWS, e.g. symmetric:10x8");
+  const auto kind = grid_kind_from_string(text.substr(0, colon));
+  if (!kind) return fail("unknown grid kind '" + std::string(text.substr(0, colon)) +
+                         "' (symmetric, asymmetric, hexagonal)");
+  const std::string_view size = text.substr(colon + 1);
+  const auto x = size.find('x');
+  if (x == std::string_view::npos) return fail("expected COLSxROWS after the colon, e.g. 10x8");
+  GridSpec spec;
+  spec.kind = *kind;
+  auto parse_int = [](std::string_view s, int* out) {
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
+    return r.ec == std::errc() && r.ptr == s.data() + s.size();
+  };
+  if (!parse_int(size.substr(0, x), &spec.cols) || !parse_int(size.substr(x + 1), &spec.rows))
+    return fail("grid size '" + std::string(size) + "' is not COLSxROWS with whole numbers");
+  if (spec.cols < 2 || spec.rows < 2 || spec.cols > 1000 || spec.rows > 1000)
+    return fail("grid size '" + std::string(size) + "' must be between 2x2 and 1000x1000");
+  return spec;
+}
+
+std::vector<Eigen::Vector3d> grid_object_points(const GridSpec& grid) {
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(static_cast<std::size_t>(grid.num_points()));
+  const double s = grid.spacing_m;
+  for (int i = 0; i < grid.rows; ++i) {
+    for (int j = 0; j < grid.cols; ++j) {
+      switch (grid.kind) {
+        case GridKind::symmetric: points.emplace_back(j * s, i * s, 0.0); break;
+        case GridKind::asymmetric: points.emplace_back((2 * j + i % 2) * s, i * s, 0.0); break;
+        case GridKind::hexagonal:
+          points.emplace_back((2 * j + i % 2) * 0.5 * s, i * s * std::sqrt(3.0) / 2.0, 0.0);
+          break;
+      }
+    }
+  }
+  return points;
+}
+
+}  // namespace circlecal

@@ -1,0 +1,16 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+# Tests read the shared real photographs from ../shared beside the project root.
+get_filename_component(CIRCLECAL_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+file(GLOB CIRCLECAL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(circlecal_tests ${CIRCLECAL_TEST_SOURCES})
+target_compile_options(circlecal_tests PRIVATE ${CIRCLECAL_WARNINGS})
+target_include_directories(circlecal_tests PRIVATE ${PROJECT_SOURCE_DIR}/lib/src ${MRCAL_INCLUDE_DIR})
+target_compile_definitions(circlecal_tests PRIVATE
+  CIRCLECAL_SHARED_DIR="${CIRCLECAL_SHARED_DIR}"
+  CIRCLECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CIRCLECAL_APP="$<TARGET_FILE:calib_circles>")
+target_link_libraries(circlecal_tests PRIVATE circlecal::circlecal ${OpenCV_LIBS} ${MRCAL_LIBRARY}
+  nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(circlecal_tests calib_circles)
+gtest_discover_tests(circlecal_tests DISCOVERY_TIMEOUT 60)
