@@ -2,7 +2,9 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 # Tests read the shared real photographs from ../shared beside the project root.
 get_filename_component(CIRCLECAL_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
-file(GLOB CIRCLECAL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# CIRCLECAL_TEST_GLOB narrows the suite while developing one unit (e.g. moments_test.cpp).
+set(CIRCLECAL_TEST_GLOB "*_test.cpp" CACHE STRING "Test sources to build")
+file(GLOB CIRCLECAL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${CIRCLECAL_TEST_GLOB})
 add_executable(circlecal_tests ${CIRCLECAL_TEST_SOURCES})
 target_compile_options(circlecal_tests PRIVATE ${CIRCLECAL_WARNINGS})
 target_include_directories(circlecal_tests PRIVATE ${PROJECT_SOURCE_DIR}/lib/src ${MRCAL_INCLUDE_DIR})
