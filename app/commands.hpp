@@ -1,0 +1,22 @@
+#pragma once
+// calib_circles subcommands. Each add_* registers its options on the CLI11 app and sets
+// *run to the function that executes it; the function returns the process exit code.
+// All printing happens here, in app/, never in the library.
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+
+namespace circlecal::app {
+
+using Runner = std::function<int()>;
+
+// Exit codes shared by every subcommand.
+constexpr int kExitOk = 0;
+constexpr int kExitInputError = 1;  // unreadable file, bad config, failed output
+constexpr int kExitUsage = 2;       // bad command line
+
+void add_locate_command(CLI::App& app, Runner* run);
+void add_render_command(CLI::App& app, Runner* run);
+
+}  // namespace circlecal::app

@@ -1,0 +1,108 @@
+// calib_circles locate: every dot in each image, with a sub-pixel centre, as a vnlog.
+#include "commands.hpp"
+
+#include <circlecal/dots.hpp>
+#include <circlecal/error.hpp>
+#include <circlecal/image_io.hpp>
+#include <circlecal/locate.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <memory>
+
+namespace circlecal::app {
+namespace {
+
+struct LocateArgs {
+  std::string method;
+  std::string polarity = "auto";
+  double min_radius_px = 3.0;
+  double max_radius_px = 0.0;
+  bool list_methods = false;
+  std::vector<std::string> images;
+};
+
+Polarity polarity_from(const std::string& s) {
+  if (s == "dark") return Polarity::dark;
+  if (s == "light") return Polarity::light;
+  return Polarity::automatic;
+}
+
+int run_locate(const LocateArgs& args) {
+  if (args.list_methods) {
+    for (const auto& name : locator_names()) std::cout << name << "\n";
+    return kExitOk;
+  }
+  if (args.images.empty()) {
+    std::cerr << "error: locate needs at least one IMAGE (or --list-methods)\n";
+    return kExitUsage;
+  }
+  const std::string method = args.method.empty() ? default_locator_name() : args.method;
+  const auto locator = make_locator(method);
+  if (!locator) {
+    std::cerr << "error: --method: unknown method '" << method << "'; known:";
+    for (const auto& n : locator_names()) std::cerr << " " << n;
+    std::cerr << "\n";
+    return kExitUsage;
+  }
+  DotCandidateOptions dot_options;
+  dot_options.polarity = polarity_from(args.polarity);
+  dot_options.min_radius_px = args.min_radius_px;
+  dot_options.max_radius_px = args.max_radius_px;
+  std::string why;
+  if (!dot_options.IsValid(&why)) {
+    std::cerr << "error: --min-radius/--max-radius: " << why << "\n";
+    return kExitUsage;
+  }
+
+  int exit_code = kExitOk;
+  std::printf("# image x y radius\n");
+  for (const std::string& path : args.images) {
+    GrayImage image;
+    try {
+      image = read_image(path);
+    } catch (const Error& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      exit_code = kExitInputError;
+      continue;
+    }
+    const DotCandidateResult candidates = find_dot_candidates(image, dot_options);
+    std::map<LocateStatus, int> failures;
+    int located = 0;
+    for (const DotCandidate& c : candidates.dots) {
+      const LocateResult r = locator->locate(image, c.hint);
+      if (!r.ok()) {
+        ++failures[r.status];
+        continue;
+      }
+      ++located;
+      std::printf("%s %.6f %.6f %.4f\n", path.c_str(), r.center_px.x(), r.center_px.y(), r.radius_px);
+    }
+    if (!failures.empty() || candidates.dots.empty()) {
+      std::cerr << path << ": " << located << " of " << candidates.dots.size() << " candidate dots located";
+      for (const auto& [status, count] : failures) std::cerr << ", " << count << " " << to_string(status);
+      if (!candidates.message.empty()) std::cerr << " (" << candidates.message << ")";
+      std::cerr << "\n";
+    }
+  }
+  std::fflush(stdout);
+  return exit_code;
+}
+
+}  // namespace
+
+void add_locate_command(CLI::App& app, Runner* run) {
+  auto args = std::make_shared<LocateArgs>();
+  CLI::App* sub = app.add_subcommand("locate", "Find every dot in each image and print sub-pixel centres (vnlog)");
+  sub->add_option("--method", args->method, "Centre locator (see --list-methods); default: the most accurate");
+  sub->add_option("--polarity", args->polarity, "Dot polarity")->check(CLI::IsMember({"dark", "light", "auto"}));
+  sub->add_option("--min-radius", args->min_radius_px, "Smallest dot radius in px")->check(CLI::Range(1.0, 1e5));
+  sub->add_option("--max-radius", args->max_radius_px, "Largest dot radius in px (0: a quarter of the image)")
+      ->check(CLI::Range(0.0, 1e5));
+  sub->add_flag("--list-methods", args->list_methods, "Print the registered method names, one per line");
+  sub->add_option("IMAGE", args->images, "Image files");
+  sub->callback([run, args] { *run = [args] { return run_locate(*args); }; });
+}
+
+}  // namespace circlecal::app

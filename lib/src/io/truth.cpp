@@ -1,0 +1,113 @@
+#include <circlecal/error.hpp>
+#include <circlecal/truth.hpp>
+
+#include "io/atomic_file.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+namespace circlecal {
+
+using nlohmann::json;
+
+namespace {
+
+json vec(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
+json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+}  // namespace
+
+void write_truth(const std::string& path, const RenderTruth& truth) {
+  json j;
+  j["format"] = "circlecal-truth-1";
+  j["camera"] = {{"model", to_string(truth.camera.model)},
+                 {"image_width", truth.camera.width},
+                 {"image_height", truth.camera.height},
+                 {"params", truth.camera.params}};
+  j["grid"] = {{"kind", to_string(truth.grid.kind)},
+               {"cols", truth.grid.cols},
+               {"rows", truth.grid.rows},
+               {"spacing_m", truth.grid.spacing_m},
+               {"radius_m", truth.grid.radius_m}};
+  j["polarity"] = truth.polarity == Polarity::light ? "light" : "dark";
+  j["blur_sigma_px"] = truth.blur_sigma_px;
+  j["snr_db"] = std::isfinite(truth.snr_db) ? json(truth.snr_db) : json(nullptr);
+  j["views"] = json::array();
+  for (const ViewTruth& v : truth.views) {
+    json jv;
+    jv["image"] = v.image;
+    jv["cam_from_board"] = {{"rotation_rad", vec(v.cam_from_board.rotation_rad)},
+                            {"translation_m", vec(v.cam_from_board.translation_m)}};
+    jv["dots"] = json::array();
+    for (const RenderedDot& d : v.dots)
+      jv["dots"].push_back({{"projected_center_px", vec(d.projected_center_px)},
+                            {"region_centroid_px", vec(d.region_centroid_px)},
+                            {"in_frame", d.in_frame}});
+    j["views"].push_back(jv);
+  }
+  write_file_atomically(path, j.dump(1) + "\n");
+}
+
+RenderTruth read_truth(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot read truth file '" + path + "': no such file or unreadable");
+  json j;
+  try {
+    in >> j;
+  } catch (const json::exception& e) {
+    throw Error("truth file '" + path + "': not valid JSON (" + e.what() + ")");
+  }
+  try {
+    if (j.value("format", "") != "circlecal-truth-1")
+      throw Error("truth file '" + path + "': missing or unknown \"format\" (expected circlecal-truth-1)");
+    RenderTruth t;
+    const auto model = camera_model_from_string(j.at("camera").at("model").get<std::string>());
+    if (!model) throw Error("truth file '" + path + "': unknown camera model");
+    t.camera.model = *model;
+    t.camera.width = j.at("camera").at("image_width").get<int>();
+    t.camera.height = j.at("camera").at("image_height").get<int>();
+    t.camera.params = j.at("camera").at("params").get<std::vector<double>>();
+    std::string why;
+    if (!t.camera.IsValid(&why)) throw Error("truth file '" + path + "': camera: " + why);
+    const auto kind = grid_kind_from_string(j.at("grid").at("kind").get<std::string>());
+    if (!kind) throw Error("truth file '" + path + "': unknown grid kind");
+    t.grid.kind = *kind;
+    t.grid.cols = j.at("grid").at("cols").get<int>();
+    t.grid.rows = j.at("grid").at("rows").get<int>();
+    t.grid.spacing_m = j.at("grid").at("spacing_m").get<double>();
+    t.grid.radius_m = j.at("grid").at("radius_m").get<double>();
+    if (!t.grid.IsValid(&why)) throw Error("truth file '" + path + "': grid: " + why);
+    t.polarity = j.value("polarity", "dark") == "light" ? Polarity::light : Polarity::dark;
+    t.blur_sigma_px = j.value("blur_sigma_px", 0.0);
+    t.snr_db = j.at("snr_db").is_null() ? std::numeric_limits<double>::infinity() : j.at("snr_db").get<double>();
+    auto v2 = [](const json& a) { return Eigen::Vector2d(a.at(0).get<double>(), a.at(1).get<double>()); };
+    auto v3 = [](const json& a) {
+      return Eigen::Vector3d(a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>());
+    };
+    for (const json& jv : j.at("views")) {
+      ViewTruth v;
+      v.image = jv.at("image").get<std::string>();
+      v.cam_from_board.rotation_rad = v3(jv.at("cam_from_board").at("rotation_rad"));
+      v.cam_from_board.translation_m = v3(jv.at("cam_from_board").at("translation_m"));
+      for (const json& jd : jv.at("dots")) {
+        RenderedDot d;
+        d.projected_center_px = v2(jd.at("projected_center_px"));
+        d.region_centroid_px = v2(jd.at("region_centroid_px"));
+        d.in_frame = jd.at("in_frame").get<bool>();
+        v.dots.push_back(d);
+      }
+      if (static_cast<int>(v.dots.size()) != t.grid.num_points())
+        throw Error("truth file '" + path + "': view '" + v.image + "' has " + std::to_string(v.dots.size()) +
+                    " dots, the grid has " + std::to_string(t.grid.num_points()));
+      t.views.push_back(std::move(v));
+    }
+    return t;
+  } catch (const json::exception& e) {
+    throw Error("truth file '" + path + "': " + e.what());
+  }
+}
+
+}  // namespace circlecal

@@ -1,0 +1,59 @@
+// The seed's baseline: grey-level centroid with the background removed.
+#include "locate/common.hpp"
+#include "locate/locators.hpp"
+
+#include <cmath>
+
+namespace circlecal {
+namespace {
+
+using namespace locate_detail;
+
+class CentroidLocator final : public Locator {
+ public:
+  explicit CentroidLocator(const LocatorOptions& options) : options_(options) {}
+  std::string_view name() const override { return "centroid"; }
+
+  LocateResult locate(const GrayImage& image, const DotHint& hint) const override {
+    Window window;
+    if (auto failure = check_input(image, hint, options_, 2, &window)) return *failure;
+    const DotLevels levels = estimate_levels(image, hint);
+    if (levels.contrast() < options_.min_contrast)
+      return fail(LocateStatus::no_contrast, "dot and background differ by less than min_contrast");
+    // Weight = how far a pixel is from the background towards the dot, clipped at zero,
+    // inside a disk that holds the whole dot plus its blurred rim.
+    const double sign = levels.polarity == Polarity::dark ? -1.0 : 1.0;
+    const double reach = 1.25 * hint.radius_px + 1.5;
+    double sw = 0.0, sx = 0.0, sy = 0.0;
+    for (int y = window.y0; y <= window.y1; ++y) {
+      for (int x = window.x0; x <= window.x1; ++x) {
+        if (std::hypot(x - hint.center_px.x(), y - hint.center_px.y()) > reach) continue;
+        const double w = sign * (image.at(x, y) - levels.background);
+        if (w <= 0.0) continue;
+        sw += w;
+        sx += w * x;
+        sy += w * y;
+      }
+    }
+    if (!(sw > 0.0)) return fail(LocateStatus::no_contrast, "no pixel differs from the background");
+    LocateResult r;
+    r.status = LocateStatus::ok;
+    r.center_px = {sx / sw, sy / sw};
+    r.radius_px = std::sqrt(sw / levels.contrast() / M_PI);  // area-equivalent radius
+    r.ellipse = {r.center_px, r.radius_px, r.radius_px, 0.0};
+    r.polarity = levels.polarity;
+    r.contrast = levels.contrast();
+    return r;
+  }
+
+ private:
+  LocatorOptions options_;
+};
+
+}  // namespace
+
+std::unique_ptr<Locator> make_centroid_locator(const LocatorOptions& options) {
+  return std::make_unique<CentroidLocator>(options);
+}
+
+}  // namespace circlecal

@@ -1,0 +1,49 @@
+#pragma once
+// Plumbing shared by the locators: hint checks, grey levels and polarity, Sobel edge
+// pixels around a dot. Private to the library.
+
+#include <circlecal/image.hpp>
+#include <circlecal/locate.hpp>
+
+#include <optional>
+#include <vector>
+
+namespace circlecal::locate_detail {
+
+// Integer window [x0, x1] x [y0, y1] (inclusive) of pixels.
+struct Window {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+  int width() const { return x1 - x0 + 1; }
+  int height() const { return y1 - y0 + 1; }
+};
+
+// Checks the image and hint and returns the analysis window of half-size
+// window_scale * radius + extra_px around the hint; on failure, a result with the status.
+std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& hint, const LocatorOptions& options,
+                                        int extra_px, Window* window);
+
+struct DotLevels {
+  double dot = 0.0;         // grey inside the dot (median of the inner disk)
+  double background = 0.0;  // grey around it (median of a ring outside)
+  Polarity polarity = Polarity::dark;
+  double contrast() const { return dot > background ? dot - background : background - dot; }
+};
+
+// Estimates the dot and background greys; polarity from the hint unless automatic.
+DotLevels estimate_levels(const GrayImage& image, const DotHint& hint);
+
+// Pixel-level edge pixels of the dot from the 3x3 Sobel operator: pixels in the annulus
+// [0.5, 1.6] x radius around the hint with gradient magnitude above a fraction of the
+// strongest one. With thin = true, only local maxima along the gradient (non-maximum
+// suppression), one pixel per boundary crossing.
+struct EdgePixel {
+  int x = 0, y = 0;
+  double gx = 0.0, gy = 0.0;
+};
+std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window,
+                                         bool thin);
+
+// Result helpers.
+LocateResult fail(LocateStatus status, std::string message);
+
+}  // namespace circlecal::locate_detail
