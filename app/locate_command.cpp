@@ -5,11 +5,17 @@
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 #include <circlecal/locate.hpp>
+#include <circlecal/truth.hpp>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <filesystem>
 
 #include <cstdio>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 
 namespace circlecal::app {
 namespace {
@@ -20,8 +26,43 @@ struct LocateArgs {
   double min_radius_px = 3.0;
   double max_radius_px = 0.0;
   bool list_methods = false;
+  std::string truth_path;
   std::vector<std::string> images;
 };
+
+// Error against the renderer's truth: each located dot is matched to the nearest true dot
+// of its view (by file name), within half the dot's radius.
+struct TruthTally {
+  int matched = 0, located = 0, truth_dots = 0;
+  double sum_sq_projected = 0.0, sum_sq_centroid = 0.0, sum_sq_bias = 0.0;
+  void add(const ViewTruth& view, const std::vector<LocateResult>& found) {
+    located += static_cast<int>(found.size());
+    truth_dots += static_cast<int>(view.dots.size());
+    for (const LocateResult& r : found) {
+      const RenderedDot* best = nullptr;
+      double best_d = 0.5 * r.radius_px;
+      for (const RenderedDot& d : view.dots) {
+        const double dist = (d.region_centroid_px - r.center_px).norm();
+        if (dist < best_d) {
+          best_d = dist;
+          best = &d;
+        }
+      }
+      if (!best) continue;
+      ++matched;
+      sum_sq_projected += (r.center_px - best->projected_center_px).squaredNorm();
+      sum_sq_centroid += (r.center_px - best->region_centroid_px).squaredNorm();
+      sum_sq_bias += (best->region_centroid_px - best->projected_center_px).squaredNorm();
+    }
+  }
+};
+
+const ViewTruth* find_view(const RenderTruth& truth, const std::string& image_path) {
+  const std::string name = std::filesystem::path(image_path).filename().string();
+  for (const ViewTruth& v : truth.views)
+    if (v.image == name) return &v;
+  return nullptr;
+}
 
 Polarity polarity_from(const std::string& s) {
   if (s == "dark") return Polarity::dark;
@@ -56,6 +97,10 @@ int run_locate(const LocateArgs& args) {
     return kExitUsage;
   }
 
+  std::optional<RenderTruth> truth;
+  if (!args.truth_path.empty()) truth = read_truth(args.truth_path);
+  TruthTally tally;
+
   int exit_code = kExitOk;
   std::printf("# image x y radius\n");
   for (const std::string& path : args.images) {
@@ -70,6 +115,7 @@ int run_locate(const LocateArgs& args) {
     const DotCandidateResult candidates = find_dot_candidates(image, dot_options);
     std::map<LocateStatus, int> failures;
     int located = 0;
+    std::vector<LocateResult> found;
     for (const DotCandidate& c : candidates.dots) {
       const LocateResult r = locator->locate(image, c.hint);
       if (!r.ok()) {
@@ -77,7 +123,12 @@ int run_locate(const LocateArgs& args) {
         continue;
       }
       ++located;
+      found.push_back(r);
       std::printf("%s %.6f %.6f %.4f\n", path.c_str(), r.center_px.x(), r.center_px.y(), r.radius_px);
+    }
+    if (truth) {
+      if (const ViewTruth* view = find_view(*truth, path)) tally.add(*view, found);
+      else std::cerr << path << ": not in the truth file " << args.truth_path << "\n";
     }
     if (!failures.empty() || candidates.dots.empty()) {
       std::cerr << path << ": " << located << " of " << candidates.dots.size() << " candidate dots located";
@@ -87,6 +138,17 @@ int run_locate(const LocateArgs& args) {
     }
   }
   std::fflush(stdout);
+  if (truth && tally.matched > 0) {
+    const double n = tally.matched;
+    std::fprintf(stderr,
+                 "truth (%s, method %s): %d of %d true dots located (%d located in all)\n"
+                 "  RMS error against the dot region's centroid (the locator's own error): %.4f px\n"
+                 "  RMS error against the projected 3-D centre (what calibration needs):   %.4f px\n"
+                 "  RMS perspective bias, centroid minus projected centre (geometry):      %.4f px\n",
+                 args.truth_path.c_str(), method.c_str(), tally.matched, tally.truth_dots, tally.located,
+                 std::sqrt(tally.sum_sq_centroid / n), std::sqrt(tally.sum_sq_projected / n),
+                 std::sqrt(tally.sum_sq_bias / n));
+  }
   return exit_code;
 }
 
@@ -101,6 +163,8 @@ void add_locate_command(CLI::App& app, Runner* run) {
   sub->add_option("--max-radius", args->max_radius_px, "Largest dot radius in px (0: a quarter of the image)")
       ->check(CLI::Range(0.0, 1e5));
   sub->add_flag("--list-methods", args->list_methods, "Print the registered method names, one per line");
+  sub->add_option("--truth", args->truth_path,
+                  "Renderer truth.json: also print (on stderr) the centre error against the truth");
   sub->add_option("IMAGE", args->images, "Image files");
   sub->callback([run, args] { *run = [args] { return run_locate(*args); }; });
 }

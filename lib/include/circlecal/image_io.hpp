@@ -11,7 +11,9 @@
 namespace circlecal {
 
 struct ImageReadOptions {
-  std::int64_t max_pixels = 100'000'000;  // refuse larger images before decoding them
+  // Refuse larger images. Checked after decoding for now; OpenCV itself refuses images
+  // above CV_IO_MAX_IMAGE_PIXELS (2^30) before allocating them.
+  std::int64_t max_pixels = 100'000'000;
 };
 
 // Reads 8- or 16-bit greyscale or colour PNG, JPEG, TIFF (and whatever else OpenCV

@@ -84,6 +84,7 @@ struct PoseSamplingOptions {
   double max_fill = 0.70;
   double border_margin_px = 8.0;     // every dot's outline stays this far inside the image
   std::uint64_t seed = 1;
+  double max_roll_deg = 180.0;       // in-plane rotation about the normal, uniform in [-max, max]
 };
 
 // Random but reproducible board poses with the whole grid in frame.

@@ -1,0 +1,6 @@
+# Benchmarks: accuracy and speed targets live here, not in timed unit tests. Each compares
+# against an OpenCV peer in the same run and prints ratios.
+add_executable(locator_bench locator_bench.cpp plot.cpp)
+target_compile_options(locator_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_include_directories(locator_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_link_libraries(locator_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The main job on the bundled demo data: installs dependencies, builds, then locates every
+# dot of the rendered demo set in data/demo/ and compares the centres with the renderer's
+# truth (data/demo/truth.json).
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${CIRCLECAL_BUILD_DIR:-$root/build}
+"$root/scripts/build.sh"
+out=${CIRCLECAL_DEMO_OUT:-$root/out/demo}
+mkdir -p "$out"
+"$build/app/calib_circles" locate --truth "$root/data/demo/truth.json" "$root"/data/demo/*.png > "$out/locate.vnl"
+echo "located $(grep -vc '^#' "$out/locate.vnl") dots in $(ls "$root"/data/demo/*.png | wc -l) images -> $out/locate.vnl"
+
