@@ -106,7 +106,7 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
         static const int kDy[8] = {0, 1, 1, 1, 0, -1, -1, -1};
         const std::size_t a = static_cast<std::size_t>(j + kDy[oct]) * w + (i + kDx[oct]);
         const std::size_t b = static_cast<std::size_t>(j - kDy[oct]) * w + (i - kDx[oct]);
-        if (!(mag[k] >= mag[a] && mag[k] > mag[b])) continue;
+        if (!(mag[k] >= mag[a] && mag[k] >= mag[b])) continue;  // ties kept on both sides: no bias
       }
       edges.push_back({x, y, gx[k], gy[k]});
     }

@@ -1,0 +1,107 @@
+// The calib_circles command-line contracts (locate, render), run as a user would.
+#include <circlecal/locate.hpp>
+
+#include "test_util.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+using circlecal::test::run_app;
+using circlecal::test::TempDir;
+
+namespace {
+std::vector<std::string> lines(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+}  // namespace
+
+TEST(CliLocate, ListMethodsPrintsTheRegistry) {
+  const auto r = run_app("locate --list-methods");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(lines(r.out), circlecal::locator_names());
+  for (const char* required : {"centroid", "circle_fit", "lyvers", "spatial_moment", "blob", "model_fit"})
+    EXPECT_NE(r.out.find(required), std::string::npos) << required;
+}
+
+TEST(CliLocate, PrintsVnlogWithTheImageAsGiven) {
+  TempDir dir;
+  const std::string img = dir.file("disk.png");
+  const auto rendered = run_app("render disk --out '" + img + "' --size 90x80 --center 40.25,38.6 --radius 18");
+  ASSERT_EQ(rendered.exit_code, 0) << rendered.err;
+  for (const std::string& method : circlecal::locator_names()) {
+    const auto r = run_app("locate --method " + method + " '" + img + "'");
+    ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
+    const auto l = lines(r.out);
+    ASSERT_EQ(l.size(), 2u) << method << ":\n" << r.out << r.err;
+    EXPECT_EQ(l[0].rfind("# image x y", 0), 0u);
+    std::istringstream row(l[1]);
+    std::string name;
+    double x = 0, y = 0;
+    row >> name >> x >> y;
+    EXPECT_EQ(name, img);
+    // Every method, even the pixel-level baseline, is within 0.1 px on a clean 8-bit disk.
+    EXPECT_NEAR(x, 40.25, 0.1) << method;
+    EXPECT_NEAR(y, 38.6, 0.1) << method;
+  }
+}
+
+TEST(CliLocate, UnreadableImageIsNamedAndExitsNonZero) {
+  TempDir dir;
+  const std::string good = dir.file("good.png");
+  ASSERT_EQ(run_app("render disk --out '" + good + "' --radius 10").exit_code, 0);
+  const std::string bad = dir.file("nope.png");
+  const auto r = run_app("locate '" + good + "' '" + bad + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(bad), std::string::npos) << r.err;
+  EXPECT_EQ(lines(r.out).size(), 2u) << "the readable image is still reported";
+}
+
+TEST(CliLocate, ImageWithoutDotsIsNotAnError) {
+  TempDir dir;
+  const std::string flat = dir.file("flat.png");
+  ASSERT_EQ(run_app("render disk --out '" + flat + "' --radius 10 --dot 150 --background 150").exit_code, 0);
+  const auto r = run_app("locate '" + flat + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(lines(r.out).size(), 1u);
+}
+
+TEST(CliLocate, UsageErrorsAreClear) {
+  EXPECT_EQ(run_app("locate --method nosuch x.png").exit_code, 2);
+  EXPECT_NE(run_app("locate --method nosuch x.png").err.find("unknown method"), std::string::npos);
+  EXPECT_EQ(run_app("locate --polarity sideways x.png").exit_code, 2);
+  EXPECT_EQ(run_app("locate --min-radius -4 x.png").exit_code, 2);
+  EXPECT_EQ(run_app("locate").exit_code, 2);
+  EXPECT_EQ(run_app("frobnicate").exit_code, 2);
+}
+
+TEST(CliRender, GridWritesImagesAndTruth) {
+  TempDir dir;
+  const auto r = run_app("render grid --out '" + dir.file("set") +
+                         "' --grid asymmetric:4x5 --spacing-m 0.02 --radius-m 0.006 --views 2 --size 640x480 --seed 3");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("set/truth.json")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("set/view_00.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("set/view_01.png")));
+  // Locating the set against its truth matches every dot.
+  const auto l = run_app("locate --truth '" + dir.file("set/truth.json") + "' '" + dir.file("set/view_00.png") + "' '" +
+                         dir.file("set/view_01.png") + "'");
+  ASSERT_EQ(l.exit_code, 0) << l.err;
+  EXPECT_NE(l.err.find("40 of 40 true dots located"), std::string::npos) << l.err;
+}
+
+TEST(CliRender, RejectsAbsurdParameters) {
+  TempDir dir;
+  EXPECT_EQ(run_app("render grid --out '" + dir.file("a") + "' --grid symmetric:4x4 --spacing-m 0.01 --radius-m 0.02")
+                .exit_code,
+            2);
+  EXPECT_EQ(run_app("render grid --out '" + dir.file("b") + "' --model nosuch").exit_code, 2);
+  EXPECT_EQ(run_app("render disk --out '" + dir.file("c.png") + "' --radius -3").exit_code, 2);
+  EXPECT_EQ(run_app("render disk --out '" + dir.file("d.png") + "' --size 0x10").exit_code, 2);
+  EXPECT_FALSE(std::filesystem::exists(dir.file("a")));
+}
