@@ -31,8 +31,9 @@ double ellipse_pixel_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A
 void accumulate_polygon_coverage(const std::vector<Eigen::Vector2d>& polygon, int x0, int y0, int w, int h,
                                  std::vector<double>* coverage);
 
-// Area (signed: positive when counter-clockwise in x-right/y-down pixel axes is negative;
-// the absolute value is the area) and area centroid of a closed polygon.
+// Shoelace area of a closed polygon: positive for vertices counter-clockwise in a y-up
+// frame, i.e. clockwise on screen (y down); the absolute value is the area. And its area
+// centroid.
 double polygon_signed_area(const std::vector<Eigen::Vector2d>& polygon);
 Eigen::Vector2d polygon_centroid(const std::vector<Eigen::Vector2d>& polygon);
 
