@@ -98,6 +98,7 @@ struct GridArgs : CommonArgs {
   std::string camera = "";
   int views = 12;
   double max_tilt_deg = 45.0;
+  std::string fill = "0.45,0.85";
   std::string polarity = "dark";
 };
 
@@ -147,6 +148,13 @@ int run_grid(const GridArgs& a) {
   PoseSamplingOptions po;
   po.count = a.views;
   po.max_tilt_deg = a.max_tilt_deg;
+  const auto fill = parse_list(a.fill);
+  if (fill.size() != 2 || !(fill[0] > 0.0 && fill[0] < fill[1] && fill[1] <= 1.0)) {
+    std::cerr << "error: --fill: expected MIN,MAX with 0 < MIN < MAX <= 1, got '" << a.fill << "'\n";
+    return kExitUsage;
+  }
+  po.min_fill = fill[0];
+  po.max_fill = fill[1];
   po.seed = a.seed;
   const std::vector<Pose> poses = sample_board_poses(cam, *grid, po);
   if (poses.empty()) throw Error("no board pose keeps the whole grid in frame; use a smaller grid or tilt");
@@ -218,6 +226,7 @@ void add_render_command(CLI::App& app, Runner* run) {
   grid->add_option("--camera", g->camera, "Camera parameters fx,fy,cx,cy,dist... (default: a distorting lens)");
   grid->add_option("--views", g->views, "Number of views");
   grid->add_option("--max-tilt-deg", g->max_tilt_deg, "Largest board tilt")->check(CLI::Range(0.0, 80.0));
+  grid->add_option("--fill", g->fill, "Board extent over the image's, as MIN,MAX (default 0.45,0.85)");
   grid->add_option("--polarity", g->polarity, "dark dots on a light board, or light on dark")
       ->check(CLI::IsMember({"dark", "light"}));
   grid->callback([run, g] { *run = [g] { return run_grid(*g); }; });

@@ -46,12 +46,18 @@ std::vector<DotCandidate> dark_regions(const cv::Mat& u8, const DotCandidateOpti
   cv::Mat mean;
   cv::blur(u8, mean, cv::Size(block, block), cv::Point(-1, -1), cv::BORDER_REPLICATE);
   cv::Mat binary = (u8 + 8) < mean;  // 8 grey levels below the local mean
+  // Two-level hierarchy: outer boundaries of every component at the top level (including
+  // dots nested in holes of a surrounding region), holes below them. Holes are skipped: a
+  // hole in a light region is the outline of a dark dot, not a light one.
   std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(binary, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  std::vector<cv::Vec4i> hierarchy;
+  cv::findContours(binary, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
   std::vector<DotCandidate> out;
   const double min_area = M_PI * options.min_radius_px * options.min_radius_px * 0.5;
   const double max_area = M_PI * max_radius * max_radius * 1.5;
-  for (const auto& contour : contours) {
+  for (std::size_t ci = 0; ci < contours.size(); ++ci) {
+    const auto& contour = contours[ci];
+    if (hierarchy[ci][3] >= 0) continue;  // a hole
     if (contour.size() < 6) continue;
     const cv::Moments mo = cv::moments(contour);
     const double area = std::abs(mo.m00);

@@ -23,6 +23,14 @@ double disk_convex_polygon_area(const Eigen::Vector2d& c, double r, const std::v
 // square is mapped through A^{-1} to a parallelogram and intersected with the unit disk.
 double ellipse_pixel_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, int x, int y);
 
+namespace detail {
+// Exact coverage of the pixel whose centre maps to q = A^{-1}(p - c) (M = A^{-1}), with its
+// derivatives with respect to c and the entries of A (either may be null). Used by the
+// model-fitting locator.
+double ellipse_coverage_unit_frame(const Eigen::Vector2d& q, const Eigen::Matrix2d& M, const Eigen::Matrix2d& A,
+                                   Eigen::Vector2d* d_center, Eigen::Matrix2d* d_matrix);
+}  // namespace detail
+
 // Exact area coverage of a closed polygon, accumulated into a dense coverage buffer:
 // coverage[(y - y0) * w + (x - x0)] += fraction of pixel (x, y) inside the polygon, for the
 // pixels of the window [x0, x0+w) x [y0, y0+h). The polygon may be in either orientation;

@@ -1,0 +1,419 @@
+// The "model_fit" locator (lib/src/locate/model_fit.cpp): exact area-sampled ellipse model
+// fitted by Levenberg-Marquardt. Noise-free accuracy on images rendered with the same exact
+// coverage and, independently, by supersampling; noisy accuracy against a Cramér-Rao bound
+// computed here by finite differences of the exact model; bad input.
+
+#include "locate/locators.hpp"
+#include "synth/coverage.hpp"
+
+#include <circlecal/locate.hpp>
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace {
+
+using circlecal::DotHint;
+using circlecal::GrayImage;
+using circlecal::LocateResult;
+using circlecal::LocateStatus;
+using circlecal::Polarity;
+using circlecal::coverage::ellipse_pixel_coverage;
+using Eigen::Matrix2d;
+using Eigen::Vector2d;
+
+constexpr double kPi = 3.14159265358979323846;
+
+Matrix2d ellipse_matrix(double a, double b, double theta) {
+  Matrix2d R;
+  R << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
+  return R * Eigen::Vector2d(a, b).asDiagonal() * R.transpose();
+}
+
+GrayImage render_exact(int w, int h, const Vector2d& c, const Matrix2d& A, double dot, double bg) {
+  GrayImage img(w, h, static_cast<float>(bg));
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      img.at(x, y) = static_cast<float>(bg + (dot - bg) * ellipse_pixel_coverage(c, A, x, y));
+    }
+  }
+  return img;
+}
+
+// Independent renderer: n x n point samples per pixel near the boundary (pixels whose
+// corners are all inside are 1, pixels farther than r + sqrt(2)/2 from c are 0).
+GrayImage render_supersampled_disk(int w, int h, const Vector2d& c, double r, double dot, double bg, int n) {
+  GrayImage img(w, h, static_cast<float>(bg));
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double dx = x - c.x(), dy = y - c.y();
+      double cov;
+      if (std::hypot(dx, dy) >= r + 0.7072) {
+        cov = 0.0;
+      } else if (std::hypot(std::abs(dx) + 0.5, std::abs(dy) + 0.5) <= r) {
+        cov = 1.0;
+      } else {
+        int inside = 0;
+        for (int i = 0; i < n; ++i) {
+          const double sy = dy - 0.5 + (i + 0.5) / n;
+          for (int j = 0; j < n; ++j) {
+            const double sx = dx - 0.5 + (j + 0.5) / n;
+            inside += sx * sx + sy * sy <= r * r;
+          }
+        }
+        cov = static_cast<double>(inside) / (static_cast<double>(n) * n);
+      }
+      img.at(x, y) = static_cast<float>(bg + (dot - bg) * cov);
+    }
+  }
+  return img;
+}
+
+std::unique_ptr<circlecal::Locator> locator() {
+  return circlecal::make_model_fit_locator(circlecal::LocatorOptions{});
+}
+
+// A hint as a detector would give it: ~0.5 px off, radius 5% off.
+DotHint rough_hint(const Vector2d& c, double r, Polarity polarity = Polarity::automatic) {
+  DotHint hint;
+  hint.center_px = Vector2d(std::round(c.x()) + 0.3, std::round(c.y()) - 0.4);
+  hint.radius_px = 1.05 * r;
+  hint.polarity = polarity;
+  return hint;
+}
+
+// Cramér-Rao bound (px²) for (cx, cy) of the 7-parameter model
+// I = h + k coverage(c, A), A = [[s11, s12], [s12, s22]], white noise sigma, all pixels of
+// the image. Fisher information by central differences of the exact coverage.
+Eigen::Vector2d cramer_rao_center(int w, int hgt, const Vector2d& c, const Matrix2d& A, double dot, double bg,
+                                  double sigma) {
+  const double k = dot - bg;
+  Eigen::Matrix<double, 7, 7> J = Eigen::Matrix<double, 7, 7>::Zero();
+  const double step = 1e-5;
+  for (int y = 0; y < hgt; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double cov = ellipse_pixel_coverage(c, A, x, y);
+      Eigen::Matrix<double, 7, 1> g;
+      for (int p = 0; p < 5; ++p) {
+        Vector2d cp = c, cm = c;
+        Matrix2d Ap = A, Am = A;
+        if (p < 2) {
+          cp[p] += step;
+          cm[p] -= step;
+        } else if (p == 2) {
+          Ap(0, 0) += step;
+          Am(0, 0) -= step;
+        } else if (p == 3) {
+          Ap(0, 1) += step;
+          Ap(1, 0) += step;
+          Am(0, 1) -= step;
+          Am(1, 0) -= step;
+        } else {
+          Ap(1, 1) += step;
+          Am(1, 1) -= step;
+        }
+        g[p] = k * (ellipse_pixel_coverage(cp, Ap, x, y) - ellipse_pixel_coverage(cm, Am, x, y)) / (2 * step);
+      }
+      g[5] = 1.0;  // dI/dh
+      g[6] = cov;  // dI/dk
+      J += g * g.transpose() / (sigma * sigma);
+    }
+  }
+  const Eigen::Matrix<double, 7, 7> C = J.inverse();
+  return Eigen::Vector2d(C(0, 0), C(1, 1));
+}
+
+TEST(ModelFit, Name) { EXPECT_EQ(locator()->name(), "model_fit"); }
+
+TEST(ModelFit, NoiseFreeCircleBothPolaritiesSubpixelGrid) {
+  const auto loc = locator();
+  const double r = 20.0;
+  struct Greys {
+    double dot, bg;
+    Polarity hint, expect;
+  };
+  const Greys cases[] = {{50.0, 150.0, Polarity::automatic, Polarity::dark},
+                         {150.0, 50.0, Polarity::automatic, Polarity::light},
+                         {50.0, 150.0, Polarity::dark, Polarity::dark},
+                         {150.0, 50.0, Polarity::light, Polarity::light}};
+  double total_ms = 0.0;
+  int fits = 0;
+  for (const Greys& g : cases) {
+    double max_err = 0.0, max_radius_err = 0.0, max_contrast_err = 0.0;
+    for (int i = 0; i < 10; ++i) {
+      for (int j = 0; j < 10; ++j) {
+        const Vector2d c(40.0 + 0.1 * i + 0.03, 41.0 + 0.1 * j + 0.07);
+        const GrayImage img = render_exact(82, 84, c, r * Matrix2d::Identity(), g.dot, g.bg);
+        const auto t0 = std::chrono::steady_clock::now();
+        const LocateResult res = loc->locate(img, rough_hint(c, r, g.hint));
+        total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        ++fits;
+        ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+        EXPECT_EQ(res.polarity, g.expect);
+        max_err = std::max(max_err, (res.center_px - c).norm());
+        max_radius_err = std::max(max_radius_err, std::abs(res.radius_px - r));
+        max_contrast_err = std::max(max_contrast_err, std::abs(res.contrast - 100.0));
+      }
+    }
+    // The model is exact; what remains is float32 pixel storage (~1e-5 grey) and the
+    // convergence tolerance (1e-9 px). 1e-4 px is the brief's bar, far above both.
+    EXPECT_LT(max_err, 1e-4);
+    EXPECT_LT(max_radius_err, 1e-4);
+    EXPECT_LT(max_contrast_err, 1e-3);  // grey levels; same reasoning
+    std::printf("[model_fit] circle r=20 dot=%g bg=%g: max centre error %.3g px, radius %.3g px\n", g.dot, g.bg,
+                max_err, max_radius_err);
+  }
+  std::printf("[model_fit] mean time per dot (r=20): %.3f ms\n", total_ms / fits);
+}
+
+TEST(ModelFit, NoiseFreeEllipseSubpixelGrid) {
+  const auto loc = locator();
+  const double a = 25.0, b = 12.0, theta = kPi / 6;
+  const Matrix2d A = ellipse_matrix(a, b, theta);
+  double max_err = 0.0, max_axis_err = 0.0, max_angle_err = 0.0;
+  double total_ms = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 10; ++j) {
+      const Vector2d c(45.0 + 0.1 * i + 0.05, 44.0 + 0.1 * j + 0.02);
+      const GrayImage img = render_exact(90, 90, c, A, 50.0, 150.0);
+      DotHint hint = rough_hint(c, 0.5 * (a + b));  // mean semi-axis, as locate.hpp says
+      const auto t0 = std::chrono::steady_clock::now();
+      const LocateResult res = loc->locate(img, hint);
+      total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+      max_err = std::max(max_err, (res.center_px - c).norm());
+      max_axis_err = std::max({max_axis_err, std::abs(res.ellipse.semi_axis_a_px - a),
+                               std::abs(res.ellipse.semi_axis_b_px - b)});
+      max_angle_err = std::max(max_angle_err, std::abs(res.ellipse.angle_rad - theta));
+      EXPECT_NEAR(res.radius_px, std::sqrt(a * b), 1e-4);
+    }
+  }
+  // As for circles: exact model, float32 pixels.
+  EXPECT_LT(max_err, 1e-4);
+  EXPECT_LT(max_axis_err, 1e-4);
+  EXPECT_LT(max_angle_err, 1e-5);  // rad; 1e-4 px at the 12-25 px axes
+  std::printf("[model_fit] ellipse 25x12 @30deg: max centre error %.3g px, axes %.3g px, angle %.3g rad; %.3f ms/dot\n",
+              max_err, max_axis_err, max_angle_err, total_ms / 100);
+}
+
+TEST(ModelFit, IndependentSupersampledDisk) {
+  // Not circular: the image comes from point sampling, 256 x 256 per boundary pixel.
+  const auto loc = locator();
+  const double r = 20.0;
+  double max_err = 0.0;
+  for (int t = 0; t < 5; ++t) {
+    const Vector2d c(40.0 + 0.19 * t + 0.02, 40.5 - 0.17 * t);
+    const GrayImage img = render_supersampled_disk(82, 82, c, r, 50.0, 150.0, 256);
+    const LocateResult res = loc->locate(img, rough_hint(c, r));
+    ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+    max_err = std::max(max_err, (res.center_px - c).norm());
+    EXPECT_NEAR(res.radius_px, r, 1e-3);
+  }
+  // Per-pixel supersampling error ~1e-4 of coverage, mostly averaging out over ~200 edge
+  // pixels: 1e-3 px is the brief's tolerance for this resolution.
+  EXPECT_LT(max_err, 1e-3);
+  std::printf("[model_fit] supersampled disk: max centre error %.3g px\n", max_err);
+}
+
+TEST(ModelFit, NoisyCircleReachesCramerRaoBound) {
+  const auto loc = locator();
+  const double r = 20.0, dot = 50.0, bg = 150.0, sigma = 1.0;
+  const int w = 82, h = 82;
+  std::mt19937_64 rng(20240601);
+  std::uniform_real_distribution<double> offset(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, sigma);
+  double sum_err2 = 0.0, sum_crb = 0.0;
+  double crb_x_first = 0.0;
+  const int trials = 30;
+  for (int t = 0; t < trials; ++t) {
+    const Vector2d c(40.0 + offset(rng), 40.0 + offset(rng));
+    const Matrix2d A = r * Matrix2d::Identity();
+    GrayImage img = render_exact(w, h, c, A, dot, bg);
+    for (float& v : img.pixels) v = static_cast<float>(v + noise(rng));
+    const LocateResult res = loc->locate(img, rough_hint(c, r));
+    ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+    const Vector2d crb = cramer_rao_center(w, h, c, A, dot, bg, sigma);
+    if (t == 0) crb_x_first = std::sqrt(crb.x());
+    sum_err2 += (res.center_px - c).squaredNorm();
+    sum_crb += crb.sum();
+  }
+  // NOTES.md: about 0.0013 px per axis for r = 20, k = 100, sigma = 1.
+  EXPECT_NEAR(crb_x_first, 0.0013, 0.0002);
+  const double ratio = std::sqrt(sum_err2 / sum_crb);
+  std::printf("[model_fit] noisy r=20 sigma=1: RMS error / CRB = %.3f (CRB %.5f px per axis)\n", ratio,
+              crb_x_first);
+  // 60 squared errors (x and y of 30 trials): the RMS ratio of an efficient estimator has a
+  // relative spread of ~1/sqrt(120) = 9%, so [0.7, 1.3] is > 3 sigma on each side.
+  EXPECT_LT(ratio, 1.3);
+  EXPECT_GT(ratio, 0.7);
+}
+
+TEST(ModelFit, NoisyEllipseNearCramerRaoBound) {
+  const auto loc = locator();
+  const double dot = 150.0, bg = 50.0, sigma = 1.0;
+  const Matrix2d A = ellipse_matrix(25.0, 12.0, kPi / 6);
+  const int w = 90, h = 90;
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> offset(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, sigma);
+  double sum_err2 = 0.0, sum_crb = 0.0;
+  for (int t = 0; t < 30; ++t) {
+    const Vector2d c(44.0 + offset(rng), 45.0 + offset(rng));
+    GrayImage img = render_exact(w, h, c, A, dot, bg);
+    for (float& v : img.pixels) v = static_cast<float>(v + noise(rng));
+    const LocateResult res = loc->locate(img, rough_hint(c, 18.5, Polarity::light));
+    ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+    sum_err2 += (res.center_px - c).squaredNorm();
+    sum_crb += cramer_rao_center(w, h, c, A, dot, bg, sigma).sum();
+  }
+  const double ratio = std::sqrt(sum_err2 / sum_crb);
+  std::printf("[model_fit] noisy ellipse sigma=1: RMS error / CRB = %.3f\n", ratio);
+  EXPECT_LT(ratio, 1.3);  // same statistics as the circle case
+  EXPECT_GT(ratio, 0.7);
+}
+
+TEST(ModelFit, NeighbouringDotsOfADenseGridAreMaskedOut) {
+  // Spacing 2.5 r: the neighbours' edges are 1.5 r from the centre, inside the fit disc
+  // (radius 1.6 r + 2). Without masking them the centre moves by ~5e-3 px.
+  const auto loc = locator();
+  const double r = 20.0, spacing = 2.5 * r;
+  const Vector2d c(100.37, 99.71);
+  GrayImage img(200, 200, 150.0f);
+  for (int y = 0; y < 200; ++y) {
+    for (int x = 0; x < 200; ++x) {
+      double cov = 0.0;
+      for (int i = -1; i <= 1; ++i) {
+        for (int j = -1; j <= 1; ++j) {
+          cov += ellipse_pixel_coverage(c + spacing * Vector2d(i, j), r * Matrix2d::Identity(), x, y);
+        }
+      }
+      img.at(x, y) = static_cast<float>(150.0 - 100.0 * cov);
+    }
+  }
+  const LocateResult res = loc->locate(img, rough_hint(c, r));
+  ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+  EXPECT_LT((res.center_px - c).norm(), 1e-4);  // as noise-free: exact once masked
+  EXPECT_NEAR(res.radius_px, r, 1e-4);
+}
+
+TEST(ModelFit, BlurredDotStillConverges) {
+  // The model is sharp on purpose; a Gaussian PSF makes it mis-specified, so the centre is
+  // biased (measured ~0.01 px RMS at sigma 0.5 px, ~0.05 px at 1 px) but the fit must settle.
+  const auto loc = locator();
+  const double r = 20.0, psf = 1.0;
+  const int R = 4;
+  std::vector<double> kernel(2 * R + 1);
+  double ksum = 0.0;
+  for (int i = -R; i <= R; ++i) ksum += kernel[i + R] = std::exp(-0.5 * i * i / (psf * psf));
+  for (double& v : kernel) v /= ksum;
+  double max_err = 0.0;
+  for (int t = 0; t < 6; ++t) {
+    const Vector2d c(40.0 + 0.17 * t + 0.01, 40.9 - 0.13 * t);
+    const GrayImage sharp = render_exact(82, 82, c, r * Matrix2d::Identity(), 50.0, 150.0);
+    GrayImage tmp = sharp, img = sharp;
+    for (int y = 0; y < 82; ++y) {
+      for (int x = R; x < 82 - R; ++x) {
+        double a = 0.0;
+        for (int i = -R; i <= R; ++i) a += kernel[i + R] * sharp.at(x + i, y);
+        tmp.at(x, y) = static_cast<float>(a);
+      }
+    }
+    for (int y = R; y < 82 - R; ++y) {
+      for (int x = 0; x < 82; ++x) {
+        double a = 0.0;
+        for (int i = -R; i <= R; ++i) a += kernel[i + R] * tmp.at(x, y + i);
+        img.at(x, y) = static_cast<float>(a);
+      }
+    }
+    const LocateResult res = loc->locate(img, rough_hint(c, r));
+    ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
+    max_err = std::max(max_err, (res.center_px - c).norm());
+  }
+  std::printf("[model_fit] blur sigma 1 px: max centre error %.3g px (sharp-model bias)\n", max_err);
+  EXPECT_LT(max_err, 0.2);  // ~2x the largest bias seen over sub-pixel phases at this blur
+}
+
+TEST(ModelFit, BadInputGivesStatus) {
+  const auto loc = locator();
+  DotHint hint;
+  hint.center_px = Vector2d(40.0, 40.0);
+  hint.radius_px = 20.0;
+
+  EXPECT_EQ(loc->locate(GrayImage(), hint).status, LocateStatus::invalid_input);
+  EXPECT_EQ(loc->locate(GrayImage(1, 1, 100.0f), hint).status, LocateStatus::touches_border);
+  DotHint small = hint;
+  small.center_px = Vector2d(0.0, 0.0);
+  small.radius_px = 2.0;
+  EXPECT_EQ(loc->locate(GrayImage(1, 1, 100.0f), small).status, LocateStatus::touches_border);
+
+  const GrayImage flat(82, 82, 120.0f);
+  EXPECT_EQ(loc->locate(flat, hint).status, LocateStatus::no_contrast);
+
+  const GrayImage good = render_exact(82, 82, Vector2d(40.3, 40.6), 20.0 * Matrix2d::Identity(), 50.0, 150.0);
+  ASSERT_TRUE(loc->locate(good, hint).ok());
+
+  GrayImage nan_img = good;
+  nan_img.at(45, 38) = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(loc->locate(nan_img, hint).status, LocateStatus::invalid_input);
+  GrayImage inf_img = good;
+  inf_img.at(10, 10) = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(loc->locate(inf_img, hint).status, LocateStatus::invalid_input);
+
+  // The dot near the border: the window leaves the image.
+  const GrayImage edge = render_exact(82, 82, Vector2d(22.0, 40.0), 20.0 * Matrix2d::Identity(), 50.0, 150.0);
+  DotHint edge_hint = hint;
+  edge_hint.center_px = Vector2d(22.0, 40.0);
+  EXPECT_EQ(loc->locate(edge, edge_hint).status, LocateStatus::touches_border);
+
+  for (double bad_r : {0.0, 1.0, -5.0, 1e5, std::numeric_limits<double>::quiet_NaN(),
+                       std::numeric_limits<double>::infinity()}) {
+    DotHint h = hint;
+    h.radius_px = bad_r;
+    EXPECT_EQ(loc->locate(good, h).status, LocateStatus::invalid_input) << bad_r;
+  }
+  DotHint nan_centre = hint;
+  nan_centre.center_px.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(loc->locate(good, nan_centre).status, LocateStatus::invalid_input);
+  DotHint far_centre = hint;
+  far_centre.center_px = Vector2d(-1e300, 5.0);
+  EXPECT_NE(loc->locate(good, far_centre).status, LocateStatus::ok);
+
+  // Polarity opposite to the image's dot.
+  DotHint wrong = hint;
+  wrong.polarity = Polarity::light;
+  EXPECT_EQ(loc->locate(good, wrong).status, LocateStatus::no_contrast);
+
+  // Low contrast: a 4-grey dot is below the default min_contrast of 8.
+  const GrayImage faint = render_exact(82, 82, Vector2d(40.3, 40.6), 20.0 * Matrix2d::Identity(), 100.0, 104.0);
+  EXPECT_EQ(loc->locate(faint, hint).status, LocateStatus::no_contrast);
+
+  // Pure noise, no dot: never ok with a NaN; any status but a crash.
+  GrayImage noisy(82, 82, 100.0f);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 30.0);
+  for (float& v : noisy.pixels) v = static_cast<float>(v + n(rng));
+  const LocateResult r = loc->locate(noisy, hint);
+  if (r.ok()) {
+    EXPECT_TRUE(r.center_px.allFinite() && std::isfinite(r.radius_px));
+  }
+
+  // A straight edge through the window instead of a dot: must not return garbage as ok.
+  GrayImage step(82, 82, 150.0f);
+  for (int y = 0; y < 82; ++y) {
+    for (int x = 0; x < 42; ++x) step.at(x, y) = 50.0f;
+  }
+  const LocateResult rs = loc->locate(step, hint);
+  if (rs.ok()) {
+    EXPECT_TRUE(rs.center_px.allFinite() && std::isfinite(rs.radius_px));
+  }
+}
+
+}  // namespace
