@@ -21,10 +21,8 @@ class BlobLocator final : public Locator {
 
   LocateResult locate(const GrayImage& image, const DotHint& hint) const override {
     Window window;
-    if (auto failure = check_input(image, hint, options_, 4, &window)) return *failure;
-    const DotLevels levels = estimate_levels(image, hint);
-    if (levels.contrast() < options_.min_contrast)
-      return fail(LocateStatus::no_contrast, "dot and background differ by less than min_contrast");
+    DotLevels levels;
+    if (auto failure = prepare(image, hint, options_, 4, &window, &levels)) return *failure;
     cv::Mat roi(window.height(), window.width(), CV_8UC1);
     for (int y = 0; y < roi.rows; ++y)
       for (int x = 0; x < roi.cols; ++x)
@@ -47,14 +45,7 @@ class BlobLocator final : public Locator {
       }
     }
     if (!best) return fail(LocateStatus::no_contrast, "SimpleBlobDetector found no blob at the hint");
-    LocateResult r;
-    r.status = LocateStatus::ok;
-    r.center_px = {best->pt.x + window.x0, best->pt.y + window.y0};
-    r.radius_px = best->size / 2.0;
-    r.ellipse = {r.center_px, r.radius_px, r.radius_px, 0.0};
-    r.polarity = levels.polarity;
-    r.contrast = levels.contrast();
-    return r;
+    return circle_result({best->pt.x + window.x0, best->pt.y + window.y0}, best->size / 2.0, levels);
   }
 
  private:

@@ -16,10 +16,8 @@ class CentroidLocator final : public Locator {
 
   LocateResult locate(const GrayImage& image, const DotHint& hint) const override {
     Window window;
-    if (auto failure = check_input(image, hint, options_, 2, &window)) return *failure;
-    const DotLevels levels = estimate_levels(image, hint);
-    if (levels.contrast() < options_.min_contrast)
-      return fail(LocateStatus::no_contrast, "dot and background differ by less than min_contrast");
+    DotLevels levels;
+    if (auto failure = prepare(image, hint, options_, 2, &window, &levels)) return *failure;
     // Weight = how far a pixel is from the background towards the dot, clipped at zero,
     // inside a disk that holds the whole dot plus its blurred rim.
     const double sign = levels.polarity == Polarity::dark ? -1.0 : 1.0;
@@ -36,14 +34,8 @@ class CentroidLocator final : public Locator {
       }
     }
     if (!(sw > 0.0)) return fail(LocateStatus::no_contrast, "no pixel differs from the background");
-    LocateResult r;
-    r.status = LocateStatus::ok;
-    r.center_px = {sx / sw, sy / sw};
-    r.radius_px = std::sqrt(sw / levels.contrast() / M_PI);  // area-equivalent radius
-    r.ellipse = {r.center_px, r.radius_px, r.radius_px, 0.0};
-    r.polarity = levels.polarity;
-    r.contrast = levels.contrast();
-    return r;
+    // Radius: that of the disk with the same summed weight (area-equivalent).
+    return circle_result({sx / sw, sy / sw}, std::sqrt(sw / levels.contrast() / M_PI), levels);
   }
 
  private:

@@ -12,6 +12,26 @@ LocateResult fail(LocateStatus status, std::string message) {
   return r;
 }
 
+LocateResult circle_result(const Eigen::Vector2d& center_px, double radius_px, const DotLevels& levels) {
+  LocateResult r;
+  r.status = LocateStatus::ok;
+  r.center_px = center_px;
+  r.radius_px = radius_px;
+  r.ellipse = {center_px, radius_px, radius_px, 0.0};
+  r.polarity = levels.polarity;
+  r.contrast = levels.contrast();
+  return r;
+}
+
+std::optional<LocateResult> prepare(const GrayImage& image, const DotHint& hint, const LocatorOptions& options,
+                                    int extra_px, Window* window, DotLevels* levels) {
+  if (auto failure = check_input(image, hint, options, extra_px, window)) return failure;
+  *levels = estimate_levels(image, hint);
+  if (levels->contrast() < options.min_contrast)
+    return fail(LocateStatus::no_contrast, "dot and background differ by less than min_contrast");
+  return std::nullopt;
+}
+
 std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& hint, const LocatorOptions& options,
                                         int extra_px, Window* window) {
   std::string why;

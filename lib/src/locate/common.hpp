@@ -43,7 +43,14 @@ struct EdgePixel {
 std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window,
                                          bool thin);
 
+// check_input(), then the grey levels, failing with no_contrast below min_contrast: the
+// common prologue of the locators.
+std::optional<LocateResult> prepare(const GrayImage& image, const DotHint& hint, const LocatorOptions& options,
+                                    int extra_px, Window* window, DotLevels* levels);
+
 // Result helpers.
 LocateResult fail(LocateStatus status, std::string message);
+// An ok result for a circle of the given centre and radius.
+LocateResult circle_result(const Eigen::Vector2d& center_px, double radius_px, const DotLevels& levels);
 
 }  // namespace circlecal::locate_detail

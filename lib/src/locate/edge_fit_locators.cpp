@@ -21,11 +21,8 @@ class EdgeFitLocator final : public Locator {
 
   LocateResult locate(const GrayImage& image, const DotHint& hint) const override {
     Window window;
-    const int extra = options_.mask_size / 2 + 3;
-    if (auto failure = check_input(image, hint, options_, extra, &window)) return *failure;
-    const DotLevels levels = estimate_levels(image, hint);
-    if (levels.contrast() < options_.min_contrast)
-      return fail(LocateStatus::no_contrast, "dot and background differ by less than min_contrast");
+    DotLevels levels;
+    if (auto failure = prepare(image, hint, options_, options_.mask_size / 2 + 3, &window, &levels)) return *failure;
 
     std::vector<Eigen::Vector2d> points;
     if (source_ == EdgeSource::sobel_pixels) {
@@ -42,26 +39,20 @@ class EdgeFitLocator final : public Locator {
                   "only " + std::to_string(points.size()) + " edge points passed the acceptance test");
 
     LocateResult r;
-    r.polarity = levels.polarity;
-    r.contrast = levels.contrast();
-    r.edge_points = static_cast<int>(points.size());
     if (shape_ == Shape::circle) {
       const auto fit = fit_circle_kasa(points);
       if (!fit) return fail(LocateStatus::did_not_converge, "circle fit failed (degenerate edge points)");
-      r.center_px = fit->center;
-      r.radius_px = fit->radius;
-      r.ellipse = {fit->center, fit->radius, fit->radius, 0.0};
+      r = circle_result(fit->center, fit->radius, levels);
     } else {
       const auto fit = fit_ellipse_direct(points);
       if (!fit) return fail(LocateStatus::did_not_converge, "ellipse fit failed (edge points are not an ellipse)");
-      r.center_px = fit->center_px;
-      r.radius_px = std::sqrt(fit->semi_axis_a_px * fit->semi_axis_b_px);
+      r = circle_result(fit->center_px, std::sqrt(fit->semi_axis_a_px * fit->semi_axis_b_px), levels);
       r.ellipse = *fit;
     }
+    r.edge_points = static_cast<int>(points.size());
     if ((r.center_px - hint.center_px).norm() > hint.radius_px || !(r.radius_px > 0.3 * hint.radius_px) ||
         !(r.radius_px < 3.0 * hint.radius_px))
       return fail(LocateStatus::did_not_converge, "the fit moved away from the hinted dot");
-    r.status = LocateStatus::ok;
     return r;
   }
 
