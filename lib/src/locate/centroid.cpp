@@ -22,10 +22,13 @@ class CentroidLocator final : public Locator {
     // inside a disk that holds the whole dot plus its blurred rim.
     const double sign = levels.polarity == Polarity::dark ? -1.0 : 1.0;
     const double reach = 1.25 * hint.radius_px + 1.5;
+    const double reach2 = reach * reach;
     double sw = 0.0, sx = 0.0, sy = 0.0;
     for (int y = window.y0; y <= window.y1; ++y) {
+      const double dy = y - hint.center_px.y();
       for (int x = window.x0; x <= window.x1; ++x) {
-        if (std::hypot(x - hint.center_px.x(), y - hint.center_px.y()) > reach) continue;
+        const double dx = x - hint.center_px.x();
+        if (dx * dx + dy * dy > reach2) continue;
         const double w = sign * (image.at(x, y) - levels.background);
         if (w <= 0.0) continue;
         sw += w;

@@ -1,5 +1,7 @@
 #include "locate/common.hpp"
 
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <cmath>
 
@@ -67,15 +69,18 @@ double median(std::vector<float>* v) {
 DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
   std::vector<float> inner, ring;
   const double r = hint.radius_px;
-  const int half = static_cast<int>(std::ceil(1.55 * r)) + 1;
+  const double inner_r2 = 0.25 * r * r;
+  const double ring_lo2 = (1.3 * r + 1.0) * (1.3 * r + 1.0), ring_hi2 = (1.55 * r + 1.5) * (1.55 * r + 1.5);
+  const int half = static_cast<int>(std::ceil(1.55 * r)) + 2;
   const int cx = static_cast<int>(std::lround(hint.center_px.x()));
   const int cy = static_cast<int>(std::lround(hint.center_px.y()));
-  for (int y = cy - half; y <= cy + half; ++y) {
-    for (int x = cx - half; x <= cx + half; ++x) {
-      if (!image.contains(x, y)) continue;
-      const double d = std::hypot(x - hint.center_px.x(), y - hint.center_px.y());
-      if (d <= 0.5 * r) inner.push_back(image.at(x, y));
-      else if (d >= 1.3 * r + 1.0 && d <= 1.55 * r + 1.5) ring.push_back(image.at(x, y));
+  for (int y = std::max(0, cy - half); y <= std::min(image.height - 1, cy + half); ++y) {
+    const double dy = y - hint.center_px.y();
+    for (int x = std::max(0, cx - half); x <= std::min(image.width - 1, cx + half); ++x) {
+      const double dx = x - hint.center_px.x();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 <= inner_r2) inner.push_back(image.at(x, y));
+      else if (d2 >= ring_lo2 && d2 <= ring_hi2) ring.push_back(image.at(x, y));
     }
   }
   DotLevels levels;
@@ -88,49 +93,65 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
   return levels;
 }
 
-std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window,
-                                         bool thin) {
+std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window) {
+  // The 3x3 Sobel operator (OpenCV's, vectorised) on the window, used in the annulus
+  // [0.5, 1.6] x radius (+1 px) around the hint: the dot's rim.
   const int w = window.width(), h = window.height();
-  std::vector<double> gx(static_cast<std::size_t>(w) * h, 0.0), gy(gx.size(), 0.0), mag(gx.size(), 0.0);
+  const cv::Mat roi(h, w, CV_32F,
+                    const_cast<float*>(&image.pixels[static_cast<std::size_t>(window.y0) * image.width + window.x0]),
+                    static_cast<std::size_t>(image.width) * sizeof(float));
+  cv::Mat gx, gy;
+  cv::Sobel(roi, gx, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::Sobel(roi, gy, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
   const double r_in = 0.5 * hint.radius_px, r_out = 1.6 * hint.radius_px + 1.0;
-  double max_mag = 0.0;
-  for (int j = 1; j < h - 1; ++j) {
-    for (int i = 1; i < w - 1; ++i) {
-      const int x = window.x0 + i, y = window.y0 + j;
-      auto p = [&](int dx, int dy) { return static_cast<double>(image.at(x + dx, y + dy)); };
-      const double sx = (p(1, -1) + 2 * p(1, 0) + p(1, 1)) - (p(-1, -1) + 2 * p(-1, 0) + p(-1, 1));
-      const double sy = (p(-1, 1) + 2 * p(0, 1) + p(1, 1)) - (p(-1, -1) + 2 * p(0, -1) + p(1, -1));
-      const std::size_t k = static_cast<std::size_t>(j) * w + i;
-      gx[k] = sx;
-      gy[k] = sy;
-      mag[k] = std::hypot(sx, sy);
-      const double d = std::hypot(x - hint.center_px.x(), y - hint.center_px.y());
-      if (d >= r_in && d <= r_out) max_mag = std::max(max_mag, mag[k]);
+  const double r_in2 = r_in * r_in, r_out2 = r_out * r_out;
+  constexpr float kTan22_5 = 0.41421356f;
+  struct Candidate {
+    EdgePixel e;
+    float mag2;
+  };
+  std::vector<Candidate> maxima;
+  float max_mag2 = 0.0f;
+  for (int j = 2; j < h - 2; ++j) {
+    const double dy = window.y0 + j - hint.center_px.y();
+    const double half = r_out2 - dy * dy;
+    if (half < 0.0) continue;
+    const double s = std::sqrt(half);
+    const int i0 = std::max(2, static_cast<int>(std::floor(hint.center_px.x() - s)) - window.x0);
+    const int i1 = std::min(w - 3, static_cast<int>(std::ceil(hint.center_px.x() + s)) - window.x0);
+    const float* gx0 = gx.ptr<float>(j);
+    const float* gy0 = gy.ptr<float>(j);
+    const float* gxu = gx.ptr<float>(j - 1);
+    const float* gyu = gy.ptr<float>(j - 1);
+    const float* gxd = gx.ptr<float>(j + 1);
+    const float* gyd = gy.ptr<float>(j + 1);
+    auto m2 = [](const float* a, const float* b, int i) { return a[i] * a[i] + b[i] * b[i]; };
+    for (int i = i0; i <= i1; ++i) {
+      const double dx = window.x0 + i - hint.center_px.x();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 < r_in2 || d2 > r_out2) continue;
+      const float m = m2(gx0, gy0, i);
+      max_mag2 = std::max(max_mag2, m);
+      // Non-maximum suppression along the gradient, direction quantised to 4 axes; ties are
+      // kept on both sides so that the choice has no bias.
+      const float ax = std::abs(gx0[i]), ay = std::abs(gy0[i]);
+      float a, b;
+      if (ay <= kTan22_5 * ax) {
+        a = m2(gx0, gy0, i - 1), b = m2(gx0, gy0, i + 1);
+      } else if (ax <= kTan22_5 * ay) {
+        a = m2(gxu, gyu, i), b = m2(gxd, gyd, i);
+      } else if ((gx0[i] > 0) == (gy0[i] > 0)) {
+        a = m2(gxu, gyu, i - 1), b = m2(gxd, gyd, i + 1);
+      } else {
+        a = m2(gxu, gyu, i + 1), b = m2(gxd, gyd, i - 1);
+      }
+      if (m >= a && m >= b && m > 0.0f) maxima.push_back({{window.x0 + i, window.y0 + j, gx0[i], gy0[i]}, m});
     }
   }
   std::vector<EdgePixel> edges;
-  if (max_mag <= 0.0) return edges;
-  const double threshold = 0.25 * max_mag;
-  for (int j = 2; j < h - 2; ++j) {
-    for (int i = 2; i < w - 2; ++i) {
-      const std::size_t k = static_cast<std::size_t>(j) * w + i;
-      if (mag[k] < threshold) continue;
-      const int x = window.x0 + i, y = window.y0 + j;
-      const double d = std::hypot(x - hint.center_px.x(), y - hint.center_px.y());
-      if (d < r_in || d > r_out) continue;
-      if (thin) {
-        // Non-maximum suppression along the gradient, direction quantised to 8 neighbours.
-        const double angle = std::atan2(gy[k], gx[k]);
-        const int oct = static_cast<int>(std::lround(angle / (M_PI / 4.0))) & 7;
-        static const int kDx[8] = {1, 1, 0, -1, -1, -1, 0, 1};
-        static const int kDy[8] = {0, 1, 1, 1, 0, -1, -1, -1};
-        const std::size_t a = static_cast<std::size_t>(j + kDy[oct]) * w + (i + kDx[oct]);
-        const std::size_t b = static_cast<std::size_t>(j - kDy[oct]) * w + (i - kDx[oct]);
-        if (!(mag[k] >= mag[a] && mag[k] >= mag[b])) continue;  // ties kept on both sides: no bias
-      }
-      edges.push_back({x, y, gx[k], gy[k]});
-    }
-  }
+  const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
+  for (const Candidate& c : maxima)
+    if (c.mag2 >= threshold2) edges.push_back(c.e);
   return edges;
 }
 

@@ -26,7 +26,7 @@ class EdgeFitLocator final : public Locator {
 
     std::vector<Eigen::Vector2d> points;
     if (source_ == EdgeSource::sobel_pixels) {
-      for (const EdgePixel& e : sobel_edge_pixels(image, hint, window, /*thin=*/true)) points.emplace_back(e.x, e.y);
+      for (const EdgePixel& e : sobel_edge_pixels(image, hint, window)) points.emplace_back(e.x, e.y);
     } else {
       points = moment_edge_points(image, hint, window, options_,
                                   source_ == EdgeSource::lyvers ? EdgeOperator::lyvers : EdgeOperator::circular,
