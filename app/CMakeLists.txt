@@ -1,5 +1,7 @@
+include(GNUInstallDirs)
 find_package(CLI11 REQUIRED)
 file(GLOB CALIB_CIRCLES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(calib_circles ${CALIB_CIRCLES_SOURCES})
 target_compile_options(calib_circles PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(calib_circles PRIVATE circlecal::circlecal CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS calib_circles RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

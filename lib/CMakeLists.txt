@@ -17,3 +17,22 @@ target_include_directories(circlecal
 target_link_libraries(circlecal
   PUBLIC Eigen3::Eigen
   PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json ${MRCAL_LIBRARY})
+
+# Install: headers, the library and a CMake package, so that another project's
+# find_package(circlecal) + target_link_libraries(x circlecal::circlecal) works.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set_target_properties(circlecal PROPERTIES EXPORT_NAME circlecal)
+install(TARGETS circlecal EXPORT circlecalTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/circlecal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT circlecalTargets NAMESPACE circlecal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/circlecal)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/circlecalConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/circlecalConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/circlecal)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/circlecalConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/circlecalConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/circlecalConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/circlecal)
