@@ -18,5 +18,6 @@ constexpr int kExitUsage = 2;       // bad command line
 
 void add_locate_command(CLI::App& app, Runner* run);
 void add_render_command(CLI::App& app, Runner* run);
+void add_detect_command(CLI::App& app, Runner* run);
 
 }  // namespace circlecal::app

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   Runner run;
   add_locate_command(app, &run);
+  add_detect_command(app, &run);
   add_render_command(app, &run);
   try {
     app.parse(argc, argv);

@@ -4,3 +4,7 @@ add_executable(locator_bench locator_bench.cpp plot.cpp)
 target_compile_options(locator_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_include_directories(locator_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
 target_link_libraries(locator_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+add_executable(detect_bench detect_bench.cpp)
+target_compile_options(detect_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_link_libraries(detect_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})

@@ -66,7 +66,7 @@ struct GridObservation {
   std::string message;
   std::vector<Eigen::Vector2d> points_px;  // canonical order, cols*rows when found
   std::vector<LocateResult> located;       // per point, canonical order
-  std::vector<DotCandidate> dots;          // the candidate behind each point
+  std::vector<DotCandidate> dots;          // the candidate behind each point; all candidates when not ordered
   int candidates = 0;                      // candidate dots in the image
   int lattice_dots = 0;
   GridTimings timings;

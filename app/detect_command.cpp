@@ -1,0 +1,138 @@
+// calib_circles detect: ordered grid observations for each image, as a vnlog or as mrcal's
+// corners cache.
+#include "commands.hpp"
+
+#include <circlecal/batch.hpp>
+#include <circlecal/error.hpp>
+#include <circlecal/grid_detect.hpp>
+#include <circlecal/overlay.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <unistd.h>
+
+namespace circlecal::app {
+namespace {
+
+struct DetectArgs {
+  std::string grid;
+  std::string polarity = "auto";
+  std::string method;
+  std::string format = "circlecal";
+  std::string draw_dir;
+  int threads = 0;
+  std::vector<std::string> images;
+};
+
+Polarity polarity_from(const std::string& s) {
+  if (s == "dark") return Polarity::dark;
+  if (s == "light") return Polarity::light;
+  return Polarity::automatic;
+}
+
+int run_detect(const DetectArgs& args) {
+  std::string why;
+  auto grid = parse_grid_size(args.grid, &why);
+  if (!grid) {
+    std::cerr << "error: --grid: " << why << "\n";
+    return kExitUsage;
+  }
+  if (args.format == "mrcal" && grid->kind != GridKind::symmetric) {
+    std::cerr << "error: --format mrcal: mrcal's corners cache holds square grids only; '" << args.grid
+              << "' is " << to_string(grid->kind) << " (use --format circlecal)\n";
+    return kExitUsage;
+  }
+  GridDetectOptions options;
+  options.candidates.polarity = polarity_from(args.polarity);
+  options.locator = args.method;
+  if (!options.IsValid(&why)) {
+    std::cerr << "error: --method: " << why << "\n";
+    return kExitUsage;
+  }
+  if (!args.draw_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(args.draw_dir, ec);
+    if (ec) {
+      std::cerr << "error: --draw: cannot create directory '" << args.draw_dir << "': " << ec.message() << "\n";
+      return kExitInputError;
+    }
+  }
+
+  BatchOptions batch;
+  batch.threads = args.threads;
+  const bool tty = isatty(fileno(stderr));
+  if (tty)
+    batch.progress = [](int done, int total) {
+      std::fprintf(stderr, "\rdetect: %d/%d images", done, total);
+      if (done == total) std::fprintf(stderr, "\n");
+    };
+  std::mutex draw_errors_mutex;
+  std::vector<std::string> draw_errors;
+  if (!args.draw_dir.empty())
+    batch.on_image = [&](const ImageDetection& d, const GrayImage& image) {
+      const std::string stem = std::filesystem::path(d.path).stem().string();
+      const std::string out = (std::filesystem::path(args.draw_dir) / (stem + ".png")).string();
+      try {
+        write_detection_overlay(out, image, *grid, d.observation);
+      } catch (const Error& e) {
+        std::lock_guard<std::mutex> lock(draw_errors_mutex);
+        draw_errors.push_back(e.what());
+      }
+    };
+  const std::vector<ImageDetection> results = detect_grids_in_files(args.images, *grid, options, batch);
+
+  int exit_code = kExitOk;
+  const bool mrcal = args.format == "mrcal";
+  std::printf(mrcal ? "# filename x y level\n" : "# image row col x y\n");
+  int found = 0;
+  for (const ImageDetection& d : results) {
+    if (!d.read_ok) {
+      std::cerr << "error: " << d.error << "\n";
+      exit_code = kExitInputError;
+      continue;
+    }
+    const GridObservation& obs = d.observation;
+    if (!obs.found()) {
+      std::printf(mrcal ? "%s - - -\n" : "%s - - - -\n", d.path.c_str());
+      std::cerr << d.path << ": no grid: " << to_string(obs.status) << ": " << obs.message << "\n";
+      continue;
+    }
+    ++found;
+    for (int k = 0; k < grid->num_points(); ++k) {
+      const Eigen::Vector2d& p = obs.points_px[static_cast<std::size_t>(k)];
+      if (mrcal)
+        std::printf("%s %.6f %.6f 0\n", d.path.c_str(), p.x(), p.y());
+      else
+        std::printf("%s %d %d %.6f %.6f\n", d.path.c_str(), k / grid->cols, k % grid->cols, p.x(), p.y());
+    }
+  }
+  std::fflush(stdout);
+  for (const std::string& e : draw_errors) {
+    std::cerr << "error: " << e << "\n";
+    exit_code = kExitInputError;
+  }
+  std::cerr << "detect: " << found << " of " << results.size() << " images have the " << args.grid << " grid\n";
+  return exit_code;
+}
+
+}  // namespace
+
+void add_detect_command(CLI::App& app, Runner* run) {
+  auto args = std::make_shared<DetectArgs>();
+  CLI::App* sub = app.add_subcommand("detect", "Detect and order the circle grid in each image (vnlog)");
+  sub->add_option("--grid", args->grid, "KIND:COLSxROWS, e.g. symmetric:10x8, asymmetric:4x11, hexagonal:14x24")
+      ->required();
+  sub->add_option("--polarity", args->polarity, "Dot polarity")->check(CLI::IsMember({"dark", "light", "auto"}));
+  sub->add_option("--method", args->method, "Centre locator (calib_circles locate --list-methods)");
+  sub->add_option("--format", args->format, "circlecal: # image row col x y; mrcal: corners cache")
+      ->check(CLI::IsMember({"circlecal", "mrcal"}));
+  sub->add_option("--draw", args->draw_dir, "Write an overlay PNG per image into this directory");
+  sub->add_option("--threads", args->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  sub->add_option("IMAGE", args->images, "Image files")->required();
+  sub->callback([run, args] { *run = [args] { return run_detect(*args); }; });
+}
+
+}  // namespace circlecal::app

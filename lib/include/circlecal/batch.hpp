@@ -1,0 +1,35 @@
+#pragma once
+// Grid detection over many image files, on a pool of threads. Results come back in input
+// order and are identical whatever the thread count: each image is processed alone.
+
+#include <circlecal/grid_detect.hpp>
+#include <circlecal/image.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace circlecal {
+
+struct ImageDetection {
+  std::string path;     // as given
+  bool read_ok = false;
+  std::string error;    // why the file could not be read (names the file)
+  int width = 0, height = 0;
+  GridObservation observation;
+};
+
+struct BatchOptions {
+  int threads = 0;  // 0: the hardware concurrency
+  // Called after each image, with the number done and the total; serialised (never called
+  // concurrently), from a worker thread.
+  std::function<void(int done, int total)> progress;
+  // Called for each image that was read, with its pixels, from the worker thread that
+  // processed it (concurrently for different images), e.g. to draw an overlay.
+  std::function<void(const ImageDetection& detection, const GrayImage& image)> on_image;
+};
+
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+                                                  const GridDetectOptions& options, const BatchOptions& batch = {});
+
+}  // namespace circlecal

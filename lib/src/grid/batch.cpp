@@ -1,0 +1,47 @@
+#include <circlecal/batch.hpp>
+#include <circlecal/error.hpp>
+#include <circlecal/image_io.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+#include <thread>
+
+namespace circlecal {
+
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+                                                  const GridDetectOptions& options, const BatchOptions& batch) {
+  std::vector<ImageDetection> results(paths.size());
+  std::atomic<std::size_t> next{0};
+  std::mutex progress_mutex;
+  int done = 0;
+  auto work = [&] {
+    for (std::size_t i = next++; i < paths.size(); i = next++) {
+      ImageDetection& r = results[i];
+      r.path = paths[i];
+      try {
+        const GrayImage image = read_image(paths[i]);
+        r.read_ok = true;
+        r.width = image.width;
+        r.height = image.height;
+        r.observation = detect_grid(image, grid, options);
+        if (batch.on_image) batch.on_image(r, image);
+      } catch (const Error& e) {
+        r.error = e.what();
+      }
+      if (batch.progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        batch.progress(++done, static_cast<int>(paths.size()));
+      }
+    }
+  };
+  int threads = batch.threads > 0 ? batch.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::max(1, std::min<int>(threads, static_cast<int>(paths.size())));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  return results;
+}
+
+}  // namespace circlecal
