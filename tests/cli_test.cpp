@@ -105,3 +105,56 @@ TEST(CliRender, RejectsAbsurdParameters) {
   EXPECT_EQ(run_app("render disk --out '" + dir.file("d.png") + "' --size 0x10").exit_code, 2);
   EXPECT_FALSE(std::filesystem::exists(dir.file("a")));
 }
+
+TEST(CliDetect, VnlogRowsInCanonicalOrderAndNotFoundRows) {
+  TempDir dir;
+  ASSERT_EQ(run_app("render grid --out '" + dir.file("set") +
+                    "' --grid symmetric:5x4 --spacing-m 0.03 --radius-m 0.009 --views 2 --size 800x600 --seed 2")
+                .exit_code,
+            0);
+  const std::string flat = dir.file("flat.png");
+  ASSERT_EQ(run_app("render disk --out '" + flat + "' --radius 10 --dot 150 --background 150").exit_code, 0);
+  const auto r = run_app("detect --grid symmetric:5x4 --draw '" + dir.file("draw") + "' '" + dir.file("set/view_00.png") +
+                         "' '" + flat + "' '" + dir.file("set/view_01.png") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto l = lines(r.out);
+  ASSERT_EQ(l.size(), 1u + 20 + 1 + 20) << r.out;
+  EXPECT_EQ(l[0], "# image row col x y");
+  std::istringstream first(l[1]);
+  std::string name;
+  int row = -1, col = -1;
+  first >> name >> row >> col;
+  EXPECT_EQ(name, dir.file("set/view_00.png"));
+  EXPECT_EQ(row, 0);
+  EXPECT_EQ(col, 0);
+  std::istringstream sixth(l[6]);
+  sixth >> name >> row >> col;
+  EXPECT_EQ(row, 1);  // five dots per row, then the next row
+  EXPECT_EQ(col, 0);
+  EXPECT_EQ(l[21], flat + " - - - -");
+  EXPECT_NE(r.err.find(flat), std::string::npos) << "the reason goes to stderr";
+  EXPECT_TRUE(std::filesystem::exists(dir.file("draw/view_00.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("draw/flat.png")));
+}
+
+TEST(CliDetect, MrcalCornersCacheFormat) {
+  TempDir dir;
+  ASSERT_EQ(run_app("render grid --out '" + dir.file("set") +
+                    "' --grid symmetric:5x4 --spacing-m 0.03 --radius-m 0.009 --views 1 --size 800x600")
+                .exit_code,
+            0);
+  const auto r = run_app("detect --grid symmetric:5x4 --format mrcal '" + dir.file("set/view_00.png") + "' '" +
+                         dir.file("set/truth.json") + "'");
+  EXPECT_NE(r.exit_code, 0) << "truth.json is not an image";
+  const auto l = lines(r.out);
+  ASSERT_EQ(l.size(), 1u + 20) << r.out << r.err;
+  EXPECT_EQ(l[0], "# filename x y level");
+  std::istringstream row(l[1]);
+  std::string name, level;
+  double x, y;
+  row >> name >> x >> y >> level;
+  EXPECT_EQ(level, "0");
+  const auto bad = run_app("detect --grid hexagonal:5x4 --format mrcal '" + dir.file("set/view_00.png") + "'");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("mrcal"), std::string::npos);
+}

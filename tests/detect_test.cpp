@@ -1,0 +1,259 @@
+// Grid detection end to end: real photographs, rendered sets with known truth, bad input.
+#include <circlecal/batch.hpp>
+#include <circlecal/grid_detect.hpp>
+#include <circlecal/image_io.hpp>
+#include <circlecal/synth.hpp>
+
+#include "test_util.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+
+#include <fstream>
+
+using namespace circlecal;
+
+namespace {
+
+const std::string kReal = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/";
+
+std::vector<std::string> files(const std::string& dir, const std::vector<std::string>& names) {
+  std::vector<std::string> out;
+  for (const auto& n : names) out.push_back(kReal + dir + "/" + n);
+  return out;
+}
+
+// Calibrates OpenCV's pinhole+5 model on the ordered points: a misordered grid cannot reach
+// a sub-pixel RMS (a swapped pair alone costs several px).
+double opencv_rms(const std::vector<ImageDetection>& dets, const GridSpec& grid) {
+  const auto obj = grid_object_points(grid);
+  std::vector<std::vector<cv::Point3f>> object;
+  std::vector<std::vector<cv::Point2f>> image;
+  cv::Size size;
+  for (const auto& d : dets) {
+    if (!d.observation.found()) continue;
+    size = cv::Size(d.width, d.height);
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> p;
+    for (int k = 0; k < grid.num_points(); ++k) {
+      o.emplace_back(obj[k].x(), obj[k].y(), 0.0f);
+      p.emplace_back(d.observation.points_px[k].x(), d.observation.points_px[k].y());
+    }
+    object.push_back(o);
+    image.push_back(p);
+  }
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rv, tv;
+  return cv::calibrateCamera(object, image, size, K, dist, rv, tv);
+}
+
+void expect_all_found(const std::vector<ImageDetection>& dets) {
+  for (const auto& d : dets) {
+    ASSERT_TRUE(d.read_ok) << d.error;
+    EXPECT_TRUE(d.observation.found()) << d.path << ": " << to_string(d.observation.status) << ": "
+                                       << d.observation.message;
+  }
+}
+
+}  // namespace
+
+TEST(DetectReal, BoofcvCircleRegularAllSixOrdered) {
+  const GridSpec grid{GridKind::symmetric, 10, 8, 0.025, 0.0075};
+  const auto dets = detect_grids_in_files(
+      files("boofcv-sony-hx5v/circle_regular",
+            {"image00000.jpg", "image00001.jpg", "image00002.jpg", "image00003.jpg", "image00004.jpg", "image00005.jpg"}),
+      grid, {});
+  expect_all_found(dets);
+  // Sub-pixel RMS: findCirclesGrid's misordered result gives 1.0 px here (README of the data).
+  EXPECT_LT(opencv_rms(dets, grid), 0.5);
+}
+
+TEST(DetectReal, BoofcvHexagonalAllSevenOrdered) {
+  const GridSpec grid{GridKind::hexagonal, 14, 24, 0.012, 0.005};
+  const auto dets = detect_grids_in_files(files("boofcv-sony-hx5v/circle_hexagonal",
+                                                {"image01.jpg", "image02.jpg", "image03.jpg", "image04.jpg",
+                                                 "image05.jpg", "image06.jpg", "image07.jpg"}),
+                                          grid, {});
+  expect_all_found(dets);
+  EXPECT_LT(opencv_rms(dets, grid), 0.5);
+}
+
+TEST(DetectReal, KalibrCircleGrid) {
+  const GridSpec grid{GridKind::symmetric, 7, 5, 0.01, 0.003};
+  const auto dets = detect_grids_in_files(files("kalibr-circlegrid", {"testImageCircleGrid.jpg"}), grid, {});
+  expect_all_found(dets);
+}
+
+namespace {
+
+CameraIntrinsics test_camera(CameraModel model = CameraModel::opencv5) {
+  CameraIntrinsics c;
+  c.model = model;
+  c.width = 1280;
+  c.height = 1024;
+  c.params = {1000, 1000, 639.5, 511.5};
+  if (model == CameraModel::opencv5) c.params.insert(c.params.end(), {-0.35, 0.12, 0.0005, -0.0003, -0.02});
+  if (model == CameraModel::fisheye4) c.params.insert(c.params.end(), {0.02, -0.01, 0.002, -0.0005});
+  return c;
+}
+
+// Index of the truth dot nearest to each found point.
+std::vector<int> truth_index(const GridObservation& obs, const RenderedView& view) {
+  std::vector<int> t;
+  for (const Eigen::Vector2d& p : obs.points_px) {
+    int best = 0;
+    for (std::size_t k = 0; k < view.dots.size(); ++k)
+      if ((view.dots[k].region_centroid_px - p).norm() <
+          (view.dots[static_cast<std::size_t>(best)].region_centroid_px - p).norm())
+        best = static_cast<int>(k);
+    t.push_back(best);
+  }
+  return t;
+}
+
+// The permutations of the canonical order that map the pattern onto itself by an in-plane
+// rotation, computed from the object points (independently of the detector).
+std::vector<std::vector<int>> symmetries(const GridSpec& grid) {
+  const auto obj = grid_object_points(grid);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : obj) mean += p;
+  mean /= static_cast<double>(obj.size());
+  std::vector<std::vector<int>> out;
+  for (int step = 0; step < 12; ++step) {  // multiples of 30 degrees
+    const double a = step * M_PI / 6.0;
+    std::vector<int> perm;
+    for (const auto& p : obj) {
+      const Eigen::Vector3d d = p - mean;
+      const Eigen::Vector3d q = mean + Eigen::Vector3d(std::cos(a) * d.x() - std::sin(a) * d.y(),
+                                                       std::sin(a) * d.x() + std::cos(a) * d.y(), 0.0);
+      int hit = -1;
+      for (std::size_t k = 0; k < obj.size(); ++k)
+        if ((obj[k] - q).norm() < 1e-6 * grid.spacing_m) hit = static_cast<int>(k);
+      if (hit < 0) break;
+      perm.push_back(hit);
+    }
+    if (perm.size() == obj.size()) out.push_back(perm);
+  }
+  return out;
+}
+
+struct SetCase {
+  const char* label;
+  GridSpec grid;
+  CameraModel model;
+  double tilt_deg;
+  bool light;
+};
+
+}  // namespace
+
+TEST(DetectRendered, EveryKindPolarityTiltAndDistortionOrderedAsTheTruth) {
+  const SetCase cases[] = {
+      {"symmetric 9x7 opencv5 tilt 60", {GridKind::symmetric, 9, 7, 0.03, 0.009}, CameraModel::opencv5, 60, false},
+      {"symmetric 6x6 light tilt 45", {GridKind::symmetric, 6, 6, 0.04, 0.012}, CameraModel::opencv5, 45, true},
+      {"asymmetric 4x11 fisheye", {GridKind::asymmetric, 4, 11, 0.02, 0.008}, CameraModel::fisheye4, 50, false},
+      {"asymmetric 5x8 light", {GridKind::asymmetric, 5, 8, 0.02, 0.008}, CameraModel::opencv5, 55, true},
+      {"hexagonal 8x9 tilt 50", {GridKind::hexagonal, 8, 9, 0.03, 0.011}, CameraModel::opencv5, 50, false},
+  };
+  for (const SetCase& c : cases) {
+    PoseSamplingOptions po;
+    po.count = 5;
+    po.max_tilt_deg = c.tilt_deg;
+    po.min_fill = 0.4;
+    po.seed = 5;
+    const CameraIntrinsics cam = test_camera(c.model);
+    const auto poses = sample_board_poses(cam, c.grid, po);
+    ASSERT_EQ(poses.size(), 5u) << c.label;
+    const auto allowed = symmetries(c.grid);
+    ASSERT_FALSE(allowed.empty());
+    for (std::size_t v = 0; v < poses.size(); ++v) {
+      ViewRenderOptions ro;
+      if (c.light) std::swap(ro.dot_grey, ro.board_grey);
+      ro.blur_sigma_px = 0.7;
+      ro.noise.snr_db = 40;
+      ro.noise.seed = v + 1;
+      const RenderedView view = render_grid_view(cam, poses[v], c.grid, ro);
+      const GridObservation obs = detect_grid(view.image, c.grid, {});
+      ASSERT_TRUE(obs.found()) << c.label << " view " << v << ": " << to_string(obs.status) << ": " << obs.message;
+      const std::vector<int> t = truth_index(obs, view);
+      EXPECT_NE(std::find(allowed.begin(), allowed.end(), t), allowed.end())
+          << c.label << " view " << v << ": the order is not the truth's up to the pattern's symmetry";
+      double worst = 0.0;
+      for (std::size_t k = 0; k < t.size(); ++k)
+        worst = std::max(worst, (obs.points_px[k] - view.dots[static_cast<std::size_t>(t[k])].region_centroid_px).norm());
+      // Sub-pixel centres: blur 0.7 px, 40 dB; far below the dot radius.
+      EXPECT_LT(worst, 0.05) << c.label << " view " << v;
+    }
+  }
+}
+
+TEST(DetectRendered, PartlyOutOfFrameIsACleanNotFound) {
+  const GridSpec grid{GridKind::symmetric, 9, 7, 0.03, 0.009};
+  const CameraIntrinsics cam = test_camera();
+  Pose pose;
+  pose.rotation_rad = {0.2, -0.1, 0.05};
+  pose.translation_m = {-0.02, -0.05, 0.45};  // shifted so the right columns leave the image
+  ViewRenderOptions ro;
+  const RenderedView view = render_grid_view(cam, pose, grid, ro);
+  int in_frame = 0;
+  for (const auto& d : view.dots) in_frame += d.in_frame;
+  ASSERT_LT(in_frame, grid.num_points());
+  ASSERT_GT(in_frame, grid.num_points() / 3);
+  const GridObservation obs = detect_grid(view.image, grid, {});
+  EXPECT_FALSE(obs.found());
+  EXPECT_TRUE(obs.status == GridStatus::incomplete) << to_string(obs.status) << ": " << obs.message;
+  EXPECT_TRUE(obs.points_px.empty());
+}
+
+TEST(DetectRendered, WrongGridSizeIsASizeMismatch) {
+  const GridSpec grid{GridKind::symmetric, 9, 7, 0.03, 0.009};
+  const CameraIntrinsics cam = test_camera();
+  Pose pose;
+  pose.rotation_rad = {0.3, 0.2, 0.1};
+  pose.translation_m = {-0.12, -0.09, 0.5};
+  const RenderedView view = render_grid_view(cam, pose, grid, {});
+  for (const GridSpec wrong : {GridSpec{GridKind::symmetric, 7, 5, 0.03, 0.009},
+                               GridSpec{GridKind::symmetric, 10, 7, 0.03, 0.009}}) {
+    const GridObservation obs = detect_grid(view.image, wrong, {});
+    EXPECT_FALSE(obs.found()) << wrong.cols << "x" << wrong.rows;
+    EXPECT_TRUE(obs.points_px.empty());
+  }
+  EXPECT_TRUE(detect_grid(view.image, grid, {}).found());
+}
+
+TEST(DetectBadInput, NoGridEmptyTinyAndUnreadable) {
+  const GridSpec grid{GridKind::symmetric, 4, 4, 0.01, 0.003};
+  EXPECT_EQ(detect_grid(GrayImage(), grid, {}).status, GridStatus::invalid_input);
+  EXPECT_FALSE(detect_grid(GrayImage(1, 1, 3.0f), grid, {}).found());
+  EXPECT_FALSE(detect_grid(GrayImage(640, 480, 128.0f), grid, {}).found());
+  DiskRenderOptions one;
+  one.width = one.height = 200;
+  one.center_px = {100, 100};
+  EXPECT_FALSE(detect_grid(render_disk(one), grid, {}).found());
+
+  test::TempDir dir;
+  std::ofstream(dir.file("corrupt.png")) << "not an image";
+  const auto dets = detect_grids_in_files({dir.file("corrupt.png"), dir.file("missing.png")}, grid, {});
+  ASSERT_EQ(dets.size(), 2u);
+  for (const auto& d : dets) {
+    EXPECT_FALSE(d.read_ok);
+    EXPECT_NE(d.error.find(d.path), std::string::npos) << d.error;
+  }
+}
+
+TEST(DetectBatch, ResultsDoNotDependOnTheThreadCount) {
+  const GridSpec grid{GridKind::symmetric, 10, 8, 0.025, 0.0075};
+  const auto paths = files("boofcv-sony-hx5v/circle_regular", {"image00000.jpg", "image00001.jpg", "image00003.jpg"});
+  BatchOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  const auto a = detect_grids_in_files(paths, grid, {}, one);
+  const auto b = detect_grids_in_files(paths, grid, {}, two);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].observation.status, b[i].observation.status);
+    ASSERT_EQ(a[i].observation.points_px.size(), b[i].observation.points_px.size());
+    for (std::size_t k = 0; k < a[i].observation.points_px.size(); ++k)
+      EXPECT_EQ(a[i].observation.points_px[k], b[i].observation.points_px[k]);  // bit-identical
+  }
+}
