@@ -61,6 +61,15 @@ TEST(EllipseFit, RecoversExactEllipse) {
   EXPECT_NEAR(std::remainder(fit->angle_rad - angle, M_PI), 0.0, 1e-7);
 }
 
+TEST(EllipseFit, FirstAxisIsTheMajorOneWhateverTheOrientation) {
+  for (double angle : {0.0, 0.4, 1.2, 1.9, 2.8}) {
+    const auto fit = fit_ellipse_direct(ellipse_points({0, 0}, 30.0, 10.0, angle, 60, 0.0, 1));
+    ASSERT_TRUE(fit.has_value());
+    EXPECT_NEAR(fit->semi_axis_a_px, 30.0, 1e-7);
+    EXPECT_NEAR(std::remainder(fit->angle_rad - angle, M_PI), 0.0, 1e-7);
+  }
+}
+
 TEST(EllipseFit, CircleIsAnEllipseWithEqualAxes) {
   const auto pts = ellipse_points({10, 20}, 15.0, 15.0, 0.0, 60, 0.0, 1);
   const auto fit = fit_ellipse_direct(pts);

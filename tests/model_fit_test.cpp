@@ -1,12 +1,15 @@
-// The "model_fit" locator (lib/src/locate/model_fit.cpp): exact area-sampled ellipse model
-// fitted by Levenberg-Marquardt. Noise-free accuracy on images rendered with the same exact
-// coverage and, independently, by supersampling; noisy accuracy against a Cramér-Rao bound
-// computed here by finite differences of the exact model; bad input.
+// The "model_fit" locator (lib/src/locate/model_fit.cpp): exact area-sampled, blurred
+// ellipse model fitted by Levenberg-Marquardt. Noise-free accuracy on images rendered with
+// the same exact coverage and, independently, by supersampling; sharp and blurred
+// (render_disk's blur_sigma_px, gaussian_blur); noisy accuracy against Cramér-Rao bounds
+// computed here by finite differences of the exact model and of the renderer; robustness of
+// the start to rough hints, small elongated dots, neighbours and a board edge; bad input.
 
 #include "locate/locators.hpp"
 #include "synth/coverage.hpp"
 
 #include <circlecal/locate.hpp>
+#include <circlecal/synth.hpp>
 
 #include <gtest/gtest.h>
 
@@ -15,8 +18,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -304,9 +309,28 @@ TEST(ModelFit, NeighbouringDotsOfADenseGridAreMaskedOut) {
   EXPECT_NEAR(res.radius_px, r, 1e-4);
 }
 
-TEST(ModelFit, BlurredDotStillConverges) {
-  // The model is sharp on purpose; a Gaussian PSF makes it mis-specified, so the centre is
-  // biased (measured ~0.01 px RMS at sigma 0.5 px, ~0.05 px at 1 px) but the fit must settle.
+// ---------------------------------------------------------------------------------------
+// Blur and start: named tolerances.
+
+// The brief's bar for blurred dots, noise-free. 8-bit rounding alone acts like noise of
+// 0.29 grey: ~0.0009 px RMS at blur 2 px (r = 20), ~0.0027 px for the worst of 100 phases.
+constexpr double kBlurredMaxErrorPx = 0.003;
+// Noise-free float32 images of the exact model: float storage (~1e-5 grey), the renderer's
+// kernel tail beyond 4 sigma (~1e-5 of the weight) and the 1e-8 px convergence tolerance
+// remain; the worst measured is 5e-7 px.
+constexpr double kExactModelTolPx = 1e-5;
+// The fitted blur sigma on the same images: measured <= 9e-5 px (sigma is ~30x less well
+// determined than the centre).
+constexpr double kExactSigmaTolPx = 1e-3;
+// Sharp images: fitted t <= 0.004, i.e. sigma < 0.3 px (neighbour taps below 0.4%).
+constexpr double kSharpSigmaMaxPx = 0.3;
+// RMS error / CRB over 30 trials (60 squared errors): an efficient estimator's ratio has a
+// ~9% spread, so [0.7, 1.3] is > 3 sigma on each side.
+constexpr double kCrbRatioMin = 0.7, kCrbRatioMax = 1.3;
+
+TEST(ModelFit, BlurredDotWithAnIndependentBlur) {
+  // A separable Gaussian blur written here (not OpenCV's): kernel radius 4 at sigma 1 px,
+  // the same taps the model keeps (it drops taps below e^-11.5 of the centre one).
   const auto loc = locator();
   const double r = 20.0, psf = 1.0;
   const int R = 4;
@@ -314,7 +338,7 @@ TEST(ModelFit, BlurredDotStillConverges) {
   double ksum = 0.0;
   for (int i = -R; i <= R; ++i) ksum += kernel[i + R] = std::exp(-0.5 * i * i / (psf * psf));
   for (double& v : kernel) v /= ksum;
-  double max_err = 0.0;
+  double max_err = 0.0, max_sigma_err = 0.0;
   for (int t = 0; t < 6; ++t) {
     const Vector2d c(40.0 + 0.17 * t + 0.01, 40.9 - 0.13 * t);
     const GrayImage sharp = render_exact(82, 82, c, r * Matrix2d::Identity(), 50.0, 150.0);
@@ -336,9 +360,307 @@ TEST(ModelFit, BlurredDotStillConverges) {
     const LocateResult res = loc->locate(img, rough_hint(c, r));
     ASSERT_TRUE(res.ok()) << static_cast<int>(res.status) << " " << res.message;
     max_err = std::max(max_err, (res.center_px - c).norm());
+    max_sigma_err = std::max(max_sigma_err, std::abs(res.psf_sigma_px - psf));
   }
-  std::printf("[model_fit] blur sigma 1 px: max centre error %.3g px (sharp-model bias)\n", max_err);
-  EXPECT_LT(max_err, 0.2);  // ~2x the largest bias seen over sub-pixel phases at this blur
+  std::printf("[model_fit] independent blur sigma 1 px: max centre error %.3g px, sigma %.3g px\n", max_err,
+              max_sigma_err);
+  // The blurred model is exact for this image (the sharp model was biased by ~0.05 px).
+  EXPECT_LT(max_err, kExactModelTolPx);
+  EXPECT_LT(max_sigma_err, kExactSigmaTolPx);
+}
+
+// ---------------------------------------------------------------------------------------
+// Blur: render_disk(blur_sigma_px) = OpenCV's Gaussian blur of the exact area-sampled image.
+
+circlecal::DiskRenderOptions disk_options(const Vector2d& c, double r, double blur, circlecal::SampleDepth depth) {
+  circlecal::DiskRenderOptions o;
+  o.width = o.height = 150;
+  o.center_px = c;
+  o.radius_px = r;
+  o.dot_grey = 50.0;
+  o.background_grey = 150.0;
+  o.blur_sigma_px = blur;
+  o.depth = depth;
+  return o;
+}
+
+TEST(ModelFit, BlurredDisksNoiseFreeSubpixelGrid) {
+  const auto loc = locator();
+  using circlecal::SampleDepth;
+  for (const double r : {20.0, 50.0}) {
+    for (const double blur : {0.5, 1.0, 1.5, 2.0}) {
+      for (const SampleDepth depth : {SampleDepth::float32, SampleDepth::u8}) {
+        double max_err = 0.0, max_sigma_err = 0.0, total_ms = 0.0;
+        for (int i = 0; i < 10; ++i) {
+          for (int j = 0; j < 10; ++j) {
+            const Vector2d c(74.0 + 0.1 * i + 0.03, 75.0 + 0.1 * j + 0.07);
+            const GrayImage img = circlecal::render_disk(disk_options(c, r, blur, depth));
+            const auto t0 = std::chrono::steady_clock::now();
+            const LocateResult res = loc->locate(img, rough_hint(c, r));
+            total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+            ASSERT_TRUE(res.ok()) << r << " " << blur << ": " << res.message;
+            max_err = std::max(max_err, (res.center_px - c).norm());
+            max_sigma_err = std::max(max_sigma_err, std::abs(res.psf_sigma_px - blur));
+          }
+        }
+        const bool u8 = depth == SampleDepth::u8;
+        std::printf("[model_fit] r=%g blur %.1f %s: max centre error %.3g px, sigma %.3g px; %.3f ms/dot\n", r, blur,
+                    u8 ? "u8 " : "f32", max_err, max_sigma_err, total_ms / 100);
+        EXPECT_LT(max_err, kBlurredMaxErrorPx) << r << " " << blur << (u8 ? " u8" : " f32");
+        if (!u8) {
+          EXPECT_LT(max_err, kExactModelTolPx) << r << " " << blur;
+          EXPECT_LT(max_sigma_err, kExactSigmaTolPx) << r << " " << blur;
+        }
+      }
+    }
+  }
+}
+
+// Cramér-Rao bound (px²) for (cx, cy) of a render_disk image with blur (float32, no noise):
+// Fisher information of (cx, cy, r, blur sigma, dot grey, background grey) by central
+// differences of the renderer itself, over all pixels, white noise sigma_noise.
+Eigen::Vector2d cramer_rao_blurred(const Vector2d& c, double r, double blur, double sigma_noise) {
+  using circlecal::SampleDepth;
+  constexpr int kP = 6;
+  const double step[kP] = {2e-3, 2e-3, 2e-3, 2e-3, 0.5, 0.5};
+  std::vector<std::vector<double>> grad(kP);
+  for (int p = 0; p < kP; ++p) {
+    circlecal::DiskRenderOptions plus = disk_options(c, r, blur, SampleDepth::float32), minus = plus;
+    double* fields_p[kP] = {&plus.center_px.x(), &plus.center_px.y(), &plus.radius_px, &plus.blur_sigma_px,
+                            &plus.dot_grey, &plus.background_grey};
+    double* fields_m[kP] = {&minus.center_px.x(), &minus.center_px.y(), &minus.radius_px, &minus.blur_sigma_px,
+                            &minus.dot_grey, &minus.background_grey};
+    *fields_p[p] += step[p];
+    *fields_m[p] -= step[p];
+    const GrayImage ip = circlecal::render_disk(plus), im = circlecal::render_disk(minus);
+    grad[p].resize(ip.pixels.size());
+    for (std::size_t i = 0; i < ip.pixels.size(); ++i) {
+      grad[p][i] = (static_cast<double>(ip.pixels[i]) - im.pixels[i]) / (2.0 * step[p]);
+    }
+  }
+  Eigen::Matrix<double, kP, kP> F = Eigen::Matrix<double, kP, kP>::Zero();
+  for (std::size_t i = 0; i < grad[0].size(); ++i) {
+    Eigen::Matrix<double, kP, 1> g;
+    for (int p = 0; p < kP; ++p) g[p] = grad[p][i];
+    F += g * g.transpose();
+  }
+  F /= sigma_noise * sigma_noise;
+  const Eigen::Matrix<double, kP, kP> C = F.inverse();
+  return Eigen::Vector2d(C(0, 0), C(1, 1));
+}
+
+TEST(ModelFit, NoisyBlurredDisksReachTheirCramerRaoBound) {
+  const auto loc = locator();
+  struct Config {
+    double r, blur;
+  };
+  for (const Config& cfg : {Config{20, 0.5}, Config{20, 1.0}, Config{20, 1.5}, Config{20, 2.0}, Config{50, 1.0}}) {
+    std::mt19937_64 rng(4242 + static_cast<int>(10 * cfg.blur + cfg.r));
+    std::uniform_real_distribution<double> offset(0.0, 1.0);
+    double sum_err2 = 0.0, sum_crb = 0.0, crb_x_first = 0.0, sum_sigma = 0.0;
+    const int trials = 30;
+    for (int t = 0; t < trials; ++t) {
+      const Vector2d c(74.0 + offset(rng), 74.0 + offset(rng));
+      circlecal::DiskRenderOptions o = disk_options(c, cfg.r, cfg.blur, circlecal::SampleDepth::float32);
+      o.noise.snr_db = 40.0;  // sigma = 1 grey for the contrast of 100
+      o.noise.seed = 1000 + t;
+      const GrayImage img = circlecal::render_disk(o);
+      const LocateResult res = loc->locate(img, rough_hint(c, cfg.r));
+      ASSERT_TRUE(res.ok()) << res.message;
+      const Vector2d crb = cramer_rao_blurred(c, cfg.r, cfg.blur, 1.0);
+      if (t == 0) crb_x_first = std::sqrt(crb.x());
+      sum_err2 += (res.center_px - c).squaredNorm();
+      sum_crb += crb.sum();
+      sum_sigma += res.psf_sigma_px;
+    }
+    const double ratio = std::sqrt(sum_err2 / sum_crb);
+    std::printf("[model_fit] noisy r=%g blur %.1f, 40 dB: RMS error / CRB = %.3f (CRB %.5f px per axis), mean sigma %.3f\n",
+                cfg.r, cfg.blur, ratio, crb_x_first, sum_sigma / trials);
+    EXPECT_LT(ratio, kCrbRatioMax) << cfg.r << " " << cfg.blur;
+    EXPECT_GT(ratio, kCrbRatioMin) << cfg.r << " " << cfg.blur;
+  }
+}
+
+TEST(ModelFit, BlurredEllipseNoiseFreeSubpixelGrid) {
+  const auto loc = locator();
+  const double a = 25.0, b = 12.0, theta = kPi / 6, blur = 1.0;
+  const Matrix2d A = ellipse_matrix(a, b, theta);
+  double max_err = 0.0, max_axis_err = 0.0, max_sigma_err = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 10; ++j) {
+      const Vector2d c(45.0 + 0.1 * i + 0.05, 44.0 + 0.1 * j + 0.02);
+      GrayImage img = render_exact(90, 90, c, A, 50.0, 150.0);
+      circlecal::gaussian_blur(&img, blur);
+      const LocateResult res = loc->locate(img, rough_hint(c, 0.5 * (a + b)));
+      ASSERT_TRUE(res.ok()) << res.message;
+      max_err = std::max(max_err, (res.center_px - c).norm());
+      max_axis_err = std::max({max_axis_err, std::abs(res.ellipse.semi_axis_a_px - a),
+                               std::abs(res.ellipse.semi_axis_b_px - b)});
+      max_sigma_err = std::max(max_sigma_err, std::abs(res.psf_sigma_px - blur));
+    }
+  }
+  std::printf("[model_fit] ellipse 25x12 @30deg, blur 1 px: max centre error %.3g px, axes %.3g px, sigma %.3g px\n",
+              max_err, max_axis_err, max_sigma_err);
+  EXPECT_LT(max_err, kBlurredMaxErrorPx);
+  EXPECT_LT(max_err, kExactModelTolPx);
+  EXPECT_LT(max_axis_err, kExactModelTolPx);
+  EXPECT_LT(max_sigma_err, kExactSigmaTolPx);
+}
+
+TEST(ModelFit, SharpImagesFitNoBlur) {
+  // On a sharp image the blur parameter must go to zero, and the sharp accuracy stays (the
+  // 1e-4 px bar of NoiseFreeCircleBothPolaritiesSubpixelGrid).
+  const auto loc = locator();
+  double max_sigma = 0.0, max_err = 0.0;
+  for (int t = 0; t < 10; ++t) {
+    const Vector2d c(40.0 + 0.093 * t + 0.01, 41.0 - 0.077 * t);
+    const GrayImage img = render_exact(82, 82, c, 20.0 * Matrix2d::Identity(), 50.0, 150.0);
+    const LocateResult res = loc->locate(img, rough_hint(c, 20.0));
+    ASSERT_TRUE(res.ok()) << res.message;
+    max_sigma = std::max(max_sigma, res.psf_sigma_px);
+    max_err = std::max(max_err, (res.center_px - c).norm());
+  }
+  std::printf("[model_fit] sharp: max fitted sigma %.3g px, max centre error %.3g px\n", max_sigma, max_err);
+  EXPECT_LT(max_sigma, kSharpSigmaMaxPx);
+  EXPECT_LT(max_err, 1e-4);
+}
+
+TEST(ModelFit, ContinuousPsfImagesHaveABoundedModelMismatch) {
+  // A physical lens blurs before the pixels integrate: continuous Gaussian ⊛ pixel box ⊛
+  // disk, rendered here by 6x6 supersampling (render_disk's blur is a sampled kernel on the
+  // area-sampled image, which differs from this by ~1% of the contrast at sigma 1 px and ~7%
+  // at 0.5 px). The model is exact for the latter, so this measures how much its kernel
+  // family costs on the former; the sharp model was off by 0.010 / 0.045 px here.
+  const auto loc = locator();
+  constexpr int S = 6, W = 81;
+  for (const double blur : {0.5, 1.0, 2.0}) {
+    double max_err = 0.0;
+    for (int t = 0; t < 4; ++t) {
+      const Vector2d c(40.0 + 0.23 * t + 0.02, 40.5 - 0.19 * t);
+      circlecal::DiskRenderOptions o;
+      o.width = o.height = W * S;
+      o.center_px = (c + Vector2d(0.5, 0.5)) * S - Vector2d(0.5, 0.5);
+      o.radius_px = 20.0 * S;
+      o.dot_grey = 50.0;
+      o.background_grey = 150.0;
+      o.blur_sigma_px = blur * S;
+      const GrayImage fine = circlecal::render_disk(o);
+      GrayImage img(W, W, 0.0f);
+      for (int y = 0; y < W; ++y) {
+        for (int x = 0; x < W; ++x) {
+          double sum = 0.0;
+          for (int j = 0; j < S; ++j) {
+            for (int i = 0; i < S; ++i) sum += fine.at(x * S + i, y * S + j);
+          }
+          img.at(x, y) = static_cast<float>(sum / (S * S));
+        }
+      }
+      const LocateResult res = loc->locate(img, rough_hint(c, 20.0));
+      ASSERT_TRUE(res.ok()) << res.message;
+      max_err = std::max(max_err, (res.center_px - c).norm());
+    }
+    std::printf("[model_fit] continuous PSF sigma %.1f (r=20): max centre error %.3g px\n", blur, max_err);
+    // Measured 2.7e-3 px at sigma 0.5, 1.0e-3 at 1, 1.3e-4 at 2 (r = 20): ~1.5-2x that, so
+    // a regression towards the sharp model's bias fails.
+    const double bound = blur < 0.75 ? 5e-3 : (blur < 1.5 ? 1.5e-3 : 3e-4);
+    EXPECT_LT(max_err, bound) << blur;
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Robustness of the start.
+
+// Image of ellipses (all with the same A) on a background, exact coverage, optional blur.
+GrayImage render_ellipses(int w, int h, const std::vector<Vector2d>& centres, const Matrix2d& A, double dot, double bg,
+                          double blur) {
+  GrayImage img(w, h, static_cast<float>(bg));
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      double cov = 0.0;
+      for (const Vector2d& c : centres) cov += ellipse_pixel_coverage(c, A, x, y);
+      img.at(x, y) = static_cast<float>(bg + (dot - bg) * cov);
+    }
+  }
+  circlecal::gaussian_blur(&img, blur);
+  return img;
+}
+
+// The worst centre error over hints of radius 0.6x, 1x and 1.6x the true sqrt(ab), centred
+// on the dot or 0.3 radii off in 8 directions; fails the test on any non-ok result.
+double worst_over_rough_hints(const GrayImage& img, const Vector2d& c, double r, const std::string& what) {
+  const auto loc = locator();
+  double worst = 0.0;
+  for (const double scale : {0.6, 1.0, 1.6}) {
+    for (int dir = -1; dir < 8; ++dir) {
+      DotHint hint;
+      hint.radius_px = scale * r;
+      hint.center_px = c;
+      if (dir >= 0) hint.center_px += 0.3 * r * Vector2d(std::cos(dir * kPi / 4), std::sin(dir * kPi / 4));
+      const LocateResult res = loc->locate(img, hint);
+      EXPECT_TRUE(res.ok()) << what << ": hint x" << scale << " dir " << dir << ": " << res.message;
+      if (res.ok()) worst = std::max(worst, (res.center_px - c).norm());
+    }
+  }
+  return worst;
+}
+
+TEST(ModelFit, RoughHintsFindTheDot) {
+  struct Case {
+    const char* what;
+    double a, b, theta, blur;
+  };
+  const Case cases[] = {{"circle r=20", 20, 20, 0.0, 0.0},       {"circle r=20 blur 1", 20, 20, 0.0, 1.0},
+                        {"ellipse 25x12", 25, 12, 0.5, 0.0},     {"ellipse 25x12 blur 1", 25, 12, 0.5, 1.0},
+                        {"small 8x3", 8, 3, 0.3, 0.0},           {"small 8x3 blur 1", 8, 3, 1.2, 1.0},
+                        {"circle r=5 blur 1", 5, 5, 0.0, 1.0}};
+  for (const Case& cs : cases) {
+    const Vector2d c(100.37, 99.71);
+    const GrayImage img = render_ellipses(200, 200, {c}, ellipse_matrix(cs.a, cs.b, cs.theta), 50.0, 150.0, cs.blur);
+    const double worst = worst_over_rough_hints(img, c, std::sqrt(cs.a * cs.b), cs.what);
+    std::printf("[model_fit] rough hints, %s: worst centre error %.3g px\n", cs.what, worst);
+    // Noise-free, exact model: whatever the start, the fit must reach the exact answer.
+    EXPECT_LT(worst, kExactModelTolPx) << cs.what;
+  }
+}
+
+TEST(ModelFit, RoughHintsWithNeighboursAndABoardEdge) {
+  // A 3x3 grid of dots (the neighbours' edges 1.5 radii from the dot's) and, separately, a
+  // dot 12 px from the board's edge (dark background beyond it): both masked as clutter.
+  const Vector2d c(100.37, 99.71);
+  {
+    std::vector<Vector2d> centres;
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) centres.push_back(c + 50.0 * Vector2d(i, j));
+    }
+    const GrayImage img = render_ellipses(200, 200, centres, 20.0 * Matrix2d::Identity(), 50.0, 150.0, 1.0);
+    const double worst = worst_over_rough_hints(img, c, 20.0, "grid");
+    std::printf("[model_fit] rough hints, 3x3 grid r=20 spacing 50 blur 1: worst centre error %.3g px\n", worst);
+    // The neighbours' blurred tails beyond the masked zone (> 4 sigma from their edges) are
+    // below 1e-4 of the contrast: exact to kExactModelTolPx.
+    EXPECT_LT(worst, kExactModelTolPx);
+  }
+  {
+    std::vector<Vector2d> centres;
+    for (int i = -1; i <= 1; ++i) centres.push_back(c + Vector2d(25.0 * i, 0.0));
+    const GrayImage img = render_ellipses(200, 200, centres, ellipse_matrix(8, 3, 0.3), 50.0, 150.0, 0.0);
+    const double worst = worst_over_rough_hints(img, c, std::sqrt(24.0), "small grid");
+    std::printf("[model_fit] rough hints, 8x3 dots 25 px apart: worst centre error %.3g px\n", worst);
+    EXPECT_LT(worst, kExactModelTolPx);  // sharp, neighbours masked: exact
+  }
+  {
+    const double r = 15.0, gap = 12.0;
+    GrayImage img(200, 200, 210.0f);
+    for (int y = 0; y < 200; ++y) {
+      for (int x = 0; x < 200; ++x) {
+        const double cov = ellipse_pixel_coverage(c, r * Matrix2d::Identity(), x, y);
+        const double outside = std::clamp(x + 0.5 - (c.x() + r + gap), 0.0, 1.0);
+        img.at(x, y) = static_cast<float>(210.0 + (40.0 - 210.0) * cov + (90.0 - 210.0) * outside);
+      }
+    }
+    const double worst = worst_over_rough_hints(img, c, r, "board edge");
+    std::printf("[model_fit] rough hints, board edge 12 px from the dot: worst centre error %.3g px\n", worst);
+    EXPECT_LT(worst, kExactModelTolPx);  // sharp, the outside region masked: exact
+  }
 }
 
 TEST(ModelFit, BadInputGivesStatus) {

@@ -32,8 +32,8 @@ enum class LocateStatus {
 
 const char* to_string(LocateStatus status);
 
-// An ellipse in pixel coordinates: centre, semi-axes, and the angle of the first axis from
-// +x towards +y.
+// An ellipse in pixel coordinates: centre, semi-axes a >= b, and the angle of the a axis
+// from +x towards +y.
 struct Ellipse {
   Eigen::Vector2d center_px{0.0, 0.0};
   double semi_axis_a_px = 0.0;
@@ -49,6 +49,7 @@ struct LocateResult {
   Polarity polarity = Polarity::automatic;  // resolved polarity, never automatic when ok()
   int edge_points = 0;                  // edge points used by edge-based methods
   double contrast = 0.0;                // |dot grey - background grey|, 8-bit units
+  double psf_sigma_px = 0.0;            // fitted Gaussian PSF sigma (model_fit; 0 = sharp)
   std::string message;                  // human-readable detail when not ok()
 
   bool ok() const { return status == LocateStatus::ok; }

@@ -93,7 +93,8 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
   return levels;
 }
 
-std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window) {
+std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window,
+                                         Polarity polarity) {
   // The 3x3 Sobel operator (OpenCV's, vectorised) on the window, used in the annulus
   // [0.5, 1.6] x radius (+1 px) around the hint: the dot's rim.
   const int w = window.width(), h = window.height();
@@ -106,6 +107,7 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
   const double r_in = 0.5 * hint.radius_px, r_out = 1.6 * hint.radius_px + 1.0;
   const double r_in2 = r_in * r_in, r_out2 = r_out * r_out;
   constexpr float kTan22_5 = 0.41421356f;
+  const double outward = polarity == Polarity::light ? -1.0 : 1.0;
   struct Candidate {
     EdgePixel e;
     float mag2;
@@ -132,6 +134,9 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
       if (d2 < r_in2 || d2 > r_out2) continue;
       const float m = m2(gx0, gy0, i);
       max_mag2 = std::max(max_mag2, m);
+      // Gradient towards the bright side: outward for a dark dot, inward for a light one.
+      const double radial = (gx0[i] * dx + gy0[i] * dy) * outward;
+      if (!(radial > 0.5 * std::sqrt(static_cast<double>(m) * d2))) continue;
       // Non-maximum suppression along the gradient, direction quantised to 4 axes; ties are
       // kept on both sides so that the choice has no bias.
       const float ax = std::abs(gx0[i]), ay = std::abs(gy0[i]);

@@ -35,12 +35,15 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint);
 // Pixel-level edge pixels of the dot from the 3x3 Sobel operator: pixels in the annulus
 // [0.5, 1.6] x radius around the hint that are local maxima of the gradient magnitude along
 // the gradient (non-maximum suppression, one pixel per boundary crossing) and above a
-// quarter of the strongest magnitude in the annulus.
+// quarter of the strongest magnitude in the annulus, whose gradient points the way the
+// polarity says (within 60 degrees of radially outward for a dark dot, inward for a light
+// one): the near edges of neighbouring dots point the other way and are left out.
 struct EdgePixel {
   int x = 0, y = 0;
   double gx = 0.0, gy = 0.0;
 };
-std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window);
+std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window,
+                                         Polarity polarity);
 
 // check_input(), then the grey levels, failing with no_contrast below min_contrast: the
 // common prologue of the locators.

@@ -5,6 +5,10 @@
 #include "locate/locators.hpp"
 #include "locate/moment_edges.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
 namespace circlecal {
 namespace {
 
@@ -19,6 +23,25 @@ class EdgeFitLocator final : public Locator {
       : name_(std::move(name)), source_(source), shape_(shape), options_(options) {}
   std::string_view name() const override { return name_; }
 
+  // The circle or ellipse through the points, as an Ellipse.
+  std::optional<Ellipse> fit_outline(const std::vector<Eigen::Vector2d>& points) const {
+    if (shape_ == Shape::ellipse) return fit_ellipse_direct(points);
+    const auto c = fit_circle_kasa(points);
+    if (!c) return std::nullopt;
+    return Ellipse{c->center, c->radius, c->radius, 0.0};
+  }
+
+  // Distance of p from the outline (Sampson's first-order approximation for ellipses).
+  static double outline_distance(const Ellipse& e, const Eigen::Vector2d& p) {
+    const double c = std::cos(e.angle_rad), s = std::sin(e.angle_rad);
+    const Eigen::Vector2d d = p - e.center_px;
+    const double u = c * d.x() + s * d.y(), v = -s * d.x() + c * d.y();
+    const double a2 = e.semi_axis_a_px * e.semi_axis_a_px, b2 = e.semi_axis_b_px * e.semi_axis_b_px;
+    const double f = u * u / a2 + v * v / b2 - 1.0;
+    const double g = 2.0 * std::hypot(u / a2, v / b2);
+    return g > 0.0 ? std::abs(f) / g : std::abs(f);
+  }
+
   LocateResult locate(const GrayImage& image, const DotHint& hint) const override {
     Window window;
     DotLevels levels;
@@ -26,7 +49,7 @@ class EdgeFitLocator final : public Locator {
 
     std::vector<Eigen::Vector2d> points;
     if (source_ == EdgeSource::sobel_pixels) {
-      for (const EdgePixel& e : sobel_edge_pixels(image, hint, window)) points.emplace_back(e.x, e.y);
+      for (const EdgePixel& e : sobel_edge_pixels(image, hint, window, levels.polarity)) points.emplace_back(e.x, e.y);
     } else {
       points = moment_edge_points(image, hint, window, options_,
                                   source_ == EdgeSource::lyvers ? EdgeOperator::lyvers : EdgeOperator::circular,
@@ -38,17 +61,29 @@ class EdgeFitLocator final : public Locator {
       return fail(LocateStatus::too_few_edge_points,
                   "only " + std::to_string(points.size()) + " edge points passed the acceptance test");
 
-    LocateResult r;
-    if (shape_ == Shape::circle) {
-      const auto fit = fit_circle_kasa(points);
-      if (!fit) return fail(LocateStatus::did_not_converge, "circle fit failed (degenerate edge points)");
-      r = circle_result(fit->center, fit->radius, levels);
-    } else {
-      const auto fit = fit_ellipse_direct(points);
-      if (!fit) return fail(LocateStatus::did_not_converge, "ellipse fit failed (edge points are not an ellipse)");
-      r = circle_result(fit->center_px, std::sqrt(fit->semi_axis_a_px * fit->semi_axis_b_px), levels);
-      r.ellipse = *fit;
+    // Fit, then drop the points far off the fitted outline (the rim of a neighbouring dot,
+    // clutter) and fit once more: outliers beyond max(0.5 px, 4 robust sigmas).
+    std::optional<Ellipse> fit = fit_outline(points);
+    if (fit) {
+      std::vector<double> residuals;
+      for (const auto& p : points) residuals.push_back(outline_distance(*fit, p));
+      std::vector<double> sorted = residuals;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+      const double limit = std::max(0.5, 4.0 * 1.4826 * sorted[sorted.size() / 2]);
+      std::vector<Eigen::Vector2d> kept;
+      for (std::size_t i = 0; i < points.size(); ++i)
+        if (residuals[i] <= limit) kept.push_back(points[i]);
+      if (kept.size() < points.size() && kept.size() >= min_points) {
+        points.swap(kept);
+        fit = fit_outline(points);
+      }
     }
+    if (!fit)
+      return fail(LocateStatus::did_not_converge,
+                  shape_ == Shape::circle ? "circle fit failed (degenerate edge points)"
+                                          : "ellipse fit failed (edge points are not an ellipse)");
+    LocateResult r = circle_result(fit->center_px, std::sqrt(fit->semi_axis_a_px * fit->semi_axis_b_px), levels);
+    r.ellipse = *fit;
     r.edge_points = static_cast<int>(points.size());
     if ((r.center_px - hint.center_px).norm() > hint.radius_px || !(r.radius_px > 0.3 * hint.radius_px) ||
         !(r.radius_px < 3.0 * hint.radius_px))

@@ -99,7 +99,11 @@ std::optional<Ellipse> fit_ellipse_direct(const std::vector<Eigen::Vector2d>& po
   // Eigenvalues ascending: the smaller eigenvalue gives the longer axis.
   e.semi_axis_a_px = scale * std::sqrt(s_a);
   e.semi_axis_b_px = scale * std::sqrt(s_b);
-  const Eigen::Vector2d axis = eq.eigenvectors().col(0);
+  Eigen::Vector2d axis = eq.eigenvectors().col(0);
+  if (e.semi_axis_a_px < e.semi_axis_b_px) {  // the conic's sign flipped the order: a is the major axis
+    std::swap(e.semi_axis_a_px, e.semi_axis_b_px);
+    axis = eq.eigenvectors().col(1);
+  }
   e.angle_rad = std::atan2(axis.y(), axis.x());
   if (!e.center_px.allFinite()) return std::nullopt;
   return e;
