@@ -15,8 +15,11 @@ struct DotCandidateOptions {
   double max_radius_px = 0.0;        // 0: a quarter of the image's smaller side
   double min_fill = 0.80;            // region area / area of its fitted ellipse
   double max_fill = 1.15;
-  double min_convexity = 0.90;       // region area / convex hull area
+  double min_convexity = 0.95;       // region area / convex hull area
   double max_axis_ratio = 6.0;       // ellipse major / minor semi-axis
+  double min_contrast = 8.0;         // grey levels a dot pixel lies beyond its local mean
+  double max_ellipse_mismatch = 0.10;  // 1 - IoU of region and fitted ellipse, beyond the
+                                       // pixelation allowance of 0.6 / radius
   bool IsValid(std::string* error) const;
 };
 

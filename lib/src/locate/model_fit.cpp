@@ -49,6 +49,7 @@
 // number of fit pixels whose model value is neither 0 nor 1; psf_sigma_px the fitted σ.
 
 #include "locate/locators.hpp"
+#include "locate/common.hpp"
 #include "synth/coverage.hpp"
 
 #include <Eigen/Dense>
@@ -1127,12 +1128,7 @@ void build_mask(const GrayImage& image, const Window& w, const Vec8& x, std::vec
   }
 }
 
-LocateResult fail(LocateStatus status, std::string message) {
-  LocateResult r;
-  r.status = status;
-  r.message = std::move(message);
-  return r;
-}
+using locate_detail::fail;
 
 class ModelFitLocator final : public Locator {
  public:
