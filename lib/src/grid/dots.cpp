@@ -5,19 +5,26 @@
 //  2. Level l looks for dots of radius kBandLow..kBandHigh level pixels (2^l times that in
 //     the image; level 0 from min_radius_px): a pixel is a dot pixel when it differs from
 //     the mean of a kWindow-wide box around it by more than min_contrast, darker or lighter.
-//     The window is ~4 of the band's largest radii, so it is always large against the dots
-//     it looks for and small against shadows and vignetting; dots of every size are seen
-//     at the level where they fit the window, so one window size serves all sizes.
-//  3. Connected regions (4-connected, so that dots only a pixel apart stay apart) as runs of
-//     pixels with union-find, with exact pixel moments accumulated per run. Cheap tests
+//     The window is ~3.5 of the band's largest radii: large against the dots it looks for,
+//     small against shadows and vignetting. Every dot fits the window on some level, so one
+//     window size serves radii from 3 px to a quarter of the image at ~1.33 image passes.
+//  3. Connected regions (4-connected, so that dots a pixel apart stay apart) as runs of
+//     pixels joined by union-find, with exact pixel moments summed per run. Cheap tests
 //     (area, extent, image border) come first, then the moment ellipse (axis ratio, fill =
-//     area / ellipse area, radius band), and only then the convex hull (convexity).
-//  4. A region found on a coarse level is measured again at full resolution in a window
-//     around it, with the same threshold, so every candidate carries full-resolution moments.
-//  5. The same dot found on two levels: keep the best-shaped. A region that holds several
-//     much smaller candidates (a whole dense grid seen as one blob) is dropped.
-//  6. Automatic polarity: both are run; the polarity with more dots that have neighbours of
-//     similar size nearby (the grid) wins, so scattered clutter does not.
+//     area / ellipse area, radius band), and only then the ones that walk the region's runs:
+//     digital convexity (pixels / pixels inside the hull of their centres) and the mismatch
+//     between region and ellipse (1 - IoU).
+//  4. The same dot found on two levels: keep the best-shaped (fill, convexity).
+//  5. Each survivor measured again at full resolution with a threshold halfway between its
+//     own grey and its background's, so that radius, ellipse and area do not depend on the
+//     level or on the blur.
+//  6. A region holding several much smaller candidates (a dense grid seen whole on a coarse
+//     level) is dropped.
+//  7. Automatic polarity: both are run; the polarity whose candidates form the largest
+//     lattice (dots halfway between two similar neighbours in two directions, linked) wins,
+//     so scattered clutter, however much, does not.
+// Everything runs on one thread; OpenCV's own parallel filters give identical results
+// whatever its thread count.
 #include <circlecal/dots.hpp>
 
 #include <opencv2/core.hpp>
@@ -30,8 +37,6 @@
 #include <cstdint>
 #include <cstring>
 #include <numeric>
-#include <cstdio>
-#include <cstdlib>
 
 namespace circlecal {
 
@@ -330,21 +335,15 @@ struct Filter {
   }
 
   // Dot-like regions of `comps` (built on a w x h mask) within `band`.
-  std::vector<Shape> dots(const Components& comps, const Band& band, int w, int h, int dbg_scale = 0) {
+  std::vector<Shape> dots(const Components& comps, const Band& band, int w, int h) {
     std::vector<Shape> shapes;
-    static const char* dbg = std::getenv("DOTS_DEBUG");
-    double dx = -1, dy = -1;
-    if (dbg && dbg_scale > 0) std::sscanf(dbg, "%lf,%lf", &dx, &dy);
-    auto near = [&](const Blob& b) { return dbg && dbg_scale > 0 && b.xmin * dbg_scale <= dx && (b.xmax + 1) * dbg_scale >= dx && b.ymin * dbg_scale <= dy && (b.ymax + 1) * dbg_scale >= dy; };
     wanted.assign(comps.blobs.size(), -1);
     int groups = 0;
     for (std::size_t i = 0; i < comps.blobs.size(); ++i) {
       const Blob& b = comps.blobs[i];
-      Shape s;
-      bool me = moment_ellipse(b, &s);
-      if (near(b)) std::fprintf(stderr, "scale %d blob n=%ld bbox %d..%d x %d..%d cheap %d me %d shape %d r %.2f fill %.3f ratio %.2f band %.1f..%.1f\n", dbg_scale, (long)b.n, b.xmin,b.xmax,b.ymin,b.ymax, cheap_reject(b, band, w, h), me, me && shape_ok(s, band), s.radius(), s.fill, s.a/s.b, band.min_r, band.max_r);
       if (cheap_reject(b, band, w, h)) continue;
-      if (!me || !shape_ok(s, band)) continue;
+      Shape s;
+      if (!moment_ellipse(b, &s) || !shape_ok(s, band)) continue;
       wanted[i] = groups++;
       shapes.push_back(s);
     }
@@ -360,10 +359,7 @@ struct Filter {
                               s.area, b.ymin, b.ymax, &xl, &xr, &pts, &hull);
       if (s.convexity < options.min_convexity) continue;
       s.mismatch = ellipse_mismatch(comps.runs, members.data() + group_begin[g], group_begin[g + 1] - group_begin[g], s);
-      if (near(b)) std::fprintf(stderr, "   convexity %.3f mismatch %.3f r %.2f  m*r %.3f\n", s.convexity, s.mismatch, s.radius(), s.mismatch * s.radius());
-      const bool mism = s.mismatch > options.max_ellipse_mismatch + 0.6 / s.radius();
-      if (std::getenv("DOTS_MISMATCH")) std::fprintf(stderr, "MM %.2f %.2f %.2f %.4f\n", (s.cx + 0.5) * dbg_scale - 0.5, (s.cy + 0.5) * dbg_scale - 0.5, s.radius(), s.mismatch);
-      if (mism) continue;
+      if (s.mismatch > options.max_ellipse_mismatch + 0.6 / s.radius()) continue;
       out.push_back(s);
     }
     return out;
@@ -371,14 +367,24 @@ struct Filter {
 };
 
 cv::Mat to_u8(const GrayImage& image) {
-  cv::Mat m(image.height, image.width, CV_8UC1);
-  for (int y = 0; y < image.height; ++y) {
-    auto* row = m.ptr<uchar>(y);
-    const float* src = image.pixels.data() + static_cast<std::size_t>(y) * image.width;
-    for (int x = 0; x < image.width; ++x) {
-      float v = src[x];
-      v = (v >= 0.0f && v <= 3.0e38f) ? std::min(v, 255.0f) : 0.0f;  // NaN, inf, negative: 0
-      row[x] = static_cast<uchar>(v + 0.5f);
+  const int w = image.width, h = image.height;
+  cv::Mat m(h, w, CV_8UC1);
+  for (int y = 0; y < h; ++y) {
+    uchar* __restrict row = m.ptr<uchar>(y);
+    const float* __restrict src = image.pixels.data() + static_cast<std::size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      // On the float's bits, so that it vectorises (float comparisons may trap, which
+      // keeps the compiler from it): negatives, NaN and infinities read as 0, values of
+      // 255 and more as 255.
+      std::int32_t bits;
+      std::memcpy(&bits, &src[x], sizeof bits);
+      const std::int32_t in_range = (bits > 0) & (bits < 0x437f0000);          // 0 < v < 255
+      const std::int32_t high = (bits >= 0x437f0000) & (bits < 0x7f800000);   // 255 <= v < inf
+      const std::int32_t safe_bits = bits & -in_range;
+      float v;
+      std::memcpy(&v, &safe_bits, sizeof v);
+      const std::int32_t rounded = static_cast<std::int32_t>(v + 0.5f);
+      row[x] = static_cast<uchar>(rounded | (-high & 255));
     }
   }
   return m;
@@ -414,7 +420,10 @@ bool refine(const cv::Mat& full, Polarity polarity, double contrast, const Shape
   const int x1 = std::min(full.cols, static_cast<int>(std::ceil(first.cx + reach)) + 1);
   const int y1 = std::min(full.rows, static_cast<int>(std::ceil(first.cy + reach)) + 1);
   if (x1 - x0 < 5 || y1 - y0 < 5) return false;
+  // The ellipse as q(dx, dy) = qa dx^2 + 2 qb dx dy + qc dy^2 = 1.
   const double ca = std::cos(first.angle), sa = std::sin(first.angle);
+  const double ia = 1.0 / (first.a * first.a), ib = 1.0 / (first.b * first.b);
+  const double qa = ca * ca * ia + sa * sa * ib, qb = ca * sa * (ia - ib), qc = sa * sa * ia + ca * ca * ib;
   int inside[256] = {0}, outside[256] = {0};
   int n_in = 0, n_out = 0;
   for (int y = y0; y < y1; ++y) {
@@ -422,8 +431,7 @@ bool refine(const cv::Mat& full, Polarity polarity, double contrast, const Shape
     const double dy = y - first.cy;
     for (int x = x0; x < x1; ++x) {
       const double dx = x - first.cx;
-      const double u = (ca * dx + sa * dy) / first.a, v = (-sa * dx + ca * dy) / first.b;
-      const double q = u * u + v * v;
+      const double q = (qa * dx + 2.0 * qb * dy) * dx + qc * dy * dy;
       if (q < 0.64) ++inside[src[x]], ++n_in;
       else if (q > 1.5625) ++outside[src[x]], ++n_out;
     }
@@ -465,43 +473,61 @@ bool refine(const cv::Mat& full, Polarity polarity, double contrast, const Shape
   return ok;
 }
 
-// Candidates of one polarity over all pyramid levels, before merging.
+// First measures of the dot-like regions of one polarity on every pyramid level, in image
+// pixels, finest level first.
 std::vector<Candidate> level_candidates(const std::vector<cv::Mat>& pyramid, const std::vector<cv::Mat>& means,
                                         const std::vector<Band>& bands, Polarity polarity,
-                                        const DotCandidateOptions& options, double max_radius) {
+                                        const DotCandidateOptions& options) {
   std::vector<Candidate> out;
   Filter filter(options);
-  Components comps, roi_comps;
-  cv::Mat diff, mask, roi_mask;
+  Components comps;
+  cv::Mat diff, mask;
   for (std::size_t l = 0; l < pyramid.size(); ++l) {
     if (means[l].empty()) continue;
     threshold(pyramid[l], means[l], polarity, options.min_contrast, &diff, &mask);
     comps.build(mask);
-    const int s = 1 << l;
-    const std::vector<Shape> shapes = filter.dots(comps, bands[l], mask.cols, mask.rows, s);
-    for (const Shape& sh : shapes) {
+    const double s = static_cast<double>(1 << l);
+    for (const Shape& sh : filter.dots(comps, bands[l], mask.cols, mask.rows)) {
       Candidate c;
       c.polarity = polarity;
-      Shape first = sh;  // in image pixels
-      first.cx = s * sh.cx + 0.5 * (s - 1);
-      first.cy = s * sh.cy + 0.5 * (s - 1);
-      first.a *= s;
-      first.b *= s;
-      first.area *= double(s) * s;
-      first.mu20 *= double(s) * s;
-      first.mu02 *= double(s) * s;
-      first.mu11 *= double(s) * s;
-      const double r = first.radius();
-      const Band full_band{std::max(1.0, 0.6 * r), std::min(max_radius, 1.6 * r)};
-      if (!refine(pyramid[0], polarity, options.min_contrast, first, full_band, &filter, &roi_comps, &roi_mask,
-                  &c.s))
-        c.s = first;
-      // The radius limits, on the final measure, with 10% for the measures' spread.
-      const double rf = c.s.radius();
-      if (rf < 0.9 * options.min_radius_px || rf > 1.1 * max_radius) continue;
+      c.s = sh;
+      c.s.cx = s * sh.cx + 0.5 * (s - 1);  // level pixel i covers image pixels s*i .. s*i+s-1
+      c.s.cy = s * sh.cy + 0.5 * (s - 1);
+      c.s.a *= s;
+      c.s.b *= s;
+      c.s.area *= s * s;
+      c.s.mu20 *= s * s;
+      c.s.mu02 *= s * s;
+      c.s.mu11 *= s * s;
       c.score = badness(c.s);
       out.push_back(c);
     }
+  }
+  return out;
+}
+
+// Each candidate measured again at full resolution (refine), then the radius limits on the
+// final measure, with 10% for the spread between measures.
+std::vector<Candidate> remeasure(const cv::Mat& full, std::vector<Candidate> c, const DotCandidateOptions& options,
+                                 double max_radius) {
+  Filter filter(options);
+  Components comps;
+  cv::Mat mask;
+  std::vector<Candidate> out;
+  // Work cap: windows of a few times the image area in all (elongated regions have large
+  // windows for their area); past it, first measures stand.
+  double budget = 8.0 * full.total() + 1e6;
+  for (Candidate& k : c) {
+    const double r = k.s.radius();
+    const Band band{std::max(1.0, 0.6 * r), std::min(1.1 * max_radius, 1.6 * r)};
+    const double window = (3.2 * k.s.a + 7.0) * (3.2 * k.s.a + 7.0);
+    Shape better;
+    if (budget > window && refine(full, k.polarity, options.min_contrast, k.s, band, &filter, &comps, &mask, &better))
+      k.s = better;
+    budget -= window;
+    const double rf = k.s.radius();
+    if (rf < 0.9 * options.min_radius_px || rf > 1.1 * max_radius) continue;
+    out.push_back(k);
   }
   return out;
 }
@@ -519,7 +545,8 @@ std::vector<int> by_x(const std::vector<Candidate>& c) {
   std::iota(idx.begin(), idx.end(), 0);
   std::sort(idx.begin(), idx.end(), [&](int a, int b) {
     if (c[a].s.cx != c[b].s.cx) return c[a].s.cx < c[b].s.cx;
-    return c[a].s.cy < c[b].s.cy;
+    if (c[a].s.cy != c[b].s.cy) return c[a].s.cy < c[b].s.cy;
+    return a < b;
   });
   return idx;
 }
@@ -544,9 +571,8 @@ std::vector<int> rank_of(const std::vector<int>& order) {
   return rank;
 }
 
-// Keeps one candidate (the best-shaped) per dot, and drops regions that hold several much
-// smaller candidates.
-std::vector<Candidate> merge(std::vector<Candidate> c) {
+// Keeps one candidate (the best-shaped; ties: the finest level) per dot.
+std::vector<Candidate> drop_duplicates(const std::vector<Candidate>& c) {
   const std::vector<int> order = by_x(c);
   const std::vector<int> rank = rank_of(order);
   std::vector<int> by_score(c.size());
@@ -565,9 +591,14 @@ std::vector<Candidate> merge(std::vector<Candidate> c) {
   std::vector<Candidate> kept;
   for (std::size_t i = 0; i < c.size(); ++i)
     if (state[i] == 1) kept.push_back(c[i]);
-  // Clusters: a region whose ellipse holds three or more candidates under half its radius
-  // that cover at least 15% of it (a dense grid seen whole at a coarse level). A few specks
-  // of texture inside a big dot do not make it a cluster.
+  return kept;
+}
+
+// Drops clusters: a region whose ellipse holds three or more candidates under half its radius
+// that cover at least 15% of it (a dense grid seen whole at a coarse level). A few specks
+// of texture inside a big dot do not make it a cluster.
+std::vector<Candidate> drop_clusters(const std::vector<Candidate>& kept) {
+  std::int64_t budget = kMaxPairChecks;
   const std::vector<int> korder = by_x(kept);
   const std::vector<int> krank = rank_of(korder);
   std::vector<char> cluster(kept.size(), 0);
@@ -699,7 +730,9 @@ DotCandidateResult find_dot_candidates(const GrayImage& image, const DotCandidat
     pyramid.push_back(next);
   }
   auto run = [&](Polarity polarity) {
-    return merge(level_candidates(pyramid, means, bands, polarity, options, max_radius));
+    return drop_clusters(
+        remeasure(pyramid[0], drop_duplicates(level_candidates(pyramid, means, bands, polarity, options)), options,
+                  max_radius));
   };
   std::vector<Candidate> chosen;
   if (options.polarity == Polarity::dark) {
