@@ -62,14 +62,17 @@ class EdgeFitLocator final : public Locator {
                   "only " + std::to_string(points.size()) + " edge points passed the acceptance test");
 
     // Fit, then drop the points far off the fitted outline (the rim of a neighbouring dot,
-    // clutter) and fit once more: outliers beyond max(0.5 px, 4 robust sigmas).
+    // clutter) and fit once more: outliers beyond max(floor, 4 robust sigmas).
     std::optional<Ellipse> fit = fit_outline(points);
     if (fit) {
       std::vector<double> residuals;
       for (const auto& p : points) residuals.push_back(outline_distance(*fit, p));
       std::vector<double> sorted = residuals;
       std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-      const double limit = std::max(0.5, 4.0 * 1.4826 * sorted[sorted.size() / 2]);
+      // Pixel-level points are off by up to ~0.7 px by construction: a tighter floor would
+      // drop real edge points unevenly.
+      const double floor_px = source_ == EdgeSource::sobel_pixels ? 1.0 : 0.5;
+      const double limit = std::max(floor_px, 4.0 * 1.4826 * sorted[sorted.size() / 2]);
       std::vector<Eigen::Vector2d> kept;
       for (std::size_t i = 0; i < points.size(); ++i)
         if (residuals[i] <= limit) kept.push_back(points[i]);
