@@ -75,10 +75,10 @@ void write_line_plot(const std::string& path, const std::vector<Series>& series,
     cv::line(img, key, key + cv::Point(25, 0), colour, 2);
     cv::putText(img, s.label, key + cv::Point(32, 5), font, 0.5, black, 1, cv::LINE_AA);
   }
-  cv::putText(img, o.title, cv::Point(left, 30), font, 0.65, black, 1, cv::LINE_AA);
+  cv::putText(img, o.title, cv::Point(left, 22), font, 0.65, black, 1, cv::LINE_AA);
   cv::putText(img, o.x_label, cv::Point((o.width - right + left) / 2 - 40, o.height - 20), font, 0.55, black, 1,
               cv::LINE_AA);
-  cv::putText(img, o.y_label, cv::Point(8, top - 12), font, 0.5, black, 1, cv::LINE_AA);
+  cv::putText(img, o.y_label, cv::Point(8, top - 6), font, 0.5, black, 1, cv::LINE_AA);
   if (!cv::imwrite(path, img)) throw Error("cannot write plot '" + path + "'");
 }
 
