@@ -192,7 +192,7 @@ TEST(DetectRendered, PartlyOutOfFrameIsACleanNotFound) {
   const CameraIntrinsics cam = test_camera();
   Pose pose;
   pose.rotation_rad = {0.2, -0.1, 0.05};
-  pose.translation_m = {-0.02, -0.05, 0.45};  // shifted so the right columns leave the image
+  pose.translation_m = {0.22, -0.05, 0.45};  // shifted so the right columns leave the image
   ViewRenderOptions ro;
   const RenderedView view = render_grid_view(cam, pose, grid, ro);
   int in_frame = 0;

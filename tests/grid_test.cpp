@@ -46,15 +46,21 @@ TEST(GridLayout, AsymmetricMatchesOpenCVStandardPoints) {
     }
 }
 
-TEST(GridLayout, HexagonalNeighboursAreAtSpacingAnd60Degrees) {
+TEST(GridLayout, HexagonalIsBoofcvsLayoutWithNeighboursAtSpacing) {
+  // BoofCV's CIRCLE_HEXAGONAL numRows x numCols grid with dots where (row + col) is even:
+  // row i holds numCols/2 dots sqrt(3)*s apart, rows are s/2 apart, odd rows offset.
   GridSpec g{GridKind::hexagonal, 5, 4, 0.012, 0.005};
   const auto p = grid_object_points(g);
   const double s = 0.012;
-  EXPECT_NEAR((p[1] - p[0]).norm(), s, 1e-15);  // along a row
-  EXPECT_NEAR((p[5] - p[0]).norm(), s, 1e-15);  // to the next, offset row
+  EXPECT_NEAR((p[1] - p[0]).norm(), s * std::sqrt(3.0), 1e-15);  // along a row
+  EXPECT_NEAR((p[5] - p[0]).norm(), s, 1e-15);                   // to the next, offset row
   EXPECT_NEAR((p[5] - p[1]).norm(), s, 1e-15);
+  EXPECT_NEAR((p[10] - p[0]).norm(), s, 1e-15);                  // two rows down
   const Eigen::Vector3d d = p[5] - p[0];
-  EXPECT_NEAR(std::atan2(d.y(), d.x()), M_PI / 3.0, 1e-12);
+  EXPECT_NEAR(std::atan2(d.y(), d.x()), M_PI / 6.0, 1e-12);      // neighbours at 30 + 60 k degrees
+  // Every dot's nearest neighbours are exactly s away: no pair is closer.
+  for (std::size_t a = 0; a < p.size(); ++a)
+    for (std::size_t b = a + 1; b < p.size(); ++b) EXPECT_GE((p[a] - p[b]).norm(), s - 1e-15);
 }
 
 TEST(GridSpecValidity, RejectsOverlappingDots) {

@@ -12,7 +12,7 @@ namespace circlecal {
 enum class GridKind {
   symmetric,   // OpenCV CALIB_CB_SYMMETRIC_GRID
   asymmetric,  // OpenCV CALIB_CB_ASYMMETRIC_GRID
-  hexagonal,   // BoofCV CIRCLE_HEXAGONAL: alternate rows offset by half a spacing, 60 deg
+  hexagonal,   // BoofCV CIRCLE_HEXAGONAL: alternate rows offset by half the in-row spacing
 };
 
 const char* to_string(GridKind kind);
@@ -21,7 +21,8 @@ std::optional<GridKind> grid_kind_from_string(std::string_view name);
 // Size as OpenCV's patternSize: cols = dots per row, rows = number of rows.
 // spacing_m: symmetric, the centre distance along rows and columns;
 //            asymmetric, OpenCV's squareSize (row pitch; dots in a row are 2*spacing apart);
-//            hexagonal, the distance between neighbouring centres.
+//            hexagonal, the distance between neighbouring centres (BoofCV's
+//            shapeDistance); dots in a row are sqrt(3)*spacing apart, rows spacing/2.
 struct GridSpec {
   GridKind kind = GridKind::symmetric;
   int cols = 0;

@@ -53,6 +53,10 @@ struct GridDetectOptions {
   DotCandidateOptions candidates;
   GridOrderOptions order;
   std::string locator;  // registered name; empty: default_locator_name()
+  // Used for a dot where `locator` fails (model_fit can fail to converge on nearly touching,
+  // sharpened JPEG dots); empty: none, the grid is then locate_failed. The number of dots
+  // it located is GridObservation::fallback_dots.
+  std::string fallback_locator = "ellipse_moment";
   LocatorOptions locator_options;
   bool IsValid(std::string* error) const;
 };
@@ -69,6 +73,7 @@ struct GridObservation {
   std::vector<DotCandidate> dots;          // the candidate behind each point; all candidates when not ordered
   int candidates = 0;                      // candidate dots in the image
   int lattice_dots = 0;
+  int fallback_dots = 0;                   // dots located by the fallback locator
   GridTimings timings;
   bool found() const { return status == GridStatus::found; }
 };

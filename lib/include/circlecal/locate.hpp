@@ -61,7 +61,7 @@ struct LocatorOptions {
   double min_contrast = 8.0;    // grey levels: the seed's threshold T on |k|, and the
                                 // minimum dot/background difference
   double window_scale = 1.6;    // half-size of the analysis window in dot radii
-  int max_iterations = 30;      // iterative fits
+  int max_iterations = 100;     // iterative fits (most converge in under 10)
   bool IsValid(std::string* error) const;
 };
 

@@ -8,9 +8,11 @@ namespace circlecal {
 
 bool GridDetectOptions::IsValid(std::string* error) const {
   if (!candidates.IsValid(error) || !order.IsValid(error) || !locator_options.IsValid(error)) return false;
-  if (!locator.empty() && !make_locator(locator, locator_options)) {
-    if (error) *error = "unknown locator '" + locator + "'";
-    return false;
+  for (const std::string* name : {&locator, &fallback_locator}) {
+    if (!name->empty() && !make_locator(*name, locator_options)) {
+      if (error) *error = "unknown locator '" + *name + "'";
+      return false;
+    }
   }
   return true;
 }
@@ -56,12 +58,23 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
   }
 
   t0 = std::chrono::steady_clock::now();
-  const auto locator =
-      make_locator(options.locator.empty() ? default_locator_name() : options.locator, options.locator_options);
+  const auto locator = make_locator(options.locator.empty() ? default_locator_name() : options.locator,
+                                    options.locator_options);
+  const std::string main_name = options.locator.empty() ? default_locator_name() : options.locator;
+  const auto fallback = options.fallback_locator.empty() || options.fallback_locator == main_name
+                            ? nullptr
+                            : make_locator(options.fallback_locator, options.locator_options);
   std::map<LocateStatus, int> failures;
   for (int index : order.dot_index) {
     const DotCandidate& dot = candidates.dots[static_cast<std::size_t>(index)];
     LocateResult r = locator->locate(image, dot.hint);
+    if (!r.ok() && fallback) {
+      LocateResult second = fallback->locate(image, dot.hint);
+      if (second.ok()) {
+        r = std::move(second);
+        ++obs.fallback_dots;
+      }
+    }
     if (!r.ok()) ++failures[r.status];
     obs.points_px.push_back(r.ok() ? r.center_px : dot.hint.center_px);
     obs.located.push_back(std::move(r));

@@ -71,8 +71,8 @@ std::vector<Eigen::Vector3d> grid_object_points(const GridSpec& grid) {
       switch (grid.kind) {
         case GridKind::symmetric: points.emplace_back(j * s, i * s, 0.0); break;
         case GridKind::asymmetric: points.emplace_back((2 * j + i % 2) * s, i * s, 0.0); break;
-        case GridKind::hexagonal:
-          points.emplace_back((2 * j + i % 2) * 0.5 * s, i * s * std::sqrt(3.0) / 2.0, 0.0);
+        case GridKind::hexagonal:  // BoofCV: rows d*sqrt(3) apart in x, alternate rows offset
+          points.emplace_back((2 * j + i % 2) * s * std::sqrt(3.0) / 2.0, i * s / 2.0, 0.0);
           break;
       }
     }

@@ -960,11 +960,6 @@ Window square_around(long ix, long iy, int half) {
   return w;
 }
 
-// Largest half-size of a square around (ix, iy) inside the image.
-long room(const GrayImage& image, long ix, long iy) {
-  return std::min({ix, iy, static_cast<long>(image.width) - 1 - ix, static_cast<long>(image.height) - 1 - iy});
-}
-
 // An ellipse by centre, semi-axes and angle; and its inverse matrix (the unit-disk frame).
 struct EllipseGuess {
   Eigen::Vector2d c{0.0, 0.0};
@@ -1158,15 +1153,18 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   const double hcy = hint.center_px.y();
   const long icx = std::lround(hcx);
   const long icy = std::lround(hcy);
-  const int min_half = static_cast<int>(std::ceil(r0 + 3.0));
-  const long hint_room = room(image, icx, icy);
-  if (hint_room < min_half) return fail(LocateStatus::touches_border, "the fit window leaves the image");
+  const int core_cr = static_cast<int>(std::ceil(std::max(1.0, 0.25 * r0))) + 1;
+  if (icx - core_cr < 0 || icy - core_cr < 0 || icx + core_cr >= image.width || icy + core_cr >= image.height) {
+    return fail(LocateStatus::touches_border, "the hinted dot is at the image border");
+  }
 
   // ---- Search window around the hint (grown while the dot's component touches its edge).
   // First 1.3 hint radii + 4 px (a dot up to ~1.1x the hint, 0.1 radii off), grown 1.5x at
   // a time up to 6 radii.
-  int half = static_cast<int>(std::min<long>(hint_room, static_cast<long>(std::ceil(1.3 * r0 + 4.0))));
-  const int max_half = static_cast<int>(std::min<long>(hint_room, static_cast<long>(std::ceil(6.0 * r0 + 10.0))));
+  // The window is clipped to the image: a dot near the border is fine as long as its own
+  // region does not reach the border.
+  int half = static_cast<int>(std::ceil(1.3 * r0 + 4.0));
+  const int max_half = static_cast<int>(std::ceil(6.0 * r0 + 10.0));
   Window search;
   Labels labels;
   double h0 = 0.0, k0 = 0.0, threshold = 0.0;
@@ -1174,6 +1172,10 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   int seed_x = static_cast<int>(icx), seed_y = static_cast<int>(icy);
   for (;;) {
     search = square_around(icx, icy, half);
+    search.x0 = std::max(search.x0, 0);
+    search.y0 = std::max(search.y0, 0);
+    search.x1 = std::min(search.x1, image.width - 1);
+    search.y1 = std::min(search.y1, image.height - 1);
     float lo = std::numeric_limits<float>::infinity(), hi = -lo;
     for (int y = search.y0; y <= search.y1; ++y) {
       const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width;
@@ -1230,6 +1232,10 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     };
     if (!find_seed(otsu)) return fail(LocateStatus::no_contrast, "no dot at the hint");
     labels = label_component(image, search, otsu, dark, seed_x, seed_y);
+    const auto at_image_border = [&] {
+      return labels.bx0 == 0 || labels.by0 == 0 || labels.bx1 == image.width - 1 || labels.by1 == image.height - 1;
+    };
+    if (at_image_border()) return fail(LocateStatus::touches_border, "the dot's region reaches the image border");
     bool grow = labels.touches_edge;
     if (!grow) {
       // Greys: background around the component, dot from its upper quartile of contrast.
@@ -1260,14 +1266,12 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       if (std::abs(otsu - threshold) > 0.2 * std::abs(k0)) {
         if (!find_seed(threshold)) return fail(LocateStatus::no_contrast, "no dot at the hint");
         labels = label_component(image, search, threshold, dark, seed_x, seed_y);
+        if (at_image_border()) return fail(LocateStatus::touches_border, "the dot's region reaches the image border");
         grow = labels.touches_edge;
       }
     }
     if (!grow) break;
-    if (half >= max_half) {
-      return half >= hint_room ? fail(LocateStatus::touches_border, "the dot's region reaches the image border")
-                               : fail(LocateStatus::did_not_converge, "no isolated dot at the hint");
-    }
+    if (half >= max_half) return fail(LocateStatus::did_not_converge, "no isolated dot at the hint");
     half = std::min(max_half, static_cast<int>(std::ceil(1.5 * half)));
   }
 
@@ -1327,14 +1331,23 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     const double sigma = sigma_of_t(x[kT]);
     const long fcx = std::lround(x[kCx]), fcy = std::lround(x[kCy]);
     const double want = std::max(scale * std::sqrt(e.large * e.small) + 2.0 + 2.0 * sigma, e.large + 3.0 + 3.0 * sigma);
-    const long fit_room = room(image, fcx, fcy);
-    if (fit_room < e.large + 2.0 + 2.0 * sigma) {
+    // The dot's bounding box plus its blur and half a pixel must be inside the image; the fit
+    // disc itself is clipped to the image (a dot near the border keeps a one-sided rim).
+    const Eigen::Matrix2d A = matrix_of(x);
+    const double half_x = A.row(0).norm(), half_y = A.row(1).norm();  // extents of A * unit disk
+    const double rim = 0.5 + sigma;
+    if (x[kCx] - half_x - rim < -0.5 || x[kCy] - half_y - rim < -0.5 || x[kCx] + half_x + rim > image.width - 0.5 ||
+        x[kCy] + half_y + rim > image.height - 0.5) {
       return fail(LocateStatus::touches_border, "the dot's neighbourhood leaves the image");
     }
-    Window win = square_around(fcx, fcy, static_cast<int>(std::min<double>(fit_room, std::ceil(want))));
+    Window win = square_around(fcx, fcy, static_cast<int>(std::ceil(want)));
+    win.x0 = std::max(win.x0, 0);
+    win.y0 = std::max(win.y0, 0);
+    win.x1 = std::min(win.x1, image.width - 1);
+    win.y1 = std::min(win.y1, image.height - 1);
     win.cx = x[kCx];
     win.cy = x[kCy];
-    win.radius = std::min<double>(want, static_cast<double>(fit_room));
+    win.radius = want;
 
     // Levenberg-Marquardt on the disc minus clutter. The mask depends on the geometry; the
     // fit is repeated while the mask from its result changes (in practice at most once).
