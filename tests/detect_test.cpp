@@ -68,14 +68,18 @@ TEST(DetectReal, BoofcvCircleRegularAllSixOrdered) {
   EXPECT_LT(opencv_rms(dets, grid), 0.5);
 }
 
+// BoofCV's numRows 24 x numCols 28 target is hexagonal:12x28 in our layout: the RMS below
+// tells the physical layout from the one turned by 90 degrees (docs/conventions.md).
 TEST(DetectReal, BoofcvHexagonalAllSevenOrdered) {
-  const GridSpec grid{GridKind::hexagonal, 14, 24, 0.012, 0.005};
+  const GridSpec grid{GridKind::hexagonal, 12, 28, 0.012, 0.005};
   const auto dets = detect_grids_in_files(files("boofcv-sony-hx5v/circle_hexagonal",
                                                 {"image01.jpg", "image02.jpg", "image03.jpg", "image04.jpg",
                                                  "image05.jpg", "image06.jpg", "image07.jpg"}),
                                           grid, {});
   expect_all_found(dets);
-  EXPECT_LT(opencv_rms(dets, grid), 0.5);
+  const double rms = opencv_rms(dets, grid);
+  std::printf("[hexagonal] OpenCV calibration RMS on our ordered points: %.4f px\n", rms);
+  EXPECT_LT(rms, 0.5);
 }
 
 TEST(DetectReal, KalibrCircleGrid) {

@@ -689,11 +689,18 @@ TEST(ModelFit, BadInputGivesStatus) {
   inf_img.at(10, 10) = std::numeric_limits<float>::infinity();
   EXPECT_EQ(loc->locate(inf_img, hint).status, LocateStatus::invalid_input);
 
-  // The dot near the border: the window leaves the image.
+  // A dot cut by the border is refused; one 2 px inside it is located (its fit window is
+  // clipped to the image), exactly.
+  const GrayImage cut = render_exact(82, 82, Vector2d(15.0, 40.0), 20.0 * Matrix2d::Identity(), 50.0, 150.0);
+  DotHint cut_hint = hint;
+  cut_hint.center_px = Vector2d(15.0, 40.0);
+  EXPECT_EQ(loc->locate(cut, cut_hint).status, LocateStatus::touches_border);
   const GrayImage edge = render_exact(82, 82, Vector2d(22.0, 40.0), 20.0 * Matrix2d::Identity(), 50.0, 150.0);
   DotHint edge_hint = hint;
   edge_hint.center_px = Vector2d(22.0, 40.0);
-  EXPECT_EQ(loc->locate(edge, edge_hint).status, LocateStatus::touches_border);
+  const LocateResult near_border = loc->locate(edge, edge_hint);
+  ASSERT_TRUE(near_border.ok()) << near_border.message;
+  EXPECT_LT((near_border.center_px - Vector2d(22.0, 40.0)).norm(), 1e-4);  // noise-free, exact model
 
   for (double bad_r : {0.0, 1.0, -5.0, 1e5, std::numeric_limits<double>::quiet_NaN(),
                        std::numeric_limits<double>::infinity()}) {
