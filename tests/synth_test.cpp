@@ -460,6 +460,39 @@ TEST(RenderGridView, PartlyOutsideAndBehindCamera) {
   EXPECT_TRUE(s.dots.empty());
 }
 
+// ---------------------------------------------------------------------------------------
+
+void check_poses(const CameraIntrinsics& cam, const GridSpec& grid, const PoseSamplingOptions& o) {
+  const auto poses = sample_board_poses(cam, grid, o);
+  ASSERT_EQ(poses.size(), static_cast<std::size_t>(o.count));
+  const auto pts = grid_object_points(grid);
+  std::vector<Vector2d> poly;
+  for (const auto& pose : poses) {
+    const Eigen::Matrix3d R = rotation_matrix(pose.rotation_rad);
+    const double tilt = std::acos(std::clamp(R(2, 2), -1.0, 1.0)) * 180.0 / kPi;
+    EXPECT_LE(tilt, o.max_tilt_deg + 1e-9);
+    double inside = 1e300, minx = 1e300, maxx = -1e300, miny = 1e300, maxy = -1e300;
+    for (const auto& p : pts) {
+      ASSERT_TRUE(synth_detail::project_circle_outline(cam, pose, p, grid.radius_m, 1e-6, &poly));
+      inside = std::min(inside, synth_detail::min_inside_distance(poly, cam.width, cam.height));
+      for (const auto& q : poly) {
+        minx = std::min(minx, q.x());
+        maxx = std::max(maxx, q.x());
+        miny = std::min(miny, q.y());
+        maxy = std::max(maxy, q.y());
+      }
+    }
+    // The sampler checks with 0.01 px outlines and keeps that much extra margin.
+    EXPECT_GE(inside, o.border_margin_px);
+    const double fill = std::max((maxx - minx) / cam.width, (maxy - miny) / cam.height);
+    EXPECT_GE(fill, o.min_fill - 1e-4);  // 0.02 px of outline error over >= 1000 px
+    EXPECT_LE(fill, o.max_fill + 1e-4);
+    const RenderedView v = render_grid_view(cam, pose, grid, {});
+    ASSERT_EQ(v.dots.size(), pts.size());
+    for (const auto& d : v.dots) EXPECT_TRUE(d.in_frame);
+  }
+}
+
 TEST(SampleBoardPoses, KeepGridInFrameAndTiltBounded) {
   const auto grid = symmetric_grid(10, 8, 0.04, 0.012);
   PoseSamplingOptions o;
