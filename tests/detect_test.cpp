@@ -261,3 +261,36 @@ TEST(DetectBatch, ResultsDoNotDependOnTheThreadCount) {
       EXPECT_EQ(a[i].observation.points_px[k], b[i].observation.points_px[k]);  // bit-identical
   }
 }
+
+TEST(DetectBadInput, TwoCompleteGridsAreAmbiguousNotAGuess) {
+  const GridSpec grid{GridKind::symmetric, 5, 4, 0.03, 0.009};
+  CameraIntrinsics cam = test_camera(CameraModel::pinhole);
+  cam.width = 640;
+  cam.params[2] = 319.5;
+  Pose pose;
+  pose.rotation_rad = {0.2, 0.1, 0.05};
+  pose.translation_m = {-0.06, -0.045, 0.4};
+  const RenderedView left = render_grid_view(cam, pose, grid, {});
+  pose.rotation_rad = {-0.1, 0.25, -0.3};
+  const RenderedView right = render_grid_view(cam, pose, grid, {});
+  ASSERT_TRUE(detect_grid(left.image, grid, {}).found());
+  ASSERT_TRUE(detect_grid(right.image, grid, {}).found());
+  GrayImage both(2 * cam.width, cam.height);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      both.at(x, y) = left.image.at(x, y);
+      both.at(x + cam.width, y) = right.image.at(x, y);
+    }
+  const GridObservation obs = detect_grid(both, grid, {});
+  EXPECT_EQ(obs.status, GridStatus::ambiguous) << to_string(obs.status) << ": " << obs.message;
+  EXPECT_TRUE(obs.points_px.empty());
+}
+
+TEST(DetectBadInput, HugeImageWithoutAGridEndsWithAStatus) {
+  // 48 MP of flat grey with mild noise: nothing to find, and no crash or runaway work.
+  GrayImage huge(8000, 6000, 128.0f);
+  add_gaussian_noise(&huge, 2.0, 3);
+  const GridObservation obs = detect_grid(huge, GridSpec{GridKind::symmetric, 10, 8, 0.02, 0.006}, {});
+  EXPECT_FALSE(obs.found());
+  EXPECT_FALSE(obs.message.empty() && obs.status != GridStatus::no_dots);
+}
