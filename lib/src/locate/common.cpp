@@ -1,7 +1,5 @@
 #include "locate/common.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 
@@ -74,9 +72,11 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
   const int half = static_cast<int>(std::ceil(1.55 * r)) + 2;
   const int cx = static_cast<int>(std::lround(hint.center_px.x()));
   const int cy = static_cast<int>(std::lround(hint.center_px.y()));
-  for (int y = std::max(0, cy - half); y <= std::min(image.height - 1, cy + half); ++y) {
+  // Medians need no more than a few hundred samples: every other pixel for larger dots.
+  const int step = r > 12.0 ? 2 : 1;
+  for (int y = std::max(0, cy - half); y <= std::min(image.height - 1, cy + half); y += step) {
     const double dy = y - hint.center_px.y();
-    for (int x = std::max(0, cx - half); x <= std::min(image.width - 1, cx + half); ++x) {
+    for (int x = std::max(0, cx - half); x <= std::min(image.width - 1, cx + half); x += step) {
       const double dx = x - hint.center_px.x();
       const double d2 = dx * dx + dy * dy;
       if (d2 <= inner_r2) inner.push_back(image.at(x, y));
@@ -95,17 +95,45 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
 
 std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& hint, const Window& window,
                                          Polarity polarity) {
-  // The 3x3 Sobel operator (OpenCV's, vectorised) on the window, used in the annulus
-  // [0.5, 1.6] x radius (+1 px) around the hint: the dot's rim.
-  const int w = window.width(), h = window.height();
-  const cv::Mat roi(h, w, CV_32F,
-                    const_cast<float*>(&image.pixels[static_cast<std::size_t>(window.y0) * image.width + window.x0]),
-                    static_cast<std::size_t>(image.width) * sizeof(float));
-  cv::Mat gx, gy;
-  cv::Sobel(roi, gx, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
-  cv::Sobel(roi, gy, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+  // The 3x3 Sobel operator on the bounding box of the annulus [0.5, 1.6] x radius (+1 px)
+  // around the hint (the dot's rim), in plain loops the compiler vectorises.
   const double r_in = 0.5 * hint.radius_px, r_out = 1.6 * hint.radius_px + 1.0;
   const double r_in2 = r_in * r_in, r_out2 = r_out * r_out;
+  const int reach = static_cast<int>(std::ceil(r_out)) + 1;  // + 1: neighbours for NMS
+  const int cx = static_cast<int>(std::lround(hint.center_px.x()));
+  const int cy = static_cast<int>(std::lround(hint.center_px.y()));
+  const int x0 = std::max(window.x0 + 1, cx - reach), x1 = std::min(window.x1 - 1, cx + reach);
+  const int y0 = std::max(window.y0 + 1, cy - reach), y1 = std::min(window.y1 - 1, cy + reach);
+  std::vector<EdgePixel> edges;
+  if (x1 - x0 < 4 || y1 - y0 < 4) return edges;
+  const int w = x1 - x0 + 1, h = y1 - y0 + 1;
+  // Per-thread scratch: no allocation or zeroing per dot. Only the pixels within the outer
+  // circle (plus one for the neighbours NMS reads) are computed and read.
+  thread_local std::vector<float> gx, gy, mag2;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  if (gx.size() < n) gx.resize(n), gy.resize(n), mag2.resize(n);
+  const double band2 = (r_out + 1.5) * (r_out + 1.5);
+  for (int j = 0; j < h; ++j) {
+    const double dy = y0 + j - hint.center_px.y();
+    const double half = band2 - dy * dy;
+    if (half < 0.0) continue;
+    const double sq = std::sqrt(half);
+    const int ia = std::max(0, static_cast<int>(std::floor(hint.center_px.x() - sq)) - x0);
+    const int ib = std::min(w - 1, static_cast<int>(std::ceil(hint.center_px.x() + sq)) - x0);
+    const float* up = &image.pixels[static_cast<std::size_t>(y0 + j - 1) * image.width + x0];
+    const float* mid = up + image.width;
+    const float* down = mid + image.width;
+    float* ox = &gx[static_cast<std::size_t>(j) * w];
+    float* oy = &gy[static_cast<std::size_t>(j) * w];
+    float* om = &mag2[static_cast<std::size_t>(j) * w];
+    for (int i = ia; i <= ib; ++i) {
+      const float sx = (up[i + 1] + 2.0f * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2.0f * mid[i - 1] + down[i - 1]);
+      const float sy = (down[i - 1] + 2.0f * down[i] + down[i + 1]) - (up[i - 1] + 2.0f * up[i] + up[i + 1]);
+      ox[i] = sx;
+      oy[i] = sy;
+      om[i] = sx * sx + sy * sy;
+    }
+  }
   constexpr float kTan22_5 = 0.41421356f;
   const double outward = polarity == Polarity::light ? -1.0 : 1.0;
   struct Candidate {
@@ -114,46 +142,46 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
   };
   std::vector<Candidate> maxima;
   float max_mag2 = 0.0f;
-  for (int j = 2; j < h - 2; ++j) {
-    const double dy = window.y0 + j - hint.center_px.y();
+  for (int j = 1; j < h - 1; ++j) {
+    const double dy = y0 + j - hint.center_px.y();
     const double half = r_out2 - dy * dy;
     if (half < 0.0) continue;
     const double s = std::sqrt(half);
-    const int i0 = std::max(2, static_cast<int>(std::floor(hint.center_px.x() - s)) - window.x0);
-    const int i1 = std::min(w - 3, static_cast<int>(std::ceil(hint.center_px.x() + s)) - window.x0);
-    const float* gx0 = gx.ptr<float>(j);
-    const float* gy0 = gy.ptr<float>(j);
-    const float* gxu = gx.ptr<float>(j - 1);
-    const float* gyu = gy.ptr<float>(j - 1);
-    const float* gxd = gx.ptr<float>(j + 1);
-    const float* gyd = gy.ptr<float>(j + 1);
-    auto m2 = [](const float* a, const float* b, int i) { return a[i] * a[i] + b[i] * b[i]; };
+    const int i0 = std::max(1, static_cast<int>(std::floor(hint.center_px.x() - s)) - x0);
+    const int i1 = std::min(w - 2, static_cast<int>(std::ceil(hint.center_px.x() + s)) - x0);
+    const std::size_t row = static_cast<std::size_t>(j) * w;
+    const float* m0 = &mag2[row];
+    const float* mu = m0 - w;
+    const float* md = m0 + w;
     for (int i = i0; i <= i1; ++i) {
-      const double dx = window.x0 + i - hint.center_px.x();
+      const double dx = x0 + i - hint.center_px.x();
       const double d2 = dx * dx + dy * dy;
       if (d2 < r_in2 || d2 > r_out2) continue;
-      const float m = m2(gx0, gy0, i);
+      const float m = m0[i];
       max_mag2 = std::max(max_mag2, m);
-      // Gradient towards the bright side: outward for a dark dot, inward for a light one.
-      const double radial = (gx0[i] * dx + gy0[i] * dy) * outward;
-      if (!(radial > 0.5 * std::sqrt(static_cast<double>(m) * d2))) continue;
+      // Below the final threshold against the running maximum: below it against the final one.
+      if (m < 0.0625f * max_mag2) continue;
+      const float sx = gx[row + i], sy = gy[row + i];
+      // Gradient towards the bright side (outward for a dark dot, inward for a light one),
+      // within 60 degrees of the radial direction: cos > 0.5.
+      const double radial = (sx * dx + sy * dy) * outward;
+      if (!(radial > 0.0 && radial * radial > 0.25 * static_cast<double>(m) * d2)) continue;
       // Non-maximum suppression along the gradient, direction quantised to 4 axes; ties are
       // kept on both sides so that the choice has no bias.
-      const float ax = std::abs(gx0[i]), ay = std::abs(gy0[i]);
+      const float ax = std::abs(sx), ay = std::abs(sy);
       float a, b;
       if (ay <= kTan22_5 * ax) {
-        a = m2(gx0, gy0, i - 1), b = m2(gx0, gy0, i + 1);
+        a = m0[i - 1], b = m0[i + 1];
       } else if (ax <= kTan22_5 * ay) {
-        a = m2(gxu, gyu, i), b = m2(gxd, gyd, i);
-      } else if ((gx0[i] > 0) == (gy0[i] > 0)) {
-        a = m2(gxu, gyu, i - 1), b = m2(gxd, gyd, i + 1);
+        a = mu[i], b = md[i];
+      } else if ((sx > 0) == (sy > 0)) {
+        a = mu[i - 1], b = md[i + 1];
       } else {
-        a = m2(gxu, gyu, i + 1), b = m2(gxd, gyd, i - 1);
+        a = mu[i + 1], b = md[i - 1];
       }
-      if (m >= a && m >= b && m > 0.0f) maxima.push_back({{window.x0 + i, window.y0 + j, gx0[i], gy0[i]}, m});
+      if (m >= a && m >= b && m > 0.0f) maxima.push_back({{x0 + i, y0 + j, sx, sy}, m});
     }
   }
-  std::vector<EdgePixel> edges;
   const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
   for (const Candidate& c : maxima)
     if (c.mag2 >= threshold2) edges.push_back(c.e);
