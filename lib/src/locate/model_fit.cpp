@@ -738,7 +738,7 @@ bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const Out
     Eigen::Matrix<double, kNumShape, 1> tol;
     for (int i = 0; i < kNumShape; ++i) {
       const double se = std::sqrt(std::max(0.0, sigma2 * cov(i, i)));
-      tol[i] = std::isfinite(se) ? std::max(1e-8, 1e-2 * se) : 1e-8;
+      tol[i] = std::isfinite(se) ? std::max(1e-8, 1e-1 * se) : 1e-8;
     }
     return tol;
   };
@@ -761,7 +761,7 @@ bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const Out
     const Vec8 x_new = x + delta;
     if (small) {
       // Within tolerance of the minimum: take the step without evaluating it (it is below
-      // 1% of the standard errors, and inside the bounds unless x is on one).
+      // 10% of the standard errors, and inside the bounds unless x is on one).
       if (!out_of_bounds(x_new)) x = x_new;
       converged = true;
       break;
