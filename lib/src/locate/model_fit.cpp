@@ -696,7 +696,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
 
 // ---------------------------------------------------------------------------------------
 // Levenberg-Marquardt from *x. Converged when a step changes no geometry or blur parameter
-// by more than 1% of its standard error (estimated from the residual) or 1e-8. When the
+// by more than 10% of its standard error (estimated from the residual) or 1e-8. When the
 // iterations run out on a fit that creeps (a mis-specified model: large residuals), it
 // counts as converged if its last steps were below kSettledPx.
 //
