@@ -120,12 +120,12 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     const double sq = std::sqrt(half);
     const int ia = std::max(0, static_cast<int>(std::floor(hint.center_px.x() - sq)) - x0);
     const int ib = std::min(w - 1, static_cast<int>(std::ceil(hint.center_px.x() + sq)) - x0);
-    const float* up = &image.pixels[static_cast<std::size_t>(y0 + j - 1) * image.width + x0];
-    const float* mid = up + image.width;
-    const float* down = mid + image.width;
-    float* ox = &gx[static_cast<std::size_t>(j) * w];
-    float* oy = &gy[static_cast<std::size_t>(j) * w];
-    float* om = &mag2[static_cast<std::size_t>(j) * w];
+    const float* __restrict__ up = &image.pixels[static_cast<std::size_t>(y0 + j - 1) * image.width + x0];
+    const float* __restrict__ mid = up + image.width;
+    const float* __restrict__ down = mid + image.width;
+    float* __restrict__ ox = &gx[static_cast<std::size_t>(j) * w];
+    float* __restrict__ oy = &gy[static_cast<std::size_t>(j) * w];
+    float* __restrict__ om = &mag2[static_cast<std::size_t>(j) * w];
     for (int i = ia; i <= ib; ++i) {
       const float sx = (up[i + 1] + 2.0f * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2.0f * mid[i - 1] + down[i - 1]);
       const float sy = (down[i - 1] + 2.0f * down[i] + down[i + 1]) - (up[i - 1] + 2.0f * up[i] + up[i + 1]);
