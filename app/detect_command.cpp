@@ -101,6 +101,9 @@ int run_detect(const DetectArgs& args) {
       continue;
     }
     ++found;
+    if (obs.fallback_dots > 0)
+      std::cerr << d.path << ": " << obs.fallback_dots << " dot(s) located by the fallback locator "
+                << options.fallback_locator << "\n";
     for (int k = 0; k < grid->num_points(); ++k) {
       const Eigen::Vector2d& p = obs.points_px[static_cast<std::size_t>(k)];
       if (mrcal)
