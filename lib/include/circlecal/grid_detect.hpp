@@ -53,9 +53,9 @@ struct GridDetectOptions {
   DotCandidateOptions candidates;
   GridOrderOptions order;
   std::string locator;  // registered name; empty: default_locator_name()
-  // Used for a dot where `locator` fails (model_fit can fail to converge on nearly touching,
-  // sharpened JPEG dots); empty: none, the grid is then locate_failed. The number of dots
-  // it located is GridObservation::fallback_dots.
+  // Used for a dot where `locator` fails (a safety net, e.g. for a fit that does not
+  // converge); empty: none, the grid is then locate_failed. The number of dots it located
+  // is GridObservation::fallback_dots.
   std::string fallback_locator = "ellipse_moment";
   LocatorOptions locator_options;
   bool IsValid(std::string* error) const;
