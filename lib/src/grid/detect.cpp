@@ -41,14 +41,32 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
     obs.message = "empty image";
     return obs;
   }
+  // Automatic polarity, for a grid: dark dots first, then light ones if the dark candidates
+  // hold no complete grid (the grid size decides; find_dot_candidates' own automatic choice
+  // is for when no grid is known). A light-dot target costs both passes, a dark one one.
+  std::vector<Polarity> polarities = {options.candidates.polarity};
+  if (options.candidates.polarity == Polarity::automatic) polarities = {Polarity::dark, Polarity::light};
+  DotCandidateResult candidates;
+  GridOrderResult order;
   auto t0 = std::chrono::steady_clock::now();
-  const DotCandidateResult candidates = find_dot_candidates(image, options.candidates);
-  obs.timings.candidates_s = seconds_since(t0);
+  for (Polarity polarity : polarities) {
+    DotCandidateOptions candidate_options = options.candidates;
+    candidate_options.polarity = polarity;
+    t0 = std::chrono::steady_clock::now();
+    DotCandidateResult these = find_dot_candidates(image, candidate_options);
+    obs.timings.candidates_s += seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    GridOrderResult this_order = order_grid(these.dots, grid, options.order);
+    obs.timings.order_s += seconds_since(t0);
+    // Keep the found one, else the one that got furthest (for the message).
+    const bool better = this_order.found() || candidates.dots.empty() || this_order.lattice_dots > order.lattice_dots;
+    if (better) {
+      candidates = std::move(these);
+      order = std::move(this_order);
+    }
+    if (order.found()) break;
+  }
   obs.candidates = static_cast<int>(candidates.dots.size());
-
-  t0 = std::chrono::steady_clock::now();
-  const GridOrderResult order = order_grid(candidates.dots, grid, options.order);
-  obs.timings.order_s = seconds_since(t0);
   obs.lattice_dots = order.lattice_dots;
   obs.status = order.status;
   obs.message = order.message;
