@@ -3,9 +3,12 @@
 // *run to the function that executes it; the function returns the process exit code.
 // All printing happens here, in app/, never in the library.
 
+#include <circlecal/image.hpp>
+
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <string>
 
 namespace circlecal::app {
 
@@ -15,6 +18,13 @@ using Runner = std::function<int()>;
 constexpr int kExitOk = 0;
 constexpr int kExitInputError = 1;  // unreadable file, bad config, failed output
 constexpr int kExitUsage = 2;       // bad command line
+
+// "dark" | "light" | anything else (the CLI checks for "auto") -> Polarity.
+inline Polarity polarity_from(const std::string& s) {
+  if (s == "dark") return Polarity::dark;
+  if (s == "light") return Polarity::light;
+  return Polarity::automatic;
+}
 
 void add_locate_command(CLI::App& app, Runner* run);
 void add_render_command(CLI::App& app, Runner* run);

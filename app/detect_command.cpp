@@ -27,12 +27,6 @@ struct DetectArgs {
   std::vector<std::string> images;
 };
 
-Polarity polarity_from(const std::string& s) {
-  if (s == "dark") return Polarity::dark;
-  if (s == "light") return Polarity::light;
-  return Polarity::automatic;
-}
-
 int run_detect(const DetectArgs& args) {
   std::string why;
   auto grid = parse_grid_size(args.grid, &why);

@@ -64,12 +64,6 @@ const ViewTruth* find_view(const RenderTruth& truth, const std::string& image_pa
   return nullptr;
 }
 
-Polarity polarity_from(const std::string& s) {
-  if (s == "dark") return Polarity::dark;
-  if (s == "light") return Polarity::light;
-  return Polarity::automatic;
-}
-
 int run_locate(const LocateArgs& args) {
   if (args.list_methods) {
     for (const auto& name : locator_names()) std::cout << name << "\n";
