@@ -294,3 +294,37 @@ TEST(DetectBadInput, HugeImageWithoutAGridEndsWithAStatus) {
   EXPECT_FALSE(obs.found());
   EXPECT_FALSE(obs.message.empty() && obs.status != GridStatus::no_dots);
 }
+
+TEST(DetectRendered, BigAndSmallDots) {
+  // Fronto-parallel-ish pinhole views: dots of radius ~80 px (OpenCV's blob detector drops
+  // anything above 5000 px^2) and ~4 px.
+  const CameraIntrinsics cam = test_camera(CameraModel::pinhole);
+  struct Case {
+    GridSpec grid;
+    double z_m;
+    double expect_radius_px;
+  };
+  const Case cases[] = {
+      {{GridKind::symmetric, 4, 3, 0.2, 0.07}, 0.9, 78.0},   // f 1000 px: 0.07 m at 0.9 m
+      {{GridKind::symmetric, 10, 8, 0.02, 0.0045}, 1.1, 4.1},
+  };
+  for (const Case& c : cases) {
+    Pose pose;
+    pose.rotation_rad = {0.25, -0.2, 0.1};
+    const double w = (c.grid.cols - 1) * c.grid.spacing_m, h = (c.grid.rows - 1) * c.grid.spacing_m;
+    pose.translation_m = {-0.5 * w, -0.5 * h, c.z_m};
+    ViewRenderOptions ro;
+    ro.blur_sigma_px = 0.6;
+    ro.noise.snr_db = 40;
+    const RenderedView view = render_grid_view(cam, pose, c.grid, ro);
+    for (const auto& d : view.dots) ASSERT_TRUE(d.in_frame);
+    const GridObservation obs = detect_grid(view.image, c.grid, {});
+    ASSERT_TRUE(obs.found()) << c.expect_radius_px << " px dots: " << to_string(obs.status) << ": " << obs.message;
+    EXPECT_NEAR(obs.located.front().radius_px, c.expect_radius_px, 0.25 * c.expect_radius_px);
+    const std::vector<int> t = truth_index(obs, view);
+    const auto allowed = symmetries(c.grid);
+    EXPECT_NE(std::find(allowed.begin(), allowed.end(), t), allowed.end());
+    for (std::size_t k = 0; k < t.size(); ++k)
+      EXPECT_LT((obs.points_px[k] - view.dots[static_cast<std::size_t>(t[k])].region_centroid_px).norm(), 0.05);
+  }
+}
