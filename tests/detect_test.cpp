@@ -4,12 +4,14 @@
 #include <circlecal/image_io.hpp>
 #include <circlecal/synth.hpp>
 
+#include "synth/coverage.hpp"
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 
 #include <fstream>
+#include <random>
 
 using namespace circlecal;
 
@@ -327,4 +329,42 @@ TEST(DetectRendered, BigAndSmallDots) {
     for (std::size_t k = 0; k < t.size(); ++k)
       EXPECT_LT((obs.points_px[k] - view.dots[static_cast<std::size_t>(t[k])].region_centroid_px).norm(), 0.05);
   }
+}
+
+TEST(DetectRendered, ClutterOfOtherRoundThingsIsIgnored) {
+  const GridSpec grid{GridKind::symmetric, 7, 5, 0.03, 0.009};
+  const CameraIntrinsics cam = test_camera();
+  Pose pose;
+  pose.rotation_rad = {0.35, 0.15, 0.4};
+  pose.translation_m = {-0.09, -0.06, 0.55};
+  ViewRenderOptions ro;
+  ro.blur_sigma_px = 0.6;
+  ro.noise.snr_db = 40;
+  RenderedView view = render_grid_view(cam, pose, grid, ro);
+  const GridObservation clean = detect_grid(view.image, grid, {});
+  ASSERT_TRUE(clean.found()) << clean.message;
+  // 40 dark and light disks of the grid's dot size on the background, away from the board.
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> ux(30, cam.width - 30), uy(30, cam.height - 30), ur(6, 16);
+  int placed = 0;
+  for (int tries = 0; placed < 40 && tries < 5000; ++tries) {
+    const Eigen::Vector2d c(ux(rng), uy(rng));
+    const double r = ur(rng);
+    bool near_board = false;
+    for (const auto& d : view.dots) near_board |= (d.region_centroid_px - c).norm() < 160.0;
+    if (near_board) continue;
+    const float grey = placed % 2 ? 20.0f : 240.0f;
+    for (int y = static_cast<int>(c.y() - r - 2); y <= static_cast<int>(c.y() + r + 2); ++y)
+      for (int x = static_cast<int>(c.x() - r - 2); x <= static_cast<int>(c.x() + r + 2); ++x) {
+        const double cov = coverage::disk_pixel_coverage(c, r, x, y);
+        view.image.at(x, y) = static_cast<float>((1 - cov) * view.image.at(x, y) + cov * grey);
+      }
+    ++placed;
+  }
+  ASSERT_EQ(placed, 40);
+  const GridObservation obs = detect_grid(view.image, grid, {});
+  ASSERT_TRUE(obs.found()) << to_string(obs.status) << ": " << obs.message;
+  ASSERT_EQ(obs.points_px.size(), clean.points_px.size());
+  for (std::size_t k = 0; k < obs.points_px.size(); ++k)
+    EXPECT_LT((obs.points_px[k] - clean.points_px[k]).norm(), 1e-9);  // the same order and centres
 }
