@@ -1,0 +1,82 @@
+#pragma once
+// Camera calibration from ordered circle-grid observations.
+//
+// calibrate() initialises the intrinsics with Zhang's closed form (principal point at the
+// image centre, zero skew, written out in lib/src/calib/init.cpp), each pose with PnP and
+// the distortion at zero, then refines everything with Ceres (angle-axis poses, autodiff
+// reprojection residuals in pixels). Parameter order: docs/conventions.md; poses are
+// cam_from_board. The library prints nothing; every failure is a status with a message.
+
+#include <circlecal/camera.hpp>
+#include <circlecal/grid.hpp>
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace circlecal {
+
+enum class RobustLoss { none, huber, cauchy };
+
+struct CalibrationOptions {
+  CameraModel model = CameraModel::opencv5;
+  // Parameter indices (camera_models.hpp order) held at their initial values.
+  std::vector<int> fixed_params;
+  bool fix_principal_point = false;  // cx, cy stay at the image centre ((w-1)/2, (h-1)/2)
+  bool fix_aspect_ratio = false;     // fy = fx (square pixels); only fx is estimated
+  bool fix_k3 = false;               // opencv5 / opencv8: k3 stays 0 (like CALIB_FIX_K3)
+  RobustLoss loss = RobustLoss::none;
+  double loss_scale_px = 1.0;        // Huber / Cauchy scale, pixels
+  // After a solve, points whose residual norm exceeds k * (RMS residual) are dropped and the
+  // problem is solved again, at most max_outlier_rounds times. 0 = off.
+  double outlier_k_sigma = 0.0;
+  int max_outlier_rounds = 3;
+  int max_iterations = 100;
+  bool compute_covariance = true;
+  bool IsValid(std::string* error) const;
+};
+
+// One view of the grid: image points in canonical order (grid.hpp), pixels.
+struct ViewObservation {
+  std::vector<Eigen::Vector2d> points_px;
+};
+
+enum class CalibrationStatus {
+  converged,
+  not_converged,      // the solver stopped at max_iterations; the result is the last iterate
+  invalid_input,      // bad options, sizes that do not match the grid, bad image size
+  too_few_views,      // fewer than 3 usable views
+  degenerate_views,   // the views do not constrain the focal length (all fronto-parallel)
+  collinear_points,   // object or image points on a line
+  solver_failed,
+};
+
+const char* to_string(CalibrationStatus status);
+
+struct PointIndex {
+  int view = 0;
+  int point = 0;
+};
+
+struct CalibrationResult {
+  CalibrationStatus status = CalibrationStatus::invalid_input;
+  std::string message;
+  bool converged = false;
+  CameraIntrinsics intrinsics;
+  std::vector<double> param_stddev;          // per parameter, 0 for fixed ones; empty if not computed
+  std::vector<Pose> cam_from_board;          // per input view (zero pose for unusable views)
+  std::vector<bool> view_used;
+  double rms_reprojection_error_px = 0.0;    // sqrt(mean |r|^2) over inlier points (OpenCV's RMS)
+  std::vector<double> view_rms_px;
+  std::vector<std::vector<Eigen::Vector2d>> residuals_px;  // projected - observed, per view, per point
+  std::vector<PointIndex> outliers;          // rejected points
+  std::string solver_summary;
+  int iterations = 0;
+  bool ok() const { return status == CalibrationStatus::converged; }
+};
+
+// Calibrates `options.model` from views of `grid` seen in width x height images.
+CalibrationResult calibrate(const std::vector<ViewObservation>& views, const GridSpec& grid,
+                            int width, int height, const CalibrationOptions& options);
+
+}  // namespace circlecal

@@ -1,0 +1,344 @@
+// calibrate(): validation, closed-form start (calib/init.*), Ceres refinement with
+// outlier rounds, covariance.
+
+#include <circlecal/calibrate.hpp>
+
+#include "calib/init.hpp"
+#include "calib/reprojection_cost.hpp"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <array>
+#include <limits>
+#include <cmath>
+#include <memory>
+#include <set>
+#include <sstream>
+
+namespace circlecal {
+
+const char* to_string(CalibrationStatus status) {
+  switch (status) {
+    case CalibrationStatus::converged: return "converged";
+    case CalibrationStatus::not_converged: return "not_converged";
+    case CalibrationStatus::invalid_input: return "invalid_input";
+    case CalibrationStatus::too_few_views: return "too_few_views";
+    case CalibrationStatus::degenerate_views: return "degenerate_views";
+    case CalibrationStatus::collinear_points: return "collinear_points";
+    case CalibrationStatus::solver_failed: return "solver_failed";
+  }
+  return "unknown";
+}
+
+bool CalibrationOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  const int n = num_params(model);
+  for (int i : fixed_params)
+    if (i < 0 || i >= n) return fail("fixed parameter index " + std::to_string(i) + " outside 0.." + std::to_string(n - 1));
+  if (fix_k3 && model != CameraModel::opencv5 && model != CameraModel::opencv8)
+    return fail("fix_k3 needs the opencv5 or opencv8 model");
+  if (!(loss_scale_px > 0.0) || !std::isfinite(loss_scale_px)) return fail("loss_scale_px must be positive");
+  if (!(outlier_k_sigma >= 0.0) || !std::isfinite(outlier_k_sigma)) return fail("outlier_k_sigma must be >= 0");
+  if (outlier_k_sigma > 0.0 && outlier_k_sigma < 1.0) return fail("outlier_k_sigma below 1 would reject most points");
+  if (max_outlier_rounds < 0) return fail("max_outlier_rounds must be >= 0");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  return true;
+}
+
+namespace {
+
+constexpr double kMinCollinearity = 1e-3;  // minor/major spread of points below which they form a line
+constexpr int kMinViews = 3;
+
+struct Problem {
+  std::vector<double> intrinsics;
+  std::vector<std::array<double, 6>> poses;  // per used view: angle-axis, translation
+};
+
+ceres::LossFunction* make_loss(const CalibrationOptions& o) {
+  switch (o.loss) {
+    case RobustLoss::none: return nullptr;
+    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
+    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
+  }
+  return nullptr;
+}
+
+ceres::CostFunction* make_cost(CameraModel model, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
+                               double aspect) {
+  return calib::with_model(model, [&](auto m) -> ceres::CostFunction* {
+    using Cost = calib::ReprojectionCost<decltype(m)>;
+    return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(new Cost(observed, object, aspect));
+  });
+}
+
+struct Residuals {
+  std::vector<std::vector<Eigen::Vector2d>> per_point;  // per used view
+  bool ok = true;
+};
+
+Residuals compute_residuals(CameraModel model, const Problem& p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
+                            const std::vector<Eigen::Vector3d>& object, double aspect) {
+  Residuals r;
+  r.per_point.resize(obs.size());
+  for (size_t v = 0; v < obs.size(); ++v) {
+    for (size_t i = 0; i < object.size(); ++i) {
+      std::unique_ptr<ceres::CostFunction> cost(make_cost(model, obs[v][i], object[i], aspect));
+      const double* blocks[2] = {p.intrinsics.data(), p.poses[v].data()};
+      double res[2] = {0.0, 0.0};
+      if (!cost->Evaluate(blocks, res, nullptr)) {
+        r.ok = false;
+        res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
+      }
+      r.per_point[v].emplace_back(res[0], res[1]);
+    }
+  }
+  return r;
+}
+
+struct SolveOutput {
+  ceres::Solver::Summary summary;
+  std::vector<double> stddev;
+  bool covariance_ok = false;
+};
+
+// One Ceres solve over the inliers with the given parameters held constant.
+SolveOutput solve(CameraModel model, Problem* p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
+                  const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
+                  const std::set<int>& fixed, double aspect, const CalibrationOptions& options, bool covariance) {
+  ceres::Problem problem;
+  const int n = static_cast<int>(p->intrinsics.size());
+  int residual_count = 0;
+  for (size_t v = 0; v < obs.size(); ++v) {
+    for (size_t i = 0; i < object.size(); ++i) {
+      if (!inlier[v][i]) continue;
+      problem.AddResidualBlock(make_cost(model, obs[v][i], object[i], aspect), make_loss(options),
+                               p->intrinsics.data(), p->poses[v].data());
+      residual_count += 2;
+    }
+  }
+  if (static_cast<int>(fixed.size()) >= n) {
+    problem.SetParameterBlockConstant(p->intrinsics.data());
+  } else if (!fixed.empty()) {
+    problem.SetManifold(p->intrinsics.data(), new ceres::SubsetManifold(n, std::vector<int>(fixed.begin(), fixed.end())));
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = 1e-14;
+  so.gradient_tolerance = 1e-16;
+  so.parameter_tolerance = 1e-14;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  SolveOutput out;
+  ceres::Solve(so, &problem, &out.summary);
+  if (!covariance) return out;
+
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.num_threads = 1;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> blocks = {{p->intrinsics.data(), p->intrinsics.data()}};
+  if (!cov.Compute(blocks, &problem)) return out;
+  std::vector<double> c(static_cast<size_t>(n * n));
+  if (!cov.GetCovarianceBlock(p->intrinsics.data(), p->intrinsics.data(), c.data())) return out;
+  // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
+  // residuals, also under a robust loss).
+  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(obs.size());
+  const int dof = residual_count - free_params;
+  if (dof <= 0) return out;
+  double sum_sq = 0.0;
+  const Residuals r = compute_residuals(model, *p, obs, object, aspect);
+  for (size_t v = 0; v < obs.size(); ++v)
+    for (size_t i = 0; i < object.size(); ++i)
+      if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm();
+  const double variance = sum_sq / dof;
+  out.stddev.resize(n);
+  for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, c[i * n + i]) * variance);
+  if (aspect > 0.0) out.stddev[1] = out.stddev[0] * aspect;
+  out.covariance_ok = true;
+  return out;
+}
+
+}  // namespace
+
+CalibrationResult calibrate(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
+                            const CalibrationOptions& options) {
+  CalibrationResult result;
+  result.intrinsics.model = options.model;
+  result.intrinsics.width = width;
+  result.intrinsics.height = height;
+  auto fail = [&](CalibrationStatus s, const std::string& m) {
+    result.status = s;
+    result.message = m;
+    return result;
+  };
+  std::string error;
+  if (!options.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid options: " + error);
+  if (!grid.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid grid: " + error);
+  if (width <= 0 || height <= 0) return fail(CalibrationStatus::invalid_input, "image size must be positive");
+  const std::vector<Eigen::Vector3d> object = grid_object_points(grid);
+  {
+    std::vector<Eigen::Vector2d> xy;
+    for (const auto& p : object) xy.emplace_back(p.x(), p.y());
+    if (calib::collinearity(xy) < kMinCollinearity)
+      return fail(CalibrationStatus::collinear_points, "the grid's object points lie on a line");
+  }
+  result.cam_from_board.assign(views.size(), Pose{});
+  result.view_used.assign(views.size(), false);
+
+  // Usable views: right size, finite, not on a line.
+  std::vector<int> used;
+  int collinear_views = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    const auto& pts = views[v].points_px;
+    if (static_cast<int>(pts.size()) != grid.num_points())
+      return fail(CalibrationStatus::invalid_input, "view " + std::to_string(v) + " has " + std::to_string(pts.size()) +
+                                                        " points, the grid " + std::to_string(grid.num_points()));
+    bool finite = true;
+    for (const auto& p : pts) finite = finite && p.allFinite();
+    if (!finite) return fail(CalibrationStatus::invalid_input, "view " + std::to_string(v) + " has non-finite points");
+    if (calib::collinearity(pts) < kMinCollinearity) {
+      ++collinear_views;
+      continue;
+    }
+    used.push_back(static_cast<int>(v));
+  }
+  if (static_cast<int>(used.size()) < kMinViews) {
+    std::string m = std::to_string(used.size()) + " usable views, calibration needs at least " + std::to_string(kMinViews);
+    if (collinear_views > 0) {
+      return fail(CalibrationStatus::collinear_points,
+                  m + " (" + std::to_string(collinear_views) + " views have their image points on a line)");
+    }
+    return fail(CalibrationStatus::too_few_views, m);
+  }
+
+  // Closed-form start: Zhang with the principal point at the image centre.
+  const double cx0 = 0.5 * (width - 1), cy0 = 0.5 * (height - 1);
+  std::vector<Eigen::Matrix3d> homographies;
+  for (int v : used) {
+    Eigen::Matrix3d h;
+    if (!calib::board_homography(object, views[v].points_px, &h))
+      return fail(CalibrationStatus::solver_failed, "no homography for view " + std::to_string(v));
+    homographies.push_back(h);
+  }
+  const calib::FocalInit focal = calib::zhang_focal(homographies, cx0, cy0, std::max(width, height));
+  if (!focal.ok) return fail(CalibrationStatus::degenerate_views, focal.message);
+  const double aspect = options.fix_aspect_ratio ? 1.0 : 0.0;
+  const double f_mean = 0.5 * (focal.fx + focal.fy);
+
+  Problem p;
+  p.intrinsics.assign(num_params(options.model), 0.0);
+  p.intrinsics[0] = options.fix_aspect_ratio ? f_mean : focal.fx;
+  p.intrinsics[1] = options.fix_aspect_ratio ? f_mean : focal.fy;
+  p.intrinsics[2] = cx0;
+  p.intrinsics[3] = cy0;
+  std::vector<std::vector<Eigen::Vector2d>> obs;
+  for (int v : used) {
+    Pose pose;
+    if (!calib::pnp_pose(object, views[v].points_px, p.intrinsics[0], p.intrinsics[1], cx0, cy0, &pose))
+      return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(v));
+    p.poses.push_back({pose.rotation_rad.x(), pose.rotation_rad.y(), pose.rotation_rad.z(), pose.translation_m.x(),
+                       pose.translation_m.y(), pose.translation_m.z()});
+    obs.push_back(views[v].points_px);
+  }
+
+  std::set<int> fixed(options.fixed_params.begin(), options.fixed_params.end());
+  if (options.fix_principal_point) fixed.insert({2, 3});
+  if (options.fix_aspect_ratio) fixed.insert(1);
+  if (options.fix_k3) fixed.insert(8);  // k3 is parameter 8 in opencv5 and opencv8
+  const int n = num_params(options.model);
+
+  // Stage 1 holds the distortion at zero, so that a strongly distorting lens (fisheye)
+  // first gets a sensible focal length and poses; stage 2 frees everything.
+  std::vector<std::vector<bool>> inlier(obs.size(), std::vector<bool>(object.size(), true));
+  if (n > 4) {
+    std::set<int> stage1 = fixed;
+    for (int i = 4; i < n; ++i) stage1.insert(i);
+    solve(options.model, &p, obs, inlier, object, stage1, aspect, options, false);
+  }
+  SolveOutput out;
+  int rounds = 0;
+  for (;;) {
+    const bool last = options.outlier_k_sigma <= 0.0 || rounds >= options.max_outlier_rounds;
+    out = solve(options.model, &p, obs, inlier, object, fixed, aspect, options, last && options.compute_covariance);
+    if (last) break;
+    // k-sigma rejection per coordinate, sigma from the inliers' RMS.
+    const Residuals r = compute_residuals(options.model, p, obs, object, aspect);
+    double sum_sq = 0.0;
+    int count = 0;
+    for (size_t v = 0; v < obs.size(); ++v)
+      for (size_t i = 0; i < object.size(); ++i)
+        if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm(), count += 2;
+    const double sigma = std::sqrt(sum_sq / std::max(count, 1));
+    int rejected = 0;
+    for (size_t v = 0; v < obs.size(); ++v)
+      for (size_t i = 0; i < object.size(); ++i)
+        if (inlier[v][i] && r.per_point[v][i].cwiseAbs().maxCoeff() > options.outlier_k_sigma * sigma) {
+          inlier[v][i] = false;
+          result.outliers.push_back({used[v], static_cast<int>(i)});
+          ++rejected;
+        }
+    ++rounds;
+    if (rejected == 0) {
+      if (options.compute_covariance)
+        out = solve(options.model, &p, obs, inlier, object, fixed, aspect, options, true);
+      break;
+    }
+  }
+
+  // Results.
+  if (aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * aspect;
+  result.intrinsics.params = p.intrinsics;
+  result.param_stddev = out.stddev;
+  result.solver_summary = out.summary.BriefReport();
+  result.iterations = static_cast<int>(out.summary.iterations.size());
+  const Residuals r = compute_residuals(options.model, p, obs, object, aspect);
+  result.residuals_px.assign(views.size(), {});
+  result.view_rms_px.assign(views.size(), 0.0);
+  double total_sq = 0.0;
+  int total_n = 0;
+  for (size_t k = 0; k < used.size(); ++k) {
+    const int v = used[k];
+    result.view_used[v] = true;
+    result.cam_from_board[v].rotation_rad = Eigen::Vector3d(p.poses[k][0], p.poses[k][1], p.poses[k][2]);
+    result.cam_from_board[v].translation_m = Eigen::Vector3d(p.poses[k][3], p.poses[k][4], p.poses[k][5]);
+    result.residuals_px[v] = r.per_point[k];
+    double sq = 0.0;
+    int cnt = 0;
+    for (size_t i = 0; i < object.size(); ++i)
+      if (inlier[k][i]) sq += r.per_point[k][i].squaredNorm(), ++cnt;
+    result.view_rms_px[v] = cnt > 0 ? std::sqrt(sq / cnt) : 0.0;
+    total_sq += sq;
+    total_n += cnt;
+  }
+  result.rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
+
+  std::ostringstream msg;
+  switch (out.summary.termination_type) {
+    case ceres::CONVERGENCE:
+      result.status = CalibrationStatus::converged;
+      result.converged = true;
+      msg << "converged";
+      break;
+    case ceres::NO_CONVERGENCE:
+      result.status = CalibrationStatus::not_converged;
+      msg << "did not converge in " << options.max_iterations << " iterations";
+      break;
+    default:
+      result.status = CalibrationStatus::solver_failed;
+      msg << "solver failed: " << out.summary.message;
+      break;
+  }
+  msg << "; " << used.size() << " of " << views.size() << " views, RMS " << result.rms_reprojection_error_px
+      << " px, " << result.outliers.size() << " outliers";
+  if (options.compute_covariance && !out.covariance_ok) msg << "; covariance unavailable (rank-deficient)";
+  result.message = msg.str();
+  return result;
+}
+
+}  // namespace circlecal

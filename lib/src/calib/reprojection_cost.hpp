@@ -1,0 +1,57 @@
+#pragma once
+// The reprojection residual, templated on the lens model (camera_models.hpp).
+
+#include <circlecal/camera.hpp>
+#include <circlecal/camera_models.hpp>
+
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <utility>
+
+namespace circlecal::calib {
+
+// residual = project(intrinsics, R(pose[0..2]) * X + pose[3..5]) - observed, pixels.
+// When aspect_ratio > 0, fy is replaced by fx * aspect_ratio (fix_aspect_ratio).
+template <typename Model>
+struct ReprojectionCost {
+  static constexpr int kNumParams = Model::kNumParams;
+
+  ReprojectionCost(const Eigen::Vector2d& observed_px, const Eigen::Vector3d& p_board, double aspect_ratio)
+      : observed_px_(observed_px), p_board_(p_board), aspect_ratio_(aspect_ratio) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* cam_from_board, T* residual) const {
+    const T p_board[3] = {T(p_board_.x()), T(p_board_.y()), T(p_board_.z())};
+    T p_cam[3];
+    ceres::AngleAxisRotatePoint(cam_from_board, p_board, p_cam);
+    for (int i = 0; i < 3; ++i) p_cam[i] += cam_from_board[3 + i];
+    T params[kNumParams];
+    for (int i = 0; i < kNumParams; ++i) params[i] = intrinsics[i];
+    if (aspect_ratio_ > 0.0) params[1] = params[0] * aspect_ratio_;
+    T uv[2];
+    if (!Model::project(params, p_cam, uv)) return false;
+    residual[0] = uv[0] - observed_px_.x();
+    residual[1] = uv[1] - observed_px_.y();
+    return true;
+  }
+
+  Eigen::Vector2d observed_px_;
+  Eigen::Vector3d p_board_;
+  double aspect_ratio_;
+};
+
+// The one run-time switch on the model: calls f(Model{}) with the model's struct.
+template <typename F>
+decltype(auto) with_model(CameraModel model, F&& f) {
+  switch (model) {
+    case CameraModel::pinhole: return std::forward<F>(f)(PinholeModel{});
+    case CameraModel::opencv4: return std::forward<F>(f)(OpenCV4Model{});
+    case CameraModel::opencv5: return std::forward<F>(f)(OpenCV5Model{});
+    case CameraModel::opencv8: return std::forward<F>(f)(OpenCV8Model{});
+    case CameraModel::fisheye4: return std::forward<F>(f)(Fisheye4Model{});
+  }
+  return std::forward<F>(f)(PinholeModel{});
+}
+
+}  // namespace circlecal::calib

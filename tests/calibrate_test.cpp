@@ -1,0 +1,323 @@
+#include <circlecal/calibrate.hpp>
+#include <circlecal/synth.hpp>
+
+#include "calib/reprojection_cost.hpp"
+
+#include <ceres/jet.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <random>
+
+namespace circlecal {
+namespace {
+
+constexpr double kNoisePx = 0.05;
+constexpr int kWidth = 1280, kHeight = 960;
+
+GridSpec test_grid() {
+  GridSpec g;
+  g.kind = GridKind::symmetric;
+  g.cols = 10;
+  g.rows = 8;
+  g.spacing_m = 0.03;
+  g.radius_m = 0.008;
+  return g;
+}
+
+CameraIntrinsics test_camera(CameraModel model) {
+  CameraIntrinsics c;
+  c.model = model;
+  c.width = kWidth;
+  c.height = kHeight;
+  switch (model) {
+    case CameraModel::pinhole: c.params = {910.0, 905.0, 645.0, 478.0}; break;
+    case CameraModel::opencv4: c.params = {910.0, 905.0, 645.0, 478.0, -0.2, 0.08, 0.001, -0.0005}; break;
+    case CameraModel::opencv5: c.params = {910.0, 905.0, 645.0, 478.0, -0.2, 0.08, 0.001, -0.0005, -0.01}; break;
+    case CameraModel::opencv8:
+      c.params = {910.0, 905.0, 645.0, 478.0, -0.2, 0.08, 0.001, -0.0005, -0.01, 0.01, 0.002, 0.001};
+      break;
+    case CameraModel::fisheye4: c.params = {520.0, 518.0, 641.0, 482.0, 0.03, -0.01, 0.004, -0.001}; break;
+  }
+  return c;
+}
+
+std::vector<ViewObservation> synth_views(const CameraIntrinsics& camera, const GridSpec& grid, int count,
+                                         double noise_px, std::uint64_t seed, std::vector<Pose>* poses_out = nullptr) {
+  PoseSamplingOptions po;
+  po.count = count;
+  po.seed = seed;
+  const std::vector<Pose> poses = sample_board_poses(camera, grid, po);
+  const auto object = grid_object_points(grid);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::vector<ViewObservation> views;
+  for (const Pose& pose : poses) {
+    ViewObservation v;
+    for (const auto& p : object) {
+      const auto uv = project(camera, transform(pose, p));
+      EXPECT_TRUE(uv.has_value());
+      v.points_px.push_back(*uv + Eigen::Vector2d(noise(rng), noise(rng)));
+    }
+    views.push_back(v);
+  }
+  if (poses_out) *poses_out = poses;
+  return views;
+}
+
+// sqrt(E|r|^2) for N points with p free parameters and per-coordinate noise sigma.
+double expected_rms(double sigma, int points, int params) {
+  return sigma * std::sqrt(2.0 * (2.0 * points - params) / (2.0 * points));
+}
+
+void check_recovery(CameraModel model) {
+  SCOPED_TRACE(to_string(model));
+  const GridSpec grid = test_grid();
+  const CameraIntrinsics truth = test_camera(model);
+  const auto views = synth_views(truth, grid, 12, kNoisePx, 7);
+  ASSERT_EQ(views.size(), 12u);
+  CalibrationOptions options;
+  options.model = model;
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
+  ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
+  ASSERT_EQ(r.param_stddev.size(), truth.params.size()) << r.message;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(r.param_stddev[i], 0.0);
+    EXPECT_LT(std::abs(r.intrinsics.params[i] - truth.params[i]), 4.0 * r.param_stddev[i])
+        << "param " << i << " est " << r.intrinsics.params[i] << " sigma " << r.param_stddev[i];
+  }
+  const int n_points = 12 * grid.num_points();
+  const double want = expected_rms(kNoisePx, n_points, num_params(model) + 6 * 12);
+  EXPECT_NEAR(r.rms_reprojection_error_px, want, 0.2 * want);
+  EXPECT_EQ(r.view_rms_px.size(), 12u);
+  EXPECT_EQ(r.residuals_px[0].size(), static_cast<size_t>(grid.num_points()));
+}
+
+TEST(Calibrate, RecoversOpenCV5) { check_recovery(CameraModel::opencv5); }
+TEST(Calibrate, RecoversPinhole) { check_recovery(CameraModel::pinhole); }
+TEST(Calibrate, RecoversFisheye4) { check_recovery(CameraModel::fisheye4); }
+
+// Same points, same model: OpenCV's calibrateCamera must land on the same minimum.
+void check_against_opencv(CameraModel model, int cv_flags) {
+  SCOPED_TRACE(to_string(model));
+  const GridSpec grid = test_grid();
+  const CameraIntrinsics truth = test_camera(model);
+  const auto views = synth_views(truth, grid, 12, kNoisePx, 11);
+  std::vector<std::vector<cv::Point3f>> obj;
+  std::vector<std::vector<cv::Point2f>> img;
+  std::vector<cv::Point3f> o;
+  for (const auto& p : grid_object_points(grid)) o.emplace_back(p.x(), p.y(), p.z());
+  // OpenCV takes float points: both solve the same rounded points.
+  std::vector<ViewObservation> rounded;
+  for (const auto& v : views) {
+    obj.push_back(o);
+    std::vector<cv::Point2f> pts;
+    ViewObservation rv;
+    for (const auto& p : v.points_px) {
+      pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+      rv.points_px.emplace_back(pts.back().x, pts.back().y);
+    }
+    img.push_back(pts);
+    rounded.push_back(rv);
+  }
+  CalibrationOptions options;
+  options.model = model;
+  const CalibrationResult r = calibrate(rounded, grid, kWidth, kHeight, options);
+  ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
+  cv::Mat k, dist, std_intrinsics, std_extrinsics, per_view;
+  std::vector<cv::Mat> rvecs, tvecs;
+  const double cv_rms = cv::calibrateCamera(
+      obj, img, cv::Size(kWidth, kHeight), k, dist, rvecs, tvecs, std_intrinsics, std_extrinsics, per_view, cv_flags,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, DBL_EPSILON));
+  const int n = num_params(model);
+  std::vector<double> cv_params = {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2)};
+  for (int i = 4; i < n; ++i) cv_params.push_back(dist.at<double>(i - 4));
+  // OpenCV 4.6 estimates the residual variance as |r|^2 / (points - free params), per
+  // point; ours is per coordinate, |r|^2 / (2 points - free params).
+  const int points = 12 * grid.num_points();
+  const int free_params = n + 6 * 12;
+  const double to_opencv = std::sqrt((2.0 * points - free_params) / (points - free_params));
+  for (int i = 0; i < n; ++i) {
+    EXPECT_LT(std::abs(r.intrinsics.params[i] - cv_params[i]), r.param_stddev[i] / 10.0) << "param " << i;
+    EXPECT_NEAR(r.param_stddev[i] * to_opencv, std_intrinsics.at<double>(i), 0.02 * std_intrinsics.at<double>(i))
+        << "param " << i;
+  }
+  EXPECT_NEAR(r.rms_reprojection_error_px, cv_rms, 1e-4);
+}
+
+TEST(Calibrate, MatchesOpenCVCalibrateCamera) {
+  check_against_opencv(CameraModel::opencv5, 0);
+  check_against_opencv(CameraModel::opencv4, cv::CALIB_FIX_K3);
+  check_against_opencv(CameraModel::opencv8, cv::CALIB_RATIONAL_MODEL);
+  check_against_opencv(CameraModel::pinhole,
+                       cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST);
+}
+
+// cv::fisheye::calibrate is the reference for fisheye4 (no standard deviations there).
+TEST(Calibrate, MatchesOpenCVFisheyeCalibrate) {
+  const GridSpec grid = test_grid();
+  const auto views = synth_views(test_camera(CameraModel::fisheye4), grid, 12, kNoisePx, 13);
+  std::vector<std::vector<cv::Point3d>> obj;
+  std::vector<std::vector<cv::Point2d>> img;
+  std::vector<cv::Point3d> o;
+  for (const auto& p : grid_object_points(grid)) o.emplace_back(p.x(), p.y(), p.z());
+  for (const auto& v : views) {
+    obj.push_back(o);
+    std::vector<cv::Point2d> pts;
+    for (const auto& p : v.points_px) pts.emplace_back(p.x(), p.y());
+    img.push_back(pts);
+  }
+  CalibrationOptions options;
+  options.model = CameraModel::fisheye4;
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
+  ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
+  cv::Matx33d k;
+  cv::Vec4d dist;
+  std::vector<cv::Vec3d> rvecs, tvecs;
+  const double cv_rms = cv::fisheye::calibrate(
+      obj, img, cv::Size(kWidth, kHeight), k, dist, rvecs, tvecs,
+      cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-14));
+  const std::vector<double> cv_params = {k(0, 0), k(1, 1), k(0, 2), k(1, 2), dist[0], dist[1], dist[2], dist[3]};
+  for (int i = 0; i < 8; ++i)
+    EXPECT_LT(std::abs(r.intrinsics.params[i] - cv_params[i]), r.param_stddev[i] / 10.0) << "param " << i;
+  EXPECT_NEAR(r.rms_reprojection_error_px, cv_rms, 1e-4);
+}
+
+TEST(Calibrate, TwoViewsAreTooFew) {
+  const GridSpec grid = test_grid();
+  auto views = synth_views(test_camera(CameraModel::pinhole), grid, 2, kNoisePx, 3);
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, CalibrationOptions{});
+  EXPECT_EQ(r.status, CalibrationStatus::too_few_views) << r.message;
+  EXPECT_NE(r.message.find("at least 3"), std::string::npos) << r.message;
+}
+
+TEST(Calibrate, FrontoParallelViewsAreDegenerate) {
+  const GridSpec grid = test_grid();
+  const CameraIntrinsics camera = test_camera(CameraModel::pinhole);
+  Pose pose;
+  pose.translation_m = Eigen::Vector3d(-0.13, -0.1, 0.6);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, kNoisePx);
+  std::vector<ViewObservation> views(5);
+  for (auto& v : views)
+    for (const auto& p : grid_object_points(grid))
+      v.points_px.push_back(*project(camera, transform(pose, p)) + Eigen::Vector2d(noise(rng), noise(rng)));
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, CalibrationOptions{});
+  EXPECT_EQ(r.status, CalibrationStatus::degenerate_views) << r.message;
+  EXPECT_NE(r.message.find("focal length"), std::string::npos) << r.message;
+}
+
+TEST(Calibrate, CollinearPointsAreReported) {
+  const GridSpec grid = test_grid();
+  std::vector<ViewObservation> views(4);
+  for (auto& v : views)
+    for (int i = 0; i < grid.num_points(); ++i) v.points_px.emplace_back(100.0 + 5.0 * i, 200.0 + 2.0 * i);
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, CalibrationOptions{});
+  EXPECT_EQ(r.status, CalibrationStatus::collinear_points) << r.message;
+  EXPECT_NE(r.message.find("line"), std::string::npos) << r.message;
+}
+
+TEST(Calibrate, NonConvergenceIsAStatus) {
+  const GridSpec grid = test_grid();
+  const auto views = synth_views(test_camera(CameraModel::opencv5), grid, 12, kNoisePx, 7);
+  CalibrationOptions options;
+  options.max_iterations = 1;
+  options.compute_covariance = false;
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
+  EXPECT_EQ(r.status, CalibrationStatus::not_converged) << r.message;
+  EXPECT_FALSE(r.converged);
+}
+
+TEST(Calibrate, RejectsGrossOutliers) {
+  const GridSpec grid = test_grid();
+  const CameraIntrinsics truth = test_camera(CameraModel::opencv5);
+  auto views = synth_views(truth, grid, 12, kNoisePx, 9);
+  views[2].points_px[5] += Eigen::Vector2d(4.0, -3.0);
+  views[7].points_px[40] += Eigen::Vector2d(-5.0, 2.0);
+  CalibrationOptions options;
+  options.outlier_k_sigma = 5.0;
+  options.loss = RobustLoss::huber;
+  options.loss_scale_px = 0.2;
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
+  ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
+  auto has = [&](int v, int p) {
+    for (const auto& o : r.outliers)
+      if (o.view == v && o.point == p) return true;
+    return false;
+  };
+  EXPECT_TRUE(has(2, 5));
+  EXPECT_TRUE(has(7, 40));
+  EXPECT_LE(r.outliers.size(), 6u);
+  for (int i = 0; i < 4; ++i)
+    EXPECT_LT(std::abs(r.intrinsics.params[i] - truth.params[i]), 4.0 * r.param_stddev[i]) << "param " << i;
+}
+
+TEST(Calibrate, FixedParametersStay) {
+  const GridSpec grid = test_grid();
+  const auto views = synth_views(test_camera(CameraModel::opencv5), grid, 12, kNoisePx, 7);
+  CalibrationOptions options;
+  options.fix_principal_point = true;
+  options.fix_aspect_ratio = true;
+  options.fix_k3 = true;
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
+  ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
+  EXPECT_DOUBLE_EQ(r.intrinsics.params[2], 0.5 * (kWidth - 1));
+  EXPECT_DOUBLE_EQ(r.intrinsics.params[3], 0.5 * (kHeight - 1));
+  EXPECT_DOUBLE_EQ(r.intrinsics.params[1], r.intrinsics.params[0]);
+  EXPECT_EQ(r.intrinsics.params[8], 0.0);
+  EXPECT_EQ(r.param_stddev[2], 0.0);
+}
+
+TEST(Calibrate, OptionsValidation) {
+  CalibrationOptions o;
+  std::string error;
+  EXPECT_TRUE(o.IsValid(&error));
+  o.fixed_params = {12};
+  EXPECT_FALSE(o.IsValid(&error));
+  o = {};
+  o.model = CameraModel::pinhole;
+  o.fix_k3 = true;
+  EXPECT_FALSE(o.IsValid(&error));
+}
+
+// The autodiff Jacobian of the functor against central differences, per model.
+template <typename Model>
+void check_jacobian(const std::vector<double>& params_in) {
+  constexpr int kN = Model::kNumParams;
+  using Jet = ceres::Jet<double, kN + 6>;
+  const calib::ReprojectionCost<Model> cost(Eigen::Vector2d(300.0, 200.0), Eigen::Vector3d(0.09, 0.06, 0.0), 0.0);
+  double x[kN + 6];
+  for (int i = 0; i < kN; ++i) x[i] = params_in[i];
+  const double pose[6] = {0.3, -0.2, 0.1, -0.1, 0.05, 0.5};
+  for (int i = 0; i < 6; ++i) x[kN + i] = pose[i];
+  Jet jx[kN + 6], jr[2];
+  for (int i = 0; i < kN + 6; ++i) jx[i] = Jet(x[i], i);
+  ASSERT_TRUE(cost(jx, jx + kN, jr));
+  for (int i = 0; i < kN + 6; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+    double xp[kN + 6], xm[kN + 6], rp[2], rm[2];
+    std::copy(x, x + kN + 6, xp);
+    std::copy(x, x + kN + 6, xm);
+    xp[i] += h;
+    xm[i] -= h;
+    ASSERT_TRUE(cost(xp, xp + kN, rp));
+    ASSERT_TRUE(cost(xm, xm + kN, rm));
+    for (int k = 0; k < 2; ++k) {
+      const double numeric = (rp[k] - rm[k]) / (2.0 * h);
+      EXPECT_NEAR(jr[k].v[i], numeric, 1e-5 * std::max(1.0, std::abs(numeric))) << "residual " << k << " param " << i;
+    }
+  }
+}
+
+TEST(Calibrate, FunctorJacobianMatchesCentralDifferences) {
+  check_jacobian<PinholeModel>(test_camera(CameraModel::pinhole).params);
+  check_jacobian<OpenCV4Model>(test_camera(CameraModel::opencv4).params);
+  check_jacobian<OpenCV5Model>(test_camera(CameraModel::opencv5).params);
+  check_jacobian<OpenCV8Model>(test_camera(CameraModel::opencv8).params);
+  check_jacobian<Fisheye4Model>(test_camera(CameraModel::fisheye4).params);
+}
+
+}  // namespace
+}  // namespace circlecal
