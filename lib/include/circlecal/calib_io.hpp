@@ -1,0 +1,45 @@
+#pragma once
+// Writers for a calibration result: OpenCV FileStorage YAML, mrcal .cameramodel and a JSON
+// report. Every writer is atomic (temporary file beside the target, then rename), so a failed
+// write leaves an existing file untouched. Every failure throws circlecal::Error naming the file.
+// Parameter orders follow docs/conventions.md (ours = OpenCV distCoeffs = mrcal LENSMODEL_OPENCVn).
+
+#include <circlecal/calibrate.hpp>
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace circlecal {
+
+// Run context stored in the JSON report beside the result.
+struct ReportExtras {
+  std::string locator;                          // name of the dot locator used
+  std::map<std::string, double> timings_s;      // stage name -> seconds
+  std::map<std::string, std::string> versions;  // component name -> version string
+  std::vector<std::string> image_paths;         // per input view, in view order
+};
+
+// OpenCV FileStorage YAML (readable by cv::FileStorage): image_width, image_height,
+// camera_matrix (3x3), distortion_coefficients (1xN, OpenCV order; fisheye4: the 4
+// cv::fisheye coefficients; pinhole: 1x5 zeros, i.e. no distortion), avg_reprojection_error,
+// per_view_reprojection_errors, model (to_string(CameraModel), e.g. "opencv5", "fisheye4").
+// Doubles are written at full (round-trip) precision.
+void write_opencv_yaml(const std::string& path, const CalibrationResult& r);
+
+// mrcal .cameramodel text file ('lensmodel', 'intrinsics', 'extrinsics' = identity
+// rt_cam_ref, 'imagersize'), numbers printed with %.17g (round-trip precision).
+// pinhole -> LENSMODEL_PINHOLE, opencv4/5/8 -> LENSMODEL_OPENCV4/5/8.
+// fisheye4 has no exact mrcal equivalent: throws circlecal::Error (nothing is written).
+void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r);
+
+// JSON report: model, image size, named parameters (fx fy cx cy k1 ...) with their sigmas,
+// RMS and per-view RMS, outliers, status/converged/message, iterations, solver summary,
+// per-view poses and usage, plus `extras`. Doubles at full round-trip precision
+// (non-finite values become null).
+void write_report_json(const std::string& path, const CalibrationResult& r, const ReportExtras& extras);
+
+// Parameter names in camera_models.hpp order, e.g. {"fx","fy","cx","cy","k1","k2","p1","p2","k3"}.
+std::vector<std::string> parameter_names(CameraModel model);
+
+}  // namespace circlecal
