@@ -1,0 +1,336 @@
+// Run configuration files: YAML -> RunConfig, with located error messages.
+
+#include <circlecal/config.hpp>
+
+#include <circlecal/camera.hpp>
+#include <circlecal/error.hpp>
+#include <circlecal/locate.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <glob.h>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace circlecal {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string join(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+// " (did you mean 'x'?)" when a valid name is close, else "".
+std::string suggestion(const std::string& name, const std::vector<std::string>& valid) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const std::string& v : valid) {
+    const std::size_t d = edit_distance(name, v);
+    if (d < best_d) best_d = d, best = v;
+  }
+  if (best.empty() || best_d > std::max<std::size_t>(2, name.size() / 3)) return "";
+  return " (did you mean '" + best + "'?)";
+}
+
+std::string describe(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Scalar: return "'" + n.Scalar() + "'";
+    case YAML::NodeType::Sequence: return "a list";
+    case YAML::NodeType::Map: return "a mapping";
+    case YAML::NodeType::Null: return "nothing";
+    default: return "an undefined value";
+  }
+}
+
+class Parser {
+ public:
+  explicit Parser(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const YAML::Mark& mark, const std::string& key, const std::string& what) const {
+    std::ostringstream s;
+    s << file_;
+    if (!mark.is_null()) s << ':' << mark.line + 1 << ':' << mark.column + 1;
+    s << ": ";
+    if (!key.empty()) s << key << ": ";
+    s << what;
+    throw Error(s.str());
+  }
+  [[noreturn]] void fail(const YAML::Node& n, const std::string& key, const std::string& what) const {
+    fail(n.Mark(), key, what);
+  }
+
+  // Checks that `n` is a mapping with only `allowed` keys, no duplicates, and `required` present.
+  void check_map(const YAML::Node& n, const std::string& path, const std::vector<std::string>& allowed,
+                 const std::vector<std::string>& required) const {
+    if (!n.IsMap()) fail(n, path.empty() ? "(top level)" : path, "expected a mapping, got " + describe(n));
+    std::set<std::string> seen;
+    for (const auto& kv : n) {
+      const std::string prefix = path.empty() ? "" : path + ".";
+      if (!kv.first.IsScalar()) fail(kv.first, path.empty() ? "(top level)" : path, "expected a key, got " + describe(kv.first));
+      const std::string key = kv.first.Scalar();
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+        fail(kv.first, prefix + key, "unknown key" + suggestion(key, allowed) + "; valid keys: " + join(allowed));
+      if (!seen.insert(key).second) fail(kv.first, prefix + key, "duplicated key");
+    }
+    for (const std::string& key : required)
+      if (!seen.count(key)) fail(n, (path.empty() ? "" : path + ".") + key, "missing required key");
+  }
+
+  std::string get_string(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar() || n.Scalar().empty()) fail(n, key, "expected a non-empty string, got " + describe(n));
+    return n.Scalar();
+  }
+
+  std::string get_choice(const YAML::Node& n, const std::string& key, const std::vector<std::string>& valid) const {
+    if (!n.IsScalar()) fail(n, key, "expected one of " + join(valid) + ", got " + describe(n));
+    const std::string s = n.Scalar();
+    if (std::find(valid.begin(), valid.end(), s) == valid.end())
+      fail(n, key, "expected one of " + join(valid) + ", got '" + s + "'" + suggestion(s, valid));
+    return s;
+  }
+
+  int get_int(const YAML::Node& n, const std::string& key, int min) const {
+    int v = 0;
+    const std::string expect = "expected an integer >= " + std::to_string(min);
+    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) fail(n, key, expect + ", got " + describe(n));
+    if (v < min) fail(n, key, expect + ", got " + n.Scalar());
+    return v;
+  }
+
+  // A finite number; `positive`: > 0.
+  double get_double(const YAML::Node& n, const std::string& key, const std::string& expect) const {
+    double v = 0.0;
+    if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v))
+      fail(n, key, "expected " + expect + ", got " + describe(n));
+    return v;
+  }
+
+  std::string resolve(const std::string& dir, const std::string& p) const {
+    fs::path r = fs::path(p);
+    if (r.is_relative()) r = fs::path(dir) / r;
+    r = r.lexically_normal();
+    if (r.filename().empty() && r.has_parent_path() && r != r.root_path()) r = r.parent_path();
+    return r.string();
+  }
+
+  RunConfig parse(const std::string& text) const {
+    YAML::Node root;
+    try {
+      root = YAML::Load(text);
+    } catch (const YAML::Exception& e) {
+      fail(e.mark, "", "YAML syntax error: " + e.msg);
+    }
+    RunConfig c;
+    c.source = file_;
+    c.config_dir = fs::absolute(fs::path(file_)).parent_path().lexically_normal().string();
+    if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
+    check_map(root, "",
+              {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads",
+               "outliers", "loss", "bias"},
+              {"images", "grid", "camera", "output"});
+
+    // images
+    const YAML::Node images = root["images"];
+    if (images.IsScalar()) {
+      c.images.push_back(resolve(c.config_dir, get_string(images, "images")));
+    } else if (images.IsSequence()) {
+      if (images.size() == 0) fail(images, "images", "expected at least one glob or file, got an empty list");
+      for (std::size_t i = 0; i < images.size(); ++i)
+        c.images.push_back(resolve(c.config_dir, get_string(images[i], "images[" + std::to_string(i) + "]")));
+    } else {
+      fail(images, "images", "expected a glob or a list of globs, got " + describe(images));
+    }
+
+    // grid
+    const YAML::Node grid = root["grid"];
+    check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m"},
+              {"kind", "cols", "rows", "spacing_m", "radius_m"});
+    c.grid.kind = *grid_kind_from_string(get_choice(grid["kind"], "grid.kind", {"symmetric", "asymmetric", "hexagonal"}));
+    c.grid.cols = get_int(grid["cols"], "grid.cols", 2);
+    c.grid.rows = get_int(grid["rows"], "grid.rows", 2);
+    c.grid.spacing_m = get_double(grid["spacing_m"], "grid.spacing_m", "a positive number (metres)");
+    if (!(c.grid.spacing_m > 0.0)) fail(grid["spacing_m"], "grid.spacing_m", "expected a positive number (metres), got " + grid["spacing_m"].Scalar());
+    c.grid.radius_m = get_double(grid["radius_m"], "grid.radius_m", "a positive number (metres)");
+    if (!(c.grid.radius_m > 0.0)) fail(grid["radius_m"], "grid.radius_m", "expected a positive number (metres), got " + grid["radius_m"].Scalar());
+    // Nearest neighbouring centres (docs/conventions.md): s for symmetric and hexagonal, s*sqrt(2) for asymmetric.
+    const double neighbour = c.grid.kind == GridKind::asymmetric ? c.grid.spacing_m * std::sqrt(2.0) : c.grid.spacing_m;
+    if (!(c.grid.radius_m < neighbour / 2.0)) {
+      std::ostringstream s;
+      s << "expected a radius below half the distance between neighbouring centres (" << neighbour / 2.0
+        << " m for this " << to_string(c.grid.kind) << " grid), got " << grid["radius_m"].Scalar() << "; dots would touch";
+      fail(grid["radius_m"], "grid.radius_m", s.str());
+    }
+    std::string why;
+    if (!c.grid.IsValid(&why)) fail(grid, "grid", why);
+
+    // polarity
+    if (const YAML::Node p = root["polarity"]; p && !p.IsNull()) {
+      const std::string s = get_choice(p, "polarity", {"dark", "light", "auto"});
+      c.polarity = s == "dark" ? Polarity::dark : s == "light" ? Polarity::light : Polarity::automatic;
+    }
+
+    // locator / locators
+    const std::vector<std::string> names = locator_names();
+    const YAML::Node loc = root["locator"], locs = root["locators"];
+    if (loc && locs) fail(locs, "locators", "give either 'locator' or 'locators', not both");
+    if (loc) {
+      c.locators.push_back(get_choice(loc, "locator", names));
+    } else if (locs) {
+      if (!locs.IsSequence() || locs.size() == 0)
+        fail(locs, "locators", "expected a non-empty list of locator names (" + join(names) + "), got " + describe(locs));
+      std::set<std::string> seen;
+      for (std::size_t i = 0; i < locs.size(); ++i) {
+        const std::string key = "locators[" + std::to_string(i) + "]";
+        const std::string s = get_choice(locs[i], key, names);
+        if (!seen.insert(s).second) fail(locs[i], key, "locator '" + s + "' is listed twice");
+        c.locators.push_back(s);
+      }
+    } else {
+      c.locators.push_back(default_locator_name());
+    }
+
+    // camera
+    const YAML::Node cam = root["camera"];
+    check_map(cam, "camera", {"model", "fix", "max_iterations"}, {"model"});
+    const CameraModel model = *camera_model_from_string(
+        get_choice(cam["model"], "camera.model", {"pinhole", "opencv4", "opencv5", "opencv8", "fisheye4"}));
+    c.calibration.model = model;
+    if (const YAML::Node fix = cam["fix"]; fix && !fix.IsNull()) parse_fix(fix, model, c.calibration);
+    if (const YAML::Node it = cam["max_iterations"]; it && !it.IsNull())
+      c.calibration.max_iterations = get_int(it, "camera.max_iterations", 1);
+
+    // output, truth, threads, bias
+    c.output_dir = resolve(c.config_dir, get_string(root["output"], "output"));
+    if (const YAML::Node t = root["truth"]; t && !t.IsNull()) c.truth_path = resolve(c.config_dir, get_string(t, "truth"));
+    if (const YAML::Node t = root["threads"]; t && !t.IsNull()) c.threads = get_int(t, "threads", 0);
+    if (const YAML::Node b = root["bias"]; b && !b.IsNull())
+      c.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
+
+    // outliers
+    if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {
+      check_map(o, "outliers", {"k_sigma", "max_rounds"}, {"k_sigma"});
+      const double k = get_double(o["k_sigma"], "outliers.k_sigma", "a number >= 1");
+      if (!(k >= 1.0)) fail(o["k_sigma"], "outliers.k_sigma", "expected a number >= 1, got " + o["k_sigma"].Scalar() + " (below 1 rejects most points)");
+      c.calibration.outlier_k_sigma = k;
+      if (o["max_rounds"]) c.calibration.max_outlier_rounds = get_int(o["max_rounds"], "outliers.max_rounds", 1);
+    }
+
+    // loss
+    if (const YAML::Node l = root["loss"]; l && !l.IsNull()) {
+      check_map(l, "loss", {"kind", "scale_px"}, {"kind"});
+      const std::string kind = get_choice(l["kind"], "loss.kind", {"none", "huber", "cauchy"});
+      c.calibration.loss = kind == "huber" ? RobustLoss::huber : kind == "cauchy" ? RobustLoss::cauchy : RobustLoss::none;
+      if (l["scale_px"]) {
+        const double s = get_double(l["scale_px"], "loss.scale_px", "a positive number (pixels)");
+        if (!(s > 0.0)) fail(l["scale_px"], "loss.scale_px", "expected a positive number (pixels), got " + l["scale_px"].Scalar());
+        c.calibration.loss_scale_px = s;
+      }
+    }
+
+    if (!c.calibration.IsValid(&why)) fail(root, "", "invalid calibration options: " + why);
+    return c;
+  }
+
+ private:
+  void parse_fix(const YAML::Node& fix, CameraModel model, CalibrationOptions& opt) const {
+    if (!fix.IsSequence()) fail(fix, "camera.fix", "expected a list of parameter names, got " + describe(fix));
+    // Distortion names in camera_models.hpp order, per model; index = 4 + position.
+    std::vector<std::string> dist;
+    switch (model) {
+      case CameraModel::pinhole: break;
+      case CameraModel::opencv4: dist = {"k1", "k2", "p1", "p2"}; break;
+      case CameraModel::opencv5: dist = {"k1", "k2", "p1", "p2", "k3"}; break;
+      case CameraModel::opencv8: dist = {"k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"}; break;
+      case CameraModel::fisheye4: dist = {"k1", "k2", "k3", "k4"}; break;
+    }
+    const std::vector<std::string> all = {"principal_point", "aspect_ratio", "tangential", "k1", "k2", "k3",
+                                          "k4", "k5", "k6", "p1", "p2"};
+    const std::string model_name = to_string(model);
+    auto index_of = [&](const std::string& name) {
+      return static_cast<int>(std::find(dist.begin(), dist.end(), name) - dist.begin());
+    };
+    auto add = [&](int i) {
+      if (std::find(opt.fixed_params.begin(), opt.fixed_params.end(), i) == opt.fixed_params.end()) opt.fixed_params.push_back(i);
+    };
+    for (std::size_t i = 0; i < fix.size(); ++i) {
+      const std::string key = "camera.fix[" + std::to_string(i) + "]";
+      const std::string name = get_choice(fix[i], key, all);
+      if (name == "principal_point") {
+        opt.fix_principal_point = true;
+      } else if (name == "aspect_ratio") {
+        opt.fix_aspect_ratio = true;
+      } else if (name == "tangential") {
+        if (index_of("p1") == static_cast<int>(dist.size()))
+          fail(fix[i], key, "model '" + model_name + "' has no tangential coefficients (p1, p2)");
+        add(4 + index_of("p1"));
+        add(4 + index_of("p2"));
+      } else if (name == "k3" && (model == CameraModel::opencv5 || model == CameraModel::opencv8)) {
+        opt.fix_k3 = true;
+      } else {
+        const int j = index_of(name);
+        if (j == static_cast<int>(dist.size()))
+          fail(fix[i], key, "model '" + model_name + "' has no parameter '" + name + "'" +
+                                (dist.empty() ? "" : " (it has " + join(dist) + ")"));
+        add(4 + j);
+      }
+    }
+    std::sort(opt.fixed_params.begin(), opt.fixed_params.end());
+  }
+
+  std::string file_;
+};
+
+}  // namespace
+
+RunConfig parse_config(const std::string& yaml_text, const std::string& path_for_messages) {
+  return Parser(path_for_messages).parse(yaml_text);
+}
+
+RunConfig load_config(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open config file");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw Error(path + ": cannot read config file");
+  return parse_config(s.str(), path);
+}
+
+std::vector<std::string> expand_image_globs(const RunConfig& config) {
+  std::vector<std::string> files;
+  for (const std::string& pattern : config.images) {
+    glob_t g{};
+    const int rc = glob(pattern.c_str(), 0, nullptr, &g);
+    if (rc == 0) {
+      for (std::size_t i = 0; i < g.gl_pathc; ++i) files.emplace_back(g.gl_pathv[i]);
+    }
+    globfree(&g);
+    if (rc == GLOB_NOMATCH) throw Error(config.source + ": images: pattern '" + pattern + "' matches no file");
+    if (rc != 0) throw Error(config.source + ": images: cannot expand pattern '" + pattern + "' (read error or out of memory)");
+  }
+  std::sort(files.begin(), files.end());
+  files.erase(std::unique(files.begin(), files.end()), files.end());
+  return files;
+}
+
+}  // namespace circlecal
