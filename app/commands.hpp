@@ -29,5 +29,6 @@ inline Polarity polarity_from(const std::string& s) {
 void add_locate_command(CLI::App& app, Runner* run);
 void add_render_command(CLI::App& app, Runner* run);
 void add_detect_command(CLI::App& app, Runner* run);
+void add_calibrate_command(CLI::App& app, Runner* run);
 
 }  // namespace circlecal::app

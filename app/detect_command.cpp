@@ -3,6 +3,7 @@
 #include "commands.hpp"
 
 #include <circlecal/batch.hpp>
+#include <circlecal/detections_io.hpp>
 #include <circlecal/error.hpp>
 #include <circlecal/grid_detect.hpp>
 #include <circlecal/overlay.hpp>
@@ -80,7 +81,6 @@ int run_detect(const DetectArgs& args) {
 
   int exit_code = kExitOk;
   const bool mrcal = args.format == "mrcal";
-  std::printf(mrcal ? "# filename x y level\n" : "# image row col x y\n");
   int found = 0;
   for (const ImageDetection& d : results) {
     if (!d.read_ok) {
@@ -90,7 +90,6 @@ int run_detect(const DetectArgs& args) {
     }
     const GridObservation& obs = d.observation;
     if (!obs.found()) {
-      std::printf(mrcal ? "%s - - -\n" : "%s - - - -\n", d.path.c_str());
       std::cerr << d.path << ": no grid: " << to_string(obs.status) << ": " << obs.message << "\n";
       continue;
     }
@@ -98,14 +97,9 @@ int run_detect(const DetectArgs& args) {
     if (obs.fallback_dots > 0)
       std::cerr << d.path << ": " << obs.fallback_dots << " dot(s) located by the fallback locator "
                 << options.fallback_locator << "\n";
-    for (int k = 0; k < grid->num_points(); ++k) {
-      const Eigen::Vector2d& p = obs.points_px[static_cast<std::size_t>(k)];
-      if (mrcal)
-        std::printf("%s %.6f %.6f 0\n", d.path.c_str(), p.x(), p.y());
-      else
-        std::printf("%s %d %d %.6f %.6f\n", d.path.c_str(), k / grid->cols, k % grid->cols, p.x(), p.y());
-    }
   }
+  std::fputs(format_detections(results, *grid, mrcal ? DetectionsFormat::mrcal : DetectionsFormat::circlecal).c_str(),
+             stdout);
   std::fflush(stdout);
   for (const std::string& e : draw_errors) {
     std::cerr << "error: " << e << "\n";

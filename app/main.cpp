@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   Runner run;
   add_locate_command(app, &run);
   add_detect_command(app, &run);
+  add_calibrate_command(app, &run);
   add_render_command(app, &run);
   try {
     app.parse(argc, argv);

@@ -11,7 +11,7 @@ polarity: auto         # dark | light | auto
 locator: model_fit     # see locator_names(); or 'locators: [a, b]' to compare
 camera:
   model: opencv5       # pinhole | opencv4 | opencv5 | opencv8 | fisheye4
-  fix: [k3]            # principal_point, aspect_ratio, tangential, k1..k6, p1, p2
+  fix: []              # e.g. [k3]; principal_point, aspect_ratio, tangential, k1..k6, p1, p2
 output: ../out/demo/   # directory for the results
 truth: ../data/demo/truth.json   # optional: renderer truth, for error against ground truth
 threads: 0             # optional: 0 = all cores

@@ -158,3 +158,29 @@ TEST(CliDetect, MrcalCornersCacheFormat) {
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("mrcal"), std::string::npos);
 }
+
+TEST(CliCalibrate, DemoConfigCalibratesNearTheTruthAndWritesEveryFile) {
+  TempDir dir;
+  const auto r = run_app("calibrate --config '" + std::string(CIRCLECAL_SOURCE_DIR) + "/config/demo.yaml' --out '" +
+                         dir.file("out") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  for (const char* f : {"camera.yaml", "camera.cameramodel", "report.json", "detections.vnl"})
+    EXPECT_TRUE(std::filesystem::exists(dir.file(std::string("out/") + f))) << f;
+  // The demo's true fx is 864 px (0.9 x 960). Without the bias model (a later issue) the
+  // perspective bias of circle centres pulls it by ~0.15 px; 1 px catches a broken solve.
+  const auto pos = r.out.find("fx  = ");
+  ASSERT_NE(pos, std::string::npos) << r.out;
+  EXPECT_NEAR(std::stod(r.out.substr(pos + 6)), 864.0, 1.0);
+}
+
+TEST(CliCalibrate, BadConfigNamesFileAndLineAndWritesNothing) {
+  TempDir dir;
+  const std::string cfg = dir.file("bad.yaml");
+  std::ofstream(cfg) << "images: [\"*.png\"]\ngrid: {kind: symmetric, cols: twelve, rows: 9, spacing_m: 0.02, "
+                        "radius_m: 0.006}\ncamera: {model: opencv5}\noutput: out/\n";
+  const auto r = run_app("calibrate --config '" + cfg + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("bad.yaml:2:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("grid.cols"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out")));
+}

@@ -1,0 +1,26 @@
+#pragma once
+// Detection outputs as text, shared by `calib_circles detect` (stdout) and `calibrate`
+// (detections.vnl), and atomic text-file output for the app.
+
+#include <circlecal/batch.hpp>
+#include <circlecal/grid.hpp>
+
+#include <string>
+#include <vector>
+
+namespace circlecal {
+
+enum class DetectionsFormat {
+  circlecal,  // "# image row col x y", then one row per grid point; "IMAGE - - - -" if not found
+  mrcal,      // mrcal's corners cache: "# filename x y level"; "filename - - -" if not found
+};
+
+// Images that could not be read are left out (they are errors, reported by the caller).
+std::string format_detections(const std::vector<ImageDetection>& detections, const GridSpec& grid,
+                              DetectionsFormat format);
+
+// Writes text to a temporary file beside `path`, then renames it over `path`. Throws
+// circlecal::Error naming the file; the target is untouched on failure.
+void write_text_file(const std::string& path, const std::string& text);
+
+}  // namespace circlecal

@@ -1,0 +1,34 @@
+#include <circlecal/detections_io.hpp>
+
+#include "io/atomic_file.hpp"
+
+#include <cstdio>
+
+namespace circlecal {
+
+std::string format_detections(const std::vector<ImageDetection>& detections, const GridSpec& grid,
+                              DetectionsFormat format) {
+  const bool mrcal = format == DetectionsFormat::mrcal;
+  std::string out = mrcal ? "# filename x y level\n" : "# image row col x y\n";
+  char line[64];
+  for (const ImageDetection& d : detections) {
+    if (!d.read_ok) continue;
+    if (!d.observation.found()) {
+      out += d.path + (mrcal ? " - - -\n" : " - - - -\n");
+      continue;
+    }
+    for (int k = 0; k < grid.num_points(); ++k) {
+      const Eigen::Vector2d& p = d.observation.points_px[static_cast<std::size_t>(k)];
+      if (mrcal)
+        std::snprintf(line, sizeof line, " %.6f %.6f 0\n", p.x(), p.y());
+      else
+        std::snprintf(line, sizeof line, " %d %d %.6f %.6f\n", k / grid.cols, k % grid.cols, p.x(), p.y());
+      out += d.path + line;
+    }
+  }
+  return out;
+}
+
+void write_text_file(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
+
+}  // namespace circlecal
