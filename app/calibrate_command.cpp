@@ -3,6 +3,7 @@
 // and detections.vnl into the output directory (each file atomically) and prints a summary.
 #include "commands.hpp"
 
+#include <circlecal/atomic_file.hpp>
 #include <circlecal/batch.hpp>
 #include <circlecal/calib_io.hpp>
 #include <circlecal/calibrate.hpp>
@@ -17,7 +18,6 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <unistd.h>
 
 namespace circlecal::app {
 namespace {
@@ -41,11 +41,7 @@ int run_calibrate(const CalibrateArgs& args) {
   detect.locator = cfg.locators.empty() ? std::string() : cfg.locators.front();
   BatchOptions batch;
   batch.threads = cfg.threads;
-  if (isatty(fileno(stderr)))
-    batch.progress = [](int done, int total) {
-      std::fprintf(stderr, "\rdetect: %d/%d images", done, total);
-      if (done == total) std::fprintf(stderr, "\n");
-    };
+  batch.progress = progress_line_on_terminal("detect");
   auto t0 = std::chrono::steady_clock::now();
   const std::vector<ImageDetection> detections = detect_grids_in_files(images, cfg.grid, detect, batch);
   const double detect_s = seconds_since(t0);
@@ -92,7 +88,7 @@ int run_calibrate(const CalibrateArgs& args) {
   const bool mrcal_ok = result.intrinsics.model != CameraModel::fisheye4;
   if (mrcal_ok) write_mrcal_cameramodel((out / "camera.cameramodel").string(), result);
   write_report_json((out / "report.json").string(), result, extras);
-  write_text_file((out / "detections.vnl").string(), format_detections(detections, cfg.grid, DetectionsFormat::circlecal));
+  write_file_atomically((out / "detections.vnl").string(), format_detections(detections, cfg.grid, DetectionsFormat::circlecal));
 
   // Summary.
   std::printf("calibrated %s from %zu of the %zu images listed by %s (locator %s, detect %.2f s, solve %.2f s)\n",

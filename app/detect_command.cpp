@@ -13,7 +13,6 @@
 #include <iostream>
 #include <memory>
 #include <mutex>
-#include <unistd.h>
 
 namespace circlecal::app {
 namespace {
@@ -58,12 +57,7 @@ int run_detect(const DetectArgs& args) {
 
   BatchOptions batch;
   batch.threads = args.threads;
-  const bool tty = isatty(fileno(stderr));
-  if (tty)
-    batch.progress = [](int done, int total) {
-      std::fprintf(stderr, "\rdetect: %d/%d images", done, total);
-      if (done == total) std::fprintf(stderr, "\n");
-    };
+  batch.progress = progress_line_on_terminal("detect");
   std::mutex draw_errors_mutex;
   std::vector<std::string> draw_errors;
   if (!args.draw_dir.empty())

@@ -16,7 +16,6 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <unistd.h>
 
 namespace circlecal::app {
 namespace {
@@ -172,6 +171,7 @@ int run_grid(const GridArgs& a) {
   truth.polarity = a.polarity == "light" ? Polarity::light : Polarity::dark;
   truth.blur_sigma_px = a.blur_sigma_px;
   truth.snr_db = a.snr_db;
+  const auto progress = progress_line_on_terminal("render");
   for (std::size_t i = 0; i < poses.size(); ++i) {
     ro.noise.seed = a.seed * 1000003ULL + i;
     RenderedView view = render_grid_view(cam, poses[i], *grid, ro);
@@ -180,9 +180,8 @@ int run_grid(const GridArgs& a) {
     std::snprintf(name, sizeof name, "view_%02zu.png", i);
     write_png((std::filesystem::path(a.out) / name).string(), view.image, ro.depth);
     truth.views.push_back({name, poses[i], view.dots});
-    if (isatty(fileno(stderr))) std::fprintf(stderr, "\rrendered %zu/%zu", i + 1, poses.size());
+    if (progress) progress(static_cast<int>(i + 1), static_cast<int>(poses.size()));
   }
-  if (isatty(fileno(stderr))) std::fprintf(stderr, "\n");
   const std::string truth_path = (std::filesystem::path(a.out) / "truth.json").string();
   write_truth(truth_path, truth);
   std::printf("rendered %zu views of %s into %s (truth: %s)\n", truth.views.size(), a.grid.c_str(), a.out.c_str(),

@@ -1,6 +1,6 @@
 #pragma once
 // Detection outputs as text, shared by `calib_circles detect` (stdout) and `calibrate`
-// (detections.vnl), and atomic text-file output for the app.
+// (detections.vnl; written with write_file_atomically, circlecal/atomic_file.hpp).
 
 #include <circlecal/batch.hpp>
 #include <circlecal/grid.hpp>
@@ -18,9 +18,5 @@ enum class DetectionsFormat {
 // Images that could not be read are left out (they are errors, reported by the caller).
 std::string format_detections(const std::vector<ImageDetection>& detections, const GridSpec& grid,
                               DetectionsFormat format);
-
-// Writes text to a temporary file beside `path`, then renames it over `path`. Throws
-// circlecal::Error naming the file; the target is untouched on failure.
-void write_text_file(const std::string& path, const std::string& text);
 
 }  // namespace circlecal

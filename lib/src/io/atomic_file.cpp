@@ -1,4 +1,4 @@
-#include "io/atomic_file.hpp"
+#include <circlecal/atomic_file.hpp>
 
 #include <circlecal/error.hpp>
 

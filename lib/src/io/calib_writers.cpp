@@ -1,7 +1,7 @@
 #include <circlecal/calib_io.hpp>
 #include <circlecal/error.hpp>
 
-#include "io/atomic_file.hpp"
+#include <circlecal/atomic_file.hpp>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>

@@ -1,7 +1,5 @@
 #include <circlecal/detections_io.hpp>
 
-#include "io/atomic_file.hpp"
-
 #include <cstdio>
 
 namespace circlecal {
@@ -28,7 +26,5 @@ std::string format_detections(const std::vector<ImageDetection>& detections, con
   }
   return out;
 }
-
-void write_text_file(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
 
 }  // namespace circlecal

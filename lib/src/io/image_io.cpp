@@ -1,7 +1,7 @@
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 
-#include "io/atomic_file.hpp"
+#include <circlecal/atomic_file.hpp>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

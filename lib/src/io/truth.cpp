@@ -1,7 +1,7 @@
 #include <circlecal/error.hpp>
 #include <circlecal/truth.hpp>
 
-#include "io/atomic_file.hpp"
+#include <circlecal/atomic_file.hpp>
 
 #include <nlohmann/json.hpp>
 

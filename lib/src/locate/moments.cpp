@@ -53,29 +53,26 @@ struct GaussRule {
 template <int N>
 GaussRule<N> make_gauss_rule() {
   GaussRule<N> r;
-  for (int i = 0; i < N; ++i) {
-    double z = std::cos(kPi * (i + 0.75) / (N + 0.5));
-    double dp = 1.0;
-    for (int it = 0; it < 100; ++it) {
-      double p0 = 1.0, p1 = z;
-      for (int k = 2; k <= N; ++k) {
-        const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = N * (z * p1 - p0) / (z * z - 1.0);
-      const double dz = p1 / dp;
-      z -= dz;
-      if (std::abs(dz) < 1e-16) break;
-    }
-    // Recompute the derivative at the converged node for the weight.
+  // P_N(z) by the three-term recurrence, and P_N'(z).
+  const auto legendre = [](double z, double* dp) {
     double p0 = 1.0, p1 = z;
     for (int k = 2; k <= N; ++k) {
       const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
       p0 = p1;
       p1 = p2;
     }
-    dp = N * (z * p1 - p0) / (z * z - 1.0);
+    *dp = N * (z * p1 - p0) / (z * z - 1.0);
+    return p1;
+  };
+  for (int i = 0; i < N; ++i) {
+    double z = std::cos(kPi * (i + 0.75) / (N + 0.5));
+    double dp = 1.0;
+    for (int it = 0; it < 100; ++it) {
+      const double dz = legendre(z, &dp) / dp;
+      z -= dz;
+      if (std::abs(dz) < 1e-16) break;
+    }
+    legendre(z, &dp);  // the derivative at the converged node, for the weight
     r.x[i] = 0.5 * (1.0 - z);
     r.w[i] = 1.0 / ((1.0 - z * z) * dp * dp);  // 2/((1-z^2)P'^2), halved for [0, 1]
   }
