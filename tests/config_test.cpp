@@ -82,7 +82,7 @@ TEST(Config, ParsesEveryKey) {
   EXPECT_EQ(c.calibration.max_outlier_rounds, 5);
   EXPECT_EQ(c.calibration.loss, RobustLoss::huber);
   EXPECT_DOUBLE_EQ(c.calibration.loss_scale_px, 1.5);
-  EXPECT_EQ(c.bias, BiasCorrection::model);
+  EXPECT_EQ(c.calibration.bias, BiasCorrection::model);
 }
 
 TEST(Config, OptionalKeysDefault) {
@@ -95,7 +95,7 @@ TEST(Config, OptionalKeysDefault) {
   EXPECT_EQ(c.polarity, Polarity::automatic);
   EXPECT_TRUE(c.truth_path.empty());
   EXPECT_EQ(c.threads, 0);
-  EXPECT_EQ(c.bias, BiasCorrection::none);
+  EXPECT_EQ(c.calibration.bias, BiasCorrection::none);
   EXPECT_EQ(c.calibration.loss, RobustLoss::none);
   EXPECT_EQ(c.calibration.outlier_k_sigma, 0.0);
   // A relative config path resolves against the current directory.

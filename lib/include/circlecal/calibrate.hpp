@@ -18,6 +18,12 @@ namespace circlecal {
 
 enum class RobustLoss { none, huber, cauchy };
 
+// What the calibration predicts for each observed dot (docs/bias_model.md).
+//  none:  the projection of the circle's 3-D centre (what OpenCV and most tools assume);
+//  model: the centre of the image region that the circle's projected, distorted boundary
+//         encloses, i.e. what the centre locators measure (perspective + distortion bias).
+enum class BiasCorrection { none, model };
+
 struct CalibrationOptions {
   CameraModel model = CameraModel::opencv5;
   // Parameter indices (camera_models.hpp order) held at their initial values.
@@ -33,6 +39,7 @@ struct CalibrationOptions {
   int max_outlier_rounds = 3;
   int max_iterations = 100;
   bool compute_covariance = true;
+  BiasCorrection bias = BiasCorrection::none;
   bool IsValid(std::string* error) const;
 };
 
@@ -69,6 +76,9 @@ struct CalibrationResult {
   double rms_reprojection_error_px = 0.0;    // sqrt(mean |r|^2) over inlier points (OpenCV's RMS)
   std::vector<double> view_rms_px;
   std::vector<std::vector<Eigen::Vector2d>> residuals_px;  // projected - observed, per view, per point
+  // Per view, per point: the bias model's predicted measured centre minus the projected
+  // 3-D centre, px, at the solution (computed whatever options.bias is; empty for unused views).
+  std::vector<std::vector<Eigen::Vector2d>> bias_px;
   std::vector<PointIndex> outliers;          // rejected points
   std::string solver_summary;
   int iterations = 0;

@@ -17,9 +17,6 @@
 
 namespace circlecal {
 
-// Centre-bias correction; `model` is reserved for later (accepted, not applied yet).
-enum class BiasCorrection { none, model };
-
 struct RunConfig {
   std::string source;                 // the config path as given (for messages)
   std::string config_dir;             // absolute directory the relative paths resolve against
@@ -31,7 +28,6 @@ struct RunConfig {
   std::string output_dir;             // absolute
   std::string truth_path;             // absolute; empty when the file names none
   int threads = 0;                    // 0: hardware concurrency
-  BiasCorrection bias = BiasCorrection::none;
 };
 
 // Reads and validates the config file at `path`. Throws circlecal::Error.

@@ -225,7 +225,7 @@ class Parser {
     if (const YAML::Node t = root["truth"]; t && !t.IsNull()) c.truth_path = resolve(c.config_dir, get_string(t, "truth"));
     if (const YAML::Node t = root["threads"]; t && !t.IsNull()) c.threads = get_int(t, "threads", 0);
     if (const YAML::Node b = root["bias"]; b && !b.IsNull())
-      c.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
+      c.calibration.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
 
     // outliers
     if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {
