@@ -20,6 +20,7 @@ using Runner = std::function<int()>;
 constexpr int kExitOk = 0;
 constexpr int kExitInputError = 1;  // unreadable file, bad config, failed output
 constexpr int kExitUsage = 2;       // bad command line
+// 130: interrupted by SIGINT, nothing written (interrupt.hpp)
 
 // "dark" | "light" | anything else (the CLI checks for "auto") -> Polarity.
 inline Polarity polarity_from(const std::string& s) {
@@ -42,5 +43,6 @@ void add_locate_command(CLI::App& app, Runner* run);
 void add_render_command(CLI::App& app, Runner* run);
 void add_detect_command(CLI::App& app, Runner* run);
 void add_calibrate_command(CLI::App& app, Runner* run);
+void add_compare_command(CLI::App& app, Runner* run);
 
 }  // namespace circlecal::app

@@ -1,6 +1,7 @@
 // calib_circles: circle-grid camera calibration. The CLI is thin: it parses arguments and
 // dispatches to one subcommand (commands.hpp).
 #include "commands.hpp"
+#include "interrupt.hpp"
 
 #include <circlecal/error.hpp>
 
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   add_locate_command(app, &run);
   add_detect_command(app, &run);
   add_calibrate_command(app, &run);
+  add_compare_command(app, &run);
   add_render_command(app, &run);
   try {
     app.parse(argc, argv);
@@ -27,6 +29,9 @@ int main(int argc, char** argv) {
   }
   try {
     return run ? run() : kExitUsage;
+  } catch (const Interrupted&) {  // commands that poll SIGINT install the handler themselves
+    std::cerr << "interrupted, nothing written\n";
+    return kExitInterrupted;
   } catch (const circlecal::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitInputError;

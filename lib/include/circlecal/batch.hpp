@@ -27,6 +27,10 @@ struct BatchOptions {
   // Called for each image that was read, with its pixels, from the worker thread that
   // processed it (concurrently for different images), e.g. to draw an overlay.
   std::function<void(const ImageDetection& detection, const GrayImage& image)> on_image;
+  // Asked before each image (from the worker threads, concurrently): true stops the batch.
+  // Images not started then come back with read_ok = false and error "cancelled"; the
+  // images processed are exactly as they would be otherwise.
+  std::function<bool()> cancelled;
 };
 
 std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,

@@ -12,12 +12,37 @@
 
 namespace circlecal {
 
+// Errors against the renderer's truth (truth.hpp), for the report.
+struct TruthFigures {
+  std::string truth_path;
+  // estimated - true, per parameter (parameter_names order); empty when the models differ.
+  std::vector<double> param_error;
+  // projection_difference(estimated, true camera) over the observed region
+  // (projection_diff.hpp): RMS, max and number of samples, px.
+  double projection_rms_px = 0.0, projection_max_px = 0.0;
+  int projection_samples = 0;
+  // Located centres against the truth's region_centroid_px (the locator's own error) and
+  // projected_center_px (what the calibration assumes without a bias model), RMS of the
+  // point distance, px, over `centre_points` in-frame dots of the used views.
+  double centre_rms_vs_region_px = 0.0, centre_rms_vs_projected_px = 0.0;
+  int centre_points = 0;
+};
+
+struct RejectedImage {
+  std::string path;
+  std::string reason;
+};
+
 // Run context stored in the JSON report beside the result.
 struct ReportExtras {
   std::string locator;                          // name of the dot locator used
+  std::string bias;                             // the bias setting: "none" or "model"
   std::map<std::string, double> timings_s;      // stage name -> seconds
   std::map<std::string, std::string> versions;  // component name -> version string
   std::vector<std::string> image_paths;         // per input view, in view order
+  std::vector<RejectedImage> rejected_images;   // listed images not used, with the reason
+  bool has_truth = false;                       // `truth` is filled in
+  TruthFigures truth;
 };
 
 // OpenCV FileStorage YAML (readable by cv::FileStorage): image_width, image_height,
@@ -35,7 +60,7 @@ void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r
 
 // JSON report: model, image size, named parameters (fx fy cx cy k1 ...) with their sigmas,
 // RMS and per-view RMS, outliers, status/converged/message, iterations, solver summary,
-// per-view poses and usage, plus `extras`. Doubles at full round-trip precision
+// per-view poses and usage, plus `extras` ("truth" only when extras.has_truth). Doubles at full round-trip precision
 // (non-finite values become null).
 void write_report_json(const std::string& path, const CalibrationResult& r, const ReportExtras& extras);
 

@@ -12,11 +12,17 @@ namespace circlecal {
 std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
                                                   const GridDetectOptions& options, const BatchOptions& batch) {
   std::vector<ImageDetection> results(paths.size());
+  std::vector<char> started(paths.size(), 0);  // written by the one worker that takes image i
   std::atomic<std::size_t> next{0};
   std::mutex progress_mutex;
   int done = 0;
   auto work = [&] {
     for (std::size_t i = next++; i < paths.size(); i = next++) {
+      if (batch.cancelled && batch.cancelled()) {
+        next = paths.size();
+        return;
+      }
+      started[i] = 1;
       ImageDetection& r = results[i];
       r.path = paths[i];
       try {
@@ -41,6 +47,11 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    if (started[i]) continue;
+    results[i].path = paths[i];
+    results[i].error = "cancelled";
+  }
   return results;
 }
 

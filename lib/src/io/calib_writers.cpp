@@ -149,6 +149,26 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   j["timings_s"] = extras.timings_s;
   j["versions"] = extras.versions;
   j["image_paths"] = extras.image_paths;
+  j["bias"] = extras.bias;
+  json rejected = json::array();
+  for (const RejectedImage& x : extras.rejected_images) rejected.push_back({{"path", x.path}, {"reason", x.reason}});
+  j["rejected_images"] = rejected;
+  if (extras.has_truth) {
+    const TruthFigures& t = extras.truth;
+    json jt;
+    jt["truth_path"] = t.truth_path;
+    json errors = json::object();
+    for (std::size_t i = 0; i < t.param_error.size(); ++i)
+      errors[i < names.size() ? names[i] : "p" + std::to_string(i)] = t.param_error[i];
+    jt["param_error"] = t.param_error.empty() ? json(nullptr) : errors;
+    jt["projection_rms_px"] = t.projection_rms_px;
+    jt["projection_max_px"] = t.projection_max_px;
+    jt["projection_samples"] = t.projection_samples;
+    jt["centre_rms_vs_region_px"] = t.centre_rms_vs_region_px;
+    jt["centre_rms_vs_projected_px"] = t.centre_rms_vs_projected_px;
+    jt["centre_points"] = t.centre_points;
+    j["truth"] = jt;
+  }
   write_file_atomically(path, j.dump(2) + "\n");
 }
 

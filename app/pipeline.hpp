@@ -1,0 +1,102 @@
+#pragma once
+// The calibration pipeline shared by `calibrate` and `compare`: detection over the
+// config's images, the calibration, the comparison with the renderer's truth, and the
+// outputs, which appear all together or not at all.
+
+#include <circlecal/atomic_file.hpp>
+#include <circlecal/batch.hpp>
+#include <circlecal/calib_io.hpp>
+#include <circlecal/calibrate.hpp>
+#include <circlecal/config.hpp>
+#include <circlecal/projection_diff.hpp>
+#include <circlecal/truth.hpp>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace circlecal::app {
+
+// Detection with one locator over every image the config lists.
+struct DetectionRun {
+  std::string locator;                      // resolved name (never empty)
+  std::vector<ImageDetection> detections;   // every listed image, in order
+  std::vector<ViewObservation> views;       // the images showing the complete grid
+  std::vector<std::string> used_paths;      // per view
+  std::vector<RejectedImage> rejected;      // the other images, with the reason
+  int width = 0, height = 0;
+  double detect_s = 0.0;
+};
+
+// Throws circlecal::Error when an image cannot be read (naming it and the config), when
+// images differ in size, or when no image shows the complete grid (listing why for each);
+// Interrupted on SIGINT. An empty `locator` means the config's first, or the default.
+DetectionRun detect_views(const RunConfig& cfg, const std::string& locator);
+
+struct CalibrationRun {
+  DetectionRun detection;
+  CalibrationOptions options;
+  CalibrationResult result;
+  double solve_s = 0.0;
+  bool has_truth = false;
+  TruthFigures truth;  // when has_truth
+};
+
+// Calibrates the detected views with `options`. Throws circlecal::Error when the
+// calibration fails (with its status and message), Interrupted on SIGINT. With `truth`,
+// fills in the figures against it.
+CalibrationRun calibrate_views(const DetectionRun& detection, const GridSpec& grid, const CalibrationOptions& options,
+                               const RenderTruth* truth, const std::string& truth_path);
+
+// detect_views + calibrate_views with the config's options and truth (if any).
+CalibrationRun run_calibration(const RunConfig& cfg, const std::string& locator);
+
+// Every observed point of the views the calibration used: the region over which cameras
+// are compared (projection_diff.hpp).
+std::vector<Eigen::Vector2d> observed_region(const CalibrationRun& run);
+
+// The figures against the truth: parameter errors (same model only), the projection
+// difference from the true camera over the observed region, and the located centres
+// against the true ones, matching images to the truth's views by file name.
+TruthFigures compare_with_truth(const CalibrationRun& run, const RenderTruth& truth, const std::string& truth_path);
+
+// A set of output files that appear together or not at all. Files are written to staged
+// names in their directory (stage()), and commit() renames them into place with SIGINT
+// blocked. Destroyed without a commit (an error, an interrupt), it removes the staged
+// files and the directories it created, so a previous result stays as it was.
+class OutputSet {
+ public:
+  OutputSet() = default;
+  ~OutputSet();
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+
+  // Creates `dir` (and its parents) if needed. Throws circlecal::Error naming it and `what`
+  // (e.g. "the config's 'output'").
+  void make_directory(const std::string& dir, const std::string& what);
+  // The staged path to write `target` to.
+  std::string stage(const std::string& target);
+  // Throws Interrupted (nothing renamed) if SIGINT arrived before the renames began.
+  void commit();
+  const std::vector<std::string>& targets() const { return targets_; }
+
+ private:
+  std::vector<StagedFile> staged_;
+  std::vector<std::string> targets_;
+  std::vector<std::string> created_dirs_;  // outermost first
+  bool committed_ = false;
+};
+
+// Stages every output of `run` in `out_dir`: camera.yaml, camera.cameramodel (not for
+// fisheye4), report.json, detections.vnl, residuals.png, view_rms.png, coverage.png,
+// bias.png.
+void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,
+                   const std::string& out_what);
+
+// stage_outputs + commit. Returns the files written.
+std::vector<std::string> write_outputs(const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,
+                                       const std::string& out_what);
+
+const char* bias_name(BiasCorrection bias);
+
+}  // namespace circlecal::app
