@@ -226,8 +226,24 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
       return fail(CalibrationStatus::solver_failed, "no homography for view " + std::to_string(v));
     homographies.push_back(h);
   }
-  const calib::FocalInit focal = calib::zhang_focal(homographies, cx0, cy0, std::max(width, height));
-  if (!focal.ok) return fail(CalibrationStatus::degenerate_views, focal.message);
+  // -- begin fisheye4 start (calib::fisheye_start, calib/init.cpp): Zhang on raw pixels fails
+  // for wide fisheye lenses (opencv#23962), so fisheye4 takes its focal length and poses from
+  // a search over the equidistant focal length; the other models take Zhang + PnP.
+  std::vector<std::vector<Eigen::Vector2d>> obs;
+  for (int v : used) obs.push_back(views[v].points_px);
+  calib::FocalInit focal;
+  std::vector<Pose> start_poses;
+  if (options.model == CameraModel::fisheye4) {
+    const calib::StartValues start = calib::fisheye_start(object, obs, cx0, cy0, width, height);
+    if (!start.ok) return fail(CalibrationStatus::degenerate_views, start.message);
+    focal.ok = true;
+    focal.fx = start.fx;
+    focal.fy = start.fy;
+    start_poses = start.cam_from_board;
+  } else {
+    focal = calib::zhang_focal(homographies, cx0, cy0, std::max(width, height));
+    if (!focal.ok) return fail(CalibrationStatus::degenerate_views, focal.message);
+  }
   const double aspect = options.fix_aspect_ratio ? 1.0 : 0.0;
   const double f_mean = 0.5 * (focal.fx + focal.fy);
 
@@ -237,15 +253,17 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   p.intrinsics[1] = options.fix_aspect_ratio ? f_mean : focal.fy;
   p.intrinsics[2] = cx0;
   p.intrinsics[3] = cy0;
-  std::vector<std::vector<Eigen::Vector2d>> obs;
-  for (int v : used) {
+  for (size_t k = 0; k < used.size(); ++k) {
     Pose pose;
-    if (!calib::pnp_pose(object, views[v].points_px, p.intrinsics[0], p.intrinsics[1], cx0, cy0, &pose))
-      return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(v));
+    if (!start_poses.empty()) {
+      pose = start_poses[k];
+    } else if (!calib::pnp_pose(object, obs[k], p.intrinsics[0], p.intrinsics[1], cx0, cy0, &pose)) {
+      return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(used[k]));
+    }
     p.poses.push_back({pose.rotation_rad.x(), pose.rotation_rad.y(), pose.rotation_rad.z(), pose.translation_m.x(),
                        pose.translation_m.y(), pose.translation_m.z()});
-    obs.push_back(views[v].points_px);
   }
+  // -- end fisheye4 start
 
   std::set<int> fixed(options.fixed_params.begin(), options.fixed_params.end());
   if (options.fix_principal_point) fixed.insert({2, 3});
