@@ -20,3 +20,15 @@ target_link_libraries(circlecal_tests PRIVATE circlecal::circlecal ${OpenCV_LIBS
   nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(circlecal_tests calib_circles)
 gtest_discover_tests(circlecal_tests DISCOVERY_TIMEOUT 60)
+
+# The installed package, used by a project outside the tree: install into a temporary
+# prefix, then find_package(circlecal) + build + run tests/consumer (tests/consumer/run.sh).
+add_test(NAME consumer_find_package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 120)
+
+# Our calibration against mrcal's on the demo set (scripts/mrcal_crosscheck.sh), where mrcal is installed.
+find_program(MRCAL_CALIBRATE_CAMERAS mrcal-calibrate-cameras)
+if(MRCAL_CALIBRATE_CAMERAS AND CIRCLECAL_BUILD_APP)
+  add_test(NAME mrcal_crosscheck COMMAND ${PROJECT_SOURCE_DIR}/scripts/mrcal_crosscheck.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(mrcal_crosscheck PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
+endif()
