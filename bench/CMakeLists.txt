@@ -8,3 +8,9 @@ target_link_libraries(locator_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 add_executable(detect_bench detect_bench.cpp)
 target_compile_options(detect_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(detect_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# Calibration speed against cv::calibrateCamera, with a stage profile (docs/calib_benchmark.md).
+add_executable(calib_bench calib_bench.cpp)
+target_compile_options(calib_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_include_directories(calib_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_link_libraries(calib_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS} Ceres::ceres)

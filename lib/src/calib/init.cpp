@@ -220,25 +220,37 @@ StartValues fisheye_start(const std::vector<Eigen::Vector3d>& object, const View
   StartValues s;
   const double half_diagonal = 0.5 * std::hypot(width, height);
   const double scale = std::max(width, height);
+  // The search runs on at most 8 views spread over the set (each trial is a PnP per view);
+  // the poses of all views come from the chosen f at the end.
+  constexpr size_t kSearchViews = 8;
+  Views search;
+  if (views.size() <= kSearchViews) {
+    search = views;
+  } else {
+    for (size_t k = 0; k < kSearchViews; ++k) search.push_back(views[k * (views.size() - 1) / (kSearchViews - 1)]);
+  }
   Trial best;
   auto consider = [&](const Trial& t) {
     if (t.rms < best.rms) best = t;
   };
   // Candidates: f = half diagonal / half field of view, for diagonal fields of view of 40..250
-  // degrees. At each, Zhang on the undistorted points proposes a better f; follow it to a
-  // fixed point (a few steps), scoring every f visited.
-  for (double fov_deg = 40.0; fov_deg <= 250.0; fov_deg += 15.0) {
-    double f = half_diagonal / (0.5 * fov_deg * kPi / 180.0);
+  // degrees, each scored. From the best, Zhang on the undistorted points proposes a better f;
+  // follow it to a fixed point (a few steps; homographies cost more than PnP), scoring every
+  // f visited.
+  for (double fov_deg = 40.0; fov_deg <= 250.0; fov_deg += 15.0)
+    consider(try_focal(object, search, half_diagonal / (0.5 * fov_deg * kPi / 180.0), cx, cy));
+  if (std::isfinite(best.rms)) {
+    double f = best.f;
     for (int step = 0; step < 4; ++step) {
-      const Trial t = try_focal(object, views, f, cx, cy);
-      consider(t);
       Views undistorted;
       FocalInit focal;
-      if (!undistort_equidistant(views, f, cx, cy, &undistorted) || !zhang_on(object, undistorted, cx, cy, scale, &focal))
+      if (!undistort_equidistant(search, f, cx, cy, &undistorted) ||
+          !zhang_on(object, undistorted, cx, cy, scale, &focal))
         break;
       const double next = std::sqrt(focal.fx * focal.fy);
-      if (!(next > 0.0) || std::abs(next - f) < 1e-4 * f) break;
+      if (!(next > 0.0) || std::abs(next - f) < 1e-3 * f) break;
       f = next;
+      consider(try_focal(object, search, f, cx, cy));
     }
   }
   if (!std::isfinite(best.rms)) {
@@ -249,7 +261,7 @@ StartValues fisheye_start(const std::vector<Eigen::Vector3d>& object, const View
   double lo = std::log(best.f / 1.25), hi = std::log(best.f * 1.25);
   const double g = 0.5 * (std::sqrt(5.0) - 1.0);
   double a = hi - g * (hi - lo), b = lo + g * (hi - lo);
-  Trial ta = try_focal(object, views, std::exp(a), cx, cy), tb = try_focal(object, views, std::exp(b), cx, cy);
+  Trial ta = try_focal(object, search, std::exp(a), cx, cy), tb = try_focal(object, search, std::exp(b), cx, cy);
   // To 0.2% in f: Ceres takes it from there.
   for (int it = 0; it < 30 && hi - lo > 2e-3; ++it) {
     if (ta.rms < tb.rms) {
@@ -257,13 +269,13 @@ StartValues fisheye_start(const std::vector<Eigen::Vector3d>& object, const View
       b = a;
       tb = ta;
       a = hi - g * (hi - lo);
-      ta = try_focal(object, views, std::exp(a), cx, cy);
+      ta = try_focal(object, search, std::exp(a), cx, cy);
     } else {
       lo = a;
       a = b;
       ta = tb;
       b = lo + g * (hi - lo);
-      tb = try_focal(object, views, std::exp(b), cx, cy);
+      tb = try_focal(object, search, std::exp(b), cx, cy);
     }
   }
   consider(ta);
@@ -279,6 +291,14 @@ StartValues fisheye_start(const std::vector<Eigen::Vector3d>& object, const View
       s.message = focal.message;
       return s;
     }
+  }
+  if (search.size() < views.size()) {
+    const Trial all = try_focal(object, views, best.f, cx, cy);
+    if (!std::isfinite(all.rms)) {
+      s.message = "fisheye start: PnP failed on some view at the chosen focal length";
+      return s;
+    }
+    best = all;
   }
   s.fx = s.fy = best.f;
   s.cam_from_board = best.poses;
