@@ -69,13 +69,13 @@ TEST(CalibTruth, SigmasAreConsistentWithTheTruth) {
   std::vector<int> inside_per_param(n, 0);
   for (int seed = 1; seed <= kSeeds; ++seed) {
     PoseSamplingOptions po;
-    po.count = 12;
+    po.count = 8;
     po.seed = 100 + seed;
     po.max_tilt_deg = 50.0;
     const std::vector<Pose> poses = sample_board_poses(truth, grid, po);
-    ASSERT_EQ(poses.size(), 12u);
+    ASSERT_EQ(poses.size(), 8u);
     const auto views = project_views(truth, grid, poses, kNoisePx, 1000 + seed);
-    ASSERT_EQ(views.size(), 12u);
+    ASSERT_EQ(views.size(), 8u);
     CalibrationOptions options;
     options.model = truth.model;
     const CalibrationResult r = calibrate(views, grid, truth.width, truth.height, options);
