@@ -24,6 +24,7 @@ enum class GridStatus {
   ambiguous,       // more than one complete grid
   locate_failed,   // ordered, but the sub-pixel locator failed on some dot
   invalid_input,   // empty image, invalid options
+  too_many_candidates,  // more candidate dots than GridOrderOptions::max_candidates: not ordered
 };
 
 const char* to_string(GridStatus status);
@@ -34,6 +35,10 @@ struct GridOrderOptions {
   double max_prediction_error = 0.30;
   // Neighbouring dots' radii may differ by at most this factor (perspective, distortion).
   double max_radius_ratio = 1.8;
+  // More usable candidates than this (or than 4x the grid's points, if that is larger) are
+  // not ordered: status too_many_candidates. Ordering is linear in the candidates; this
+  // bounds the time on texture or clutter (100,000 tiny blobs) at a few seconds.
+  int max_candidates = 20000;
   bool IsValid(std::string* error) const;
 };
 

@@ -78,6 +78,7 @@ const char* to_string(GridStatus status) {
     case GridStatus::ambiguous: return "ambiguous";
     case GridStatus::locate_failed: return "locate_failed";
     case GridStatus::invalid_input: return "invalid_input";
+    case GridStatus::too_many_candidates: return "too_many_candidates";
   }
   return "?";
 }
@@ -92,6 +93,7 @@ bool GridOrderOptions::IsValid(std::string* error) const {
     return fail("max_prediction_error must be in (0, 0.45] (a fraction of the local spacing)");
   if (!(max_radius_ratio >= 1.0) || !std::isfinite(max_radius_ratio))
     return fail("max_radius_ratio must be a finite factor >= 1");
+  if (max_candidates < 1) return fail("max_candidates must be >= 1");
   return true;
 }
 
@@ -853,6 +855,13 @@ GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridSpec
   if (usable == 0) {
     res.status = GridStatus::no_dots;
     res.message = dots.empty() ? "no candidate dots" : "no usable candidate dots (non-finite centres or radii)";
+    return res;
+  }
+  const std::int64_t limit = std::max<std::int64_t>(options.max_candidates, 4 * static_cast<std::int64_t>(grid.num_points()));
+  if (usable > limit) {
+    res.status = GridStatus::too_many_candidates;
+    res.message = std::to_string(usable) + " candidate dots, more than the limit of " + std::to_string(limit) +
+                  " (GridOrderOptions::max_candidates): texture or clutter, not ordered";
     return res;
   }
 
