@@ -21,6 +21,7 @@ namespace {
 struct CalibrateArgs {
   std::string config;
   std::string out;
+  std::string bias;  // empty: the config's
 };
 
 void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
@@ -72,7 +73,8 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
 
 int run_calibrate(const CalibrateArgs& args) {
   install_interrupt_handler();
-  const RunConfig cfg = load_config(args.config);
+  RunConfig cfg = load_config(args.config);
+  if (!args.bias.empty()) cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
   const CalibrationRun run = run_calibration(cfg, std::string());
   const std::vector<std::string> files =
@@ -88,6 +90,8 @@ void add_calibrate_command(CLI::App& app, Runner* run) {
   CLI::App* sub = app.add_subcommand("calibrate", "Calibrate a camera from the images a YAML config lists");
   sub->add_option("--config", args->config, "Run config (config/*.yaml shows every key)")->required();
   sub->add_option("--out", args->out, "Output directory (default: the config's 'output')");
+  sub->add_option("--bias", args->bias, "none | model: overrides the config's 'bias' (default model)")
+      ->check(CLI::IsMember({"none", "model"}));
   sub->callback([run, args] { *run = [args] { return run_calibrate(*args); }; });
 }
 

@@ -9,8 +9,12 @@ add_executable(detect_bench detect_bench.cpp)
 target_compile_options(detect_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(detect_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 
-# Calibration speed against cv::calibrateCamera, with a stage profile (docs/calib_benchmark.md).
+# The bias model against ground truth, the floor and OpenCV (docs/bias_benchmark.md).
+add_executable(bias_bench bias_bench.cpp)
+target_compile_options(bias_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_link_libraries(bias_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# Calibration speed against cv::calibrateCamera (docs/calib_benchmark.md).
 add_executable(calib_bench calib_bench.cpp)
 target_compile_options(calib_bench PRIVATE ${CIRCLECAL_WARNINGS})
-target_include_directories(calib_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
-target_link_libraries(calib_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS} Ceres::ceres)
+target_link_libraries(calib_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})

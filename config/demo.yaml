@@ -8,13 +8,13 @@ grid:
   spacing_m: 0.025     # centre distance, metres
   radius_m: 0.0075     # dot radius, metres
 polarity: auto         # dark | light | auto
-locator: model_fit     # see locator_names(); or 'locators: [a, b]' to compare
+locator: model_centroid  # see locator_names(); or 'locators: [a, b]' to compare
 camera:
   model: opencv5       # pinhole | opencv4 | opencv5 | opencv8 | fisheye4
   fix: []              # e.g. [k3]; principal_point, aspect_ratio, tangential, k1..k6, p1, p2
 output: ../out/demo/   # directory for the results
 truth: ../data/demo/truth.json   # optional: renderer truth, for error against ground truth
 threads: 0             # optional: 0 = all cores
-outliers: {k_sigma: 3, max_rounds: 5}   # optional: drop points beyond k * RMS, re-solve
+outliers: {k_sigma: 4, max_rounds: 5}   # optional: drop points beyond k * RMS, re-solve
 loss: {kind: huber, scale_px: 1.0}      # optional: none | huber | cauchy
-bias: none             # optional: none | model (reserved)
+bias: model            # optional: model (default; docs/bias_model.md) | none

@@ -13,4 +13,4 @@ camera:
   fix: []              # estimate everything
 output: out/hexagonal
 outliers: {k_sigma: 4}
-bias: model            # reserved; accepted but not applied yet
+bias: model            # default: model the measured centre (docs/bias_model.md); none: the projected centre

@@ -3,7 +3,8 @@
 #
 #   scripts/mrcal_crosscheck.sh [BUILD_DIR]      (default: build/)
 #
-# 1. `calib_circles calibrate --config config/demo.yaml` (ours; its outlier rounds drop some points).
+# 1. `calib_circles calibrate --config config/demo.yaml --bias none` (ours, with the plain
+#    projected-centre model that mrcal also uses; its outlier rounds drop some points).
 # 2. `calib_circles detect --format mrcal` writes mrcal's corners cache of the same centres;
 #    the points our calibration rejected get level "-" (mrcal: "skip this point"), so both
 #    solvers see exactly the same observations.
@@ -30,7 +31,8 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cd "$root"  # image names in the cache are relative, as the glob given to mrcal
 
-"$app" calibrate --config config/demo.yaml --out "$tmp/ours" > "$tmp/ours.log"
+# mrcal models the projected centres: ours runs without its bias model here.
+"$app" calibrate --config config/demo.yaml --bias none --out "$tmp/ours" > "$tmp/ours.log"
 "$app" detect --grid symmetric:10x8 --format mrcal data/demo/view_*.png > "$tmp/corners_all.vnl" 2> "$tmp/detect.log"
 
 # Mark our outliers in the cache: per image (by file name), the k-th row is point k.

@@ -77,6 +77,7 @@ TEST(CalibTruth, SigmasAreConsistentWithTheTruth) {
     const auto views = project_views(truth, grid, poses, kNoisePx, 1000 + seed);
     ASSERT_EQ(views.size(), 8u);
     CalibrationOptions options;
+    options.bias = BiasCorrection::none;  // true projected centres: the plain model
     options.model = truth.model;
     const CalibrationResult r = calibrate(views, grid, truth.width, truth.height, options);
     ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;

@@ -78,6 +78,7 @@ void check_recovery(CameraModel model) {
   const auto views = synth_views(truth, grid, 12, kNoisePx, 7);
   ASSERT_EQ(views.size(), 12u);
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.model = model;
   const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
   ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
@@ -122,6 +123,7 @@ void check_against_opencv(CameraModel model, int cv_flags) {
     rounded.push_back(rv);
   }
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.model = model;
   const CalibrationResult r = calibrate(rounded, grid, kWidth, kHeight, options);
   ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
@@ -169,6 +171,7 @@ TEST(Calibrate, MatchesOpenCVFisheyeCalibrate) {
     img.push_back(pts);
   }
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.model = CameraModel::fisheye4;
   const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
   ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
@@ -223,6 +226,7 @@ TEST(Calibrate, NonConvergenceIsAStatus) {
   const GridSpec grid = test_grid();
   const auto views = synth_views(test_camera(CameraModel::opencv5), grid, 12, kNoisePx, 7);
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.max_iterations = 1;
   options.compute_covariance = false;
   const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
@@ -237,6 +241,7 @@ TEST(Calibrate, RejectsGrossOutliers) {
   views[2].points_px[5] += Eigen::Vector2d(4.0, -3.0);
   views[7].points_px[40] += Eigen::Vector2d(-5.0, 2.0);
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.outlier_k_sigma = 5.0;
   options.loss = RobustLoss::huber;
   options.loss_scale_px = 0.2;
@@ -258,6 +263,7 @@ TEST(Calibrate, FixedParametersStay) {
   const GridSpec grid = test_grid();
   const auto views = synth_views(test_camera(CameraModel::opencv5), grid, 12, kNoisePx, 7);
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.fix_principal_point = true;
   options.fix_aspect_ratio = true;
   options.fix_k3 = true;
@@ -272,6 +278,7 @@ TEST(Calibrate, FixedParametersStay) {
 
 TEST(Calibrate, OptionsValidation) {
   CalibrationOptions o;
+  o.bias = BiasCorrection::none;  // projected centres: the plain model
   std::string error;
   EXPECT_TRUE(o.IsValid(&error));
   o.fixed_params = {12};

@@ -95,7 +95,7 @@ TEST(Config, OptionalKeysDefault) {
   EXPECT_EQ(c.polarity, Polarity::automatic);
   EXPECT_TRUE(c.truth_path.empty());
   EXPECT_EQ(c.threads, 0);
-  EXPECT_EQ(c.calibration.bias, BiasCorrection::none);
+  EXPECT_EQ(c.calibration.bias, BiasCorrection::model);
   EXPECT_EQ(c.calibration.loss, RobustLoss::none);
   EXPECT_EQ(c.calibration.outlier_k_sigma, 0.0);
   // A relative config path resolves against the current directory.

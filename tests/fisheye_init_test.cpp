@@ -172,6 +172,7 @@ TEST(FisheyeInit, FewViewsWherePlainZhangEndsInAFalseMinimum) {
   ASSERT_TRUE(old_start.ok) << old_start.message;
   EXPECT_LT(old_start.fx, 0.5 * truth.params[0]);
   CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   options.model = CameraModel::fisheye4;
   const CalibrationResult r = calibrate(s.views, board(), kWidth, kHeight, options);
   ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
@@ -190,6 +191,7 @@ TEST(FisheyeInit, CalibrateConvergesToTheTruth) {
     const Set s = make_set(truth, seed);
     ASSERT_GE(s.views.size(), 16u);
     CalibrationOptions options;
+    options.bias = BiasCorrection::none;  // projected centres: the plain model
     options.model = CameraModel::fisheye4;
     const CalibrationResult r = calibrate(s.views, board(), kWidth, kHeight, options);
     ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;

@@ -19,7 +19,7 @@ namespace {
 // exception: pixel-level edge points carry +-0.5 px quantisation and its measured maximum
 // is 0.099 px (seed: 0.071 px), so its bound only catches gross failures.
 const std::map<std::string, double> kMaxErrorIdeal8bit = {
-    {"model_fit", 0.002},  {"spatial_moment", 0.006}, {"ellipse_moment", 0.006}, {"lyvers", 0.008},
+    {"model_fit", 0.002},  {"model_centroid", 0.002}, {"spatial_moment", 0.006}, {"ellipse_moment", 0.006}, {"lyvers", 0.008},
     {"centroid", 0.002},   {"circle_fit", 0.15},      {"blob", 0.03},
 };
 
@@ -66,7 +66,7 @@ TEST(Locators, RegistryHasEveryRequiredMethodAndTheDefault) {
     EXPECT_EQ(make_locator(name)->name(), name);
   }
   EXPECT_EQ(names.size(), kMaxErrorIdeal8bit.size()) << "a new locator needs a bound in this test";
-  EXPECT_EQ(default_locator_name(), "model_fit");
+  EXPECT_EQ(default_locator_name(), "model_centroid");
   EXPECT_EQ(make_locator("nosuch"), nullptr);
 }
 

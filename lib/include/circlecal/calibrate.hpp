@@ -39,7 +39,8 @@ struct CalibrationOptions {
   int max_outlier_rounds = 3;
   int max_iterations = 100;
   bool compute_covariance = true;
-  BiasCorrection bias = BiasCorrection::none;
+  // The default: measured centres are modelled as measured (needs GridSpec::radius_m > 0).
+  BiasCorrection bias = BiasCorrection::model;
   bool IsValid(std::string* error) const;
 };
 

@@ -3,6 +3,8 @@
 
 #include <circlecal/calibrate.hpp>
 
+#include <circlecal/circle_image.hpp>
+
 #include "calib/init.hpp"
 #include "calib/reprojection_cost.hpp"
 
@@ -68,11 +70,24 @@ ceres::LossFunction* make_loss(const CalibrationOptions& o) {
   return nullptr;
 }
 
-ceres::CostFunction* make_cost(CameraModel model, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
-                               double aspect) {
-  return calib::with_model(model, [&](auto m) -> ceres::CostFunction* {
-    using Cost = calib::ReprojectionCost<decltype(m)>;
-    return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(new Cost(observed, object, aspect));
+// What each residual predicts: the camera model, the aspect-ratio tie and the bias model.
+struct CostSpec {
+  CameraModel model = CameraModel::opencv5;
+  double aspect = 0.0;       // > 0: fy = fx * aspect
+  bool bias_model = false;   // predict the measured centre (circle_image.hpp), not the projected one
+  double radius_m = 0.0;
+};
+
+ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object) {
+  return calib::with_model(spec.model, [&](auto m) -> ceres::CostFunction* {
+    using Model = decltype(m);
+    if (spec.bias_model) {
+      using Cost = calib::CircleCentreCost<Model>;
+      return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(
+          new Cost(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples));
+    }
+    using Cost = calib::ReprojectionCost<Model>;
+    return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(new Cost(observed, object, spec.aspect));
   });
 }
 
@@ -81,13 +96,13 @@ struct Residuals {
   bool ok = true;
 };
 
-Residuals compute_residuals(CameraModel model, const Problem& p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
-                            const std::vector<Eigen::Vector3d>& object, double aspect) {
+Residuals compute_residuals(const CostSpec& spec, const Problem& p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
+                            const std::vector<Eigen::Vector3d>& object) {
   Residuals r;
   r.per_point.resize(obs.size());
   for (size_t v = 0; v < obs.size(); ++v) {
     for (size_t i = 0; i < object.size(); ++i) {
-      std::unique_ptr<ceres::CostFunction> cost(make_cost(model, obs[v][i], object[i], aspect));
+      std::unique_ptr<ceres::CostFunction> cost(make_cost(spec, obs[v][i], object[i]));
       const double* blocks[2] = {p.intrinsics.data(), p.poses[v].data()};
       double res[2] = {0.0, 0.0};
       if (!cost->Evaluate(blocks, res, nullptr)) {
@@ -106,62 +121,125 @@ struct SolveOutput {
   bool covariance_ok = false;
 };
 
-// One Ceres solve over the inliers with the given parameters held constant.
-SolveOutput solve(CameraModel model, Problem* p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
+enum class Precision { start, full };
+
+// The residuals of the inliers and the held parameters, on `problem`; returns the residual count.
+int build_problem(const CostSpec& spec, Problem* p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
                   const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
-                  const std::set<int>& fixed, double aspect, const CalibrationOptions& options, bool covariance) {
-  ceres::Problem problem;
+                  const std::set<int>& fixed, const CalibrationOptions& options, ceres::Problem* problem) {
   const int n = static_cast<int>(p->intrinsics.size());
   int residual_count = 0;
   for (size_t v = 0; v < obs.size(); ++v) {
     for (size_t i = 0; i < object.size(); ++i) {
       if (!inlier[v][i]) continue;
-      problem.AddResidualBlock(make_cost(model, obs[v][i], object[i], aspect), make_loss(options),
-                               p->intrinsics.data(), p->poses[v].data());
+      problem->AddResidualBlock(make_cost(spec, obs[v][i], object[i]), make_loss(options), p->intrinsics.data(),
+                                p->poses[v].data());
       residual_count += 2;
     }
   }
   if (static_cast<int>(fixed.size()) >= n) {
-    problem.SetParameterBlockConstant(p->intrinsics.data());
+    problem->SetParameterBlockConstant(p->intrinsics.data());
   } else if (!fixed.empty()) {
-    problem.SetManifold(p->intrinsics.data(), new ceres::SubsetManifold(n, std::vector<int>(fixed.begin(), fixed.end())));
+    problem->SetManifold(p->intrinsics.data(), new ceres::SubsetManifold(n, std::vector<int>(fixed.begin(), fixed.end())));
   }
+  return residual_count;
+}
+
+// One Ceres solve over the inliers with the given parameters held constant; with
+// `covariance`, the parameters' standard deviations at the solution.
+SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
+                  const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
+                  const std::set<int>& fixed, const CalibrationOptions& options, bool covariance,
+                  Precision precision = Precision::full) {
+  ceres::Problem problem;
+  const int n = static_cast<int>(p->intrinsics.size());
+  const int residual_count = build_problem(spec, p, obs, inlier, object, fixed, options, &problem);
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
   so.max_num_iterations = options.max_iterations;
-  so.function_tolerance = 1e-14;
-  so.gradient_tolerance = 1e-16;
-  so.parameter_tolerance = 1e-14;
+  // The plain problem is solved to the last digits (it is cross-checked against OpenCV to
+  // sigma/10). The bias model starts at the fixed point of the cheap problem, within a few
+  // thousandths of a pixel: 1e-9 relative steps (1e-6 px on fx ~ 1000) end it. A starting
+  // stage (distortion held at zero, or the bias model's fixed-point rounds) only needs to
+  // land near the solution.
+  const double tol = precision == Precision::start ? 1e-8 : spec.bias_model ? 1e-9 : 1e-14;
+  so.function_tolerance = tol;
+  so.gradient_tolerance = 1e-2 * tol;
+  so.parameter_tolerance = tol;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
   SolveOutput out;
   ceres::Solve(so, &problem, &out.summary);
   if (!covariance) return out;
 
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.num_threads = 1;
-  ceres::Covariance cov(co);
+  // The Jacobian for the covariance: with the bias model, the plain residuals' at the same
+  // parameters. The bias changes the Jacobian by ~1e-4 of itself (its derivatives are the
+  // bias's, a fraction of a pixel, against the projection's), which leaves sigma the same
+  // to ~1e-4, for a third of the cost.
+  ceres::Problem plain_problem;
+  ceres::Problem* jacobian_problem = &problem;
+  if (spec.bias_model) {
+    CostSpec plain = spec;
+    plain.bias_model = false;
+    build_problem(plain, p, obs, inlier, object, fixed, options, &plain_problem);
+    jacobian_problem = &plain_problem;
+  }
+  // Sparse QR (fast; fails on a rank-deficient Jacobian), then the dense SVD, which also
+  // handles rank deficiency, only when needed.
   std::vector<std::pair<const double*, const double*>> blocks = {{p->intrinsics.data(), p->intrinsics.data()}};
-  if (!cov.Compute(blocks, &problem)) return out;
   std::vector<double> c(static_cast<size_t>(n * n));
-  if (!cov.GetCovarianceBlock(p->intrinsics.data(), p->intrinsics.data(), c.data())) return out;
+  bool have_covariance = false;
+  for (const ceres::CovarianceAlgorithmType algorithm : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
+    ceres::Covariance::Options co;
+    co.algorithm_type = algorithm;
+    // Eigen's sparse QR: single-threaded and deterministic (SuiteSparseQR's threads are
+    // not, in the last bits; outputs must be bit-identical run to run).
+    co.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+    co.num_threads = 1;
+    ceres::Covariance cov(co);
+    if (cov.Compute(blocks, jacobian_problem) &&
+        cov.GetCovarianceBlock(p->intrinsics.data(), p->intrinsics.data(), c.data())) {
+      have_covariance = true;
+      break;
+    }
+  }
+  if (!have_covariance) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).
   const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(obs.size());
   const int dof = residual_count - free_params;
   if (dof <= 0) return out;
   double sum_sq = 0.0;
-  const Residuals r = compute_residuals(model, *p, obs, object, aspect);
+  const Residuals r = compute_residuals(spec, *p, obs, object);
   for (size_t v = 0; v < obs.size(); ++v)
     for (size_t i = 0; i < object.size(); ++i)
       if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm();
   const double variance = sum_sq / dof;
   out.stddev.resize(n);
   for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, c[i * n + i]) * variance);
-  if (aspect > 0.0) out.stddev[1] = out.stddev[0] * aspect;
+  if (spec.aspect > 0.0) out.stddev[1] = out.stddev[0] * spec.aspect;
   out.covariance_ok = true;
   return out;
+}
+
+Pose pose_of(const std::array<double, 6>& x) {
+  Pose pose;
+  pose.rotation_rad = Eigen::Vector3d(x[0], x[1], x[2]);
+  pose.translation_m = Eigen::Vector3d(x[3], x[4], x[5]);
+  return pose;
+}
+
+// Per point: predicted measured centre minus projected centre (zero where either fails).
+std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, const Pose& cam_from_board,
+                                            const std::vector<Eigen::Vector3d>& object, double radius_m) {
+  std::vector<Eigen::Vector2d> bias(object.size(), Eigen::Vector2d::Zero());
+  if (!(radius_m > 0.0)) return bias;
+  for (size_t i = 0; i < object.size(); ++i) {
+    const auto measured = predicted_circle_centre(camera, cam_from_board, object[i].head<2>(), radius_m);
+    const auto projected = project(camera, transform(cam_from_board, object[i]));
+    if (measured && projected) bias[i] = *measured - *projected;
+  }
+  return bias;
 }
 
 }  // namespace
@@ -181,6 +259,8 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   if (!options.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid options: " + error);
   if (!grid.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid grid: " + error);
   if (width <= 0 || height <= 0) return fail(CalibrationStatus::invalid_input, "image size must be positive");
+  if (options.bias == BiasCorrection::model && !(grid.radius_m > 0.0))
+    return fail(CalibrationStatus::invalid_input, "the bias model needs the grid's dot radius (radius_m > 0)");
   const std::vector<Eigen::Vector3d> object = grid_object_points(grid);
   {
     std::vector<Eigen::Vector2d> xy;
@@ -272,21 +352,41 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   const int n = num_params(options.model);
 
   // Stage 1 holds the distortion at zero, so that a strongly distorting lens (fisheye)
-  // first gets a sensible focal length and poses; stage 2 frees everything.
+  // first gets a sensible focal length and poses; stage 2 frees everything. With the bias
+  // model, cheap plain solves on bias-shifted observations run first: they leave the
+  // expensive model only the last few iterations.
+  const CostSpec plain{options.model, aspect, false, grid.radius_m};
+  const CostSpec spec{options.model, aspect, options.bias == BiasCorrection::model, grid.radius_m};
   std::vector<std::vector<bool>> inlier(obs.size(), std::vector<bool>(object.size(), true));
   if (n > 4) {
     std::set<int> stage1 = fixed;
     for (int i = 4; i < n; ++i) stage1.insert(i);
-    solve(options.model, &p, obs, inlier, object, stage1, aspect, options, false);
+    solve(plain, &p, obs, inlier, object, stage1, options, false, Precision::start);
+  }
+  if (spec.bias_model) {
+    // Fixed-point start for the bias model: solve the cheap problem with the observations
+    // shifted by the bias predicted at the current estimate, twice (from the stage-1
+    // estimate, then from that solution). The autodiff solve through the model then starts
+    // within a few thousandths of a pixel of its optimum.
+    for (int round = 0; round < 2; ++round) {
+      CameraIntrinsics current{options.model, width, height, p.intrinsics};
+      if (aspect > 0.0) current.params[1] = current.params[0] * aspect;
+      std::vector<std::vector<Eigen::Vector2d>> shifted = obs;
+      for (size_t v = 0; v < obs.size(); ++v) {
+        const std::vector<Eigen::Vector2d> bias = predicted_bias(current, pose_of(p.poses[v]), object, grid.radius_m);
+        for (size_t i = 0; i < object.size(); ++i) shifted[v][i] -= bias[i];
+      }
+      solve(plain, &p, shifted, inlier, object, fixed, options, false, Precision::start);
+    }
   }
   SolveOutput out;
   int rounds = 0;
   for (;;) {
     const bool last = options.outlier_k_sigma <= 0.0 || rounds >= options.max_outlier_rounds;
-    out = solve(options.model, &p, obs, inlier, object, fixed, aspect, options, last && options.compute_covariance);
+    out = solve(spec, &p, obs, inlier, object, fixed, options, last && options.compute_covariance);
     if (last) break;
     // k-sigma rejection per coordinate, sigma from the inliers' RMS.
-    const Residuals r = compute_residuals(options.model, p, obs, object, aspect);
+    const Residuals r = compute_residuals(spec, p, obs, object);
     double sum_sq = 0.0;
     int count = 0;
     for (size_t v = 0; v < obs.size(); ++v)
@@ -303,8 +403,7 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
         }
     ++rounds;
     if (rejected == 0) {
-      if (options.compute_covariance)
-        out = solve(options.model, &p, obs, inlier, object, fixed, aspect, options, true);
+      if (options.compute_covariance) out = solve(spec, &p, obs, inlier, object, fixed, options, true);
       break;
     }
   }
@@ -315,17 +414,18 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.param_stddev = out.stddev;
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
-  const Residuals r = compute_residuals(options.model, p, obs, object, aspect);
+  const Residuals r = compute_residuals(spec, p, obs, object);
   result.residuals_px.assign(views.size(), {});
+  result.bias_px.assign(views.size(), {});
   result.view_rms_px.assign(views.size(), 0.0);
   double total_sq = 0.0;
   int total_n = 0;
   for (size_t k = 0; k < used.size(); ++k) {
     const int v = used[k];
     result.view_used[v] = true;
-    result.cam_from_board[v].rotation_rad = Eigen::Vector3d(p.poses[k][0], p.poses[k][1], p.poses[k][2]);
-    result.cam_from_board[v].translation_m = Eigen::Vector3d(p.poses[k][3], p.poses[k][4], p.poses[k][5]);
+    result.cam_from_board[v] = pose_of(p.poses[k]);
     result.residuals_px[v] = r.per_point[k];
+    result.bias_px[v] = predicted_bias(result.intrinsics, result.cam_from_board[v], object, grid.radius_m);
     double sq = 0.0;
     int cnt = 0;
     for (size_t i = 0; i < object.size(); ++i)

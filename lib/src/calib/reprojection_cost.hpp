@@ -1,6 +1,8 @@
 #pragma once
 // The reprojection residual, templated on the lens model (camera_models.hpp).
 
+#include "calib/circle_image.hpp"
+
 #include <circlecal/camera.hpp>
 #include <circlecal/camera_models.hpp>
 
@@ -39,6 +41,37 @@ struct ReprojectionCost {
   Eigen::Vector2d observed_px_;
   Eigen::Vector3d p_board_;
   double aspect_ratio_;
+};
+
+// The bias model's residual (circlecal/circle_image.hpp): residual = predicted measured
+// centre of the circle (radius_m, centred at p_board) - observed, pixels.
+template <typename Model>
+struct CircleCentreCost {
+  static constexpr int kNumParams = Model::kNumParams;
+
+  CircleCentreCost(const Eigen::Vector2d& observed_px, const Eigen::Vector3d& p_board, double radius_m,
+                   double aspect_ratio, int samples)
+      : observed_px_(observed_px), p_board_(p_board), radius_m_(radius_m), aspect_ratio_(aspect_ratio),
+        samples_(samples) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* cam_from_board, T* residual) const {
+    T params[kNumParams];
+    for (int i = 0; i < kNumParams; ++i) params[i] = intrinsics[i];
+    if (aspect_ratio_ > 0.0) params[1] = params[0] * aspect_ratio_;
+    T uv[2];
+    if (!predicted_circle_centre<Model>(params, cam_from_board, p_board_.x(), p_board_.y(), radius_m_, samples_, uv))
+      return false;
+    residual[0] = uv[0] - observed_px_.x();
+    residual[1] = uv[1] - observed_px_.y();
+    return true;
+  }
+
+  Eigen::Vector2d observed_px_;
+  Eigen::Vector3d p_board_;
+  double radius_m_;
+  double aspect_ratio_;
+  int samples_;
 };
 
 // The one run-time switch on the model: calls f(Model{}) with the model's struct.

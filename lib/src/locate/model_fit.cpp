@@ -1125,14 +1125,86 @@ void build_mask(const GrayImage& image, const Window& w, const Vec8& x, std::vec
 
 using locate_detail::fail;
 
+// ---------------------------------------------------------------------------------------
+// "model_centroid": the fitted model's centre moved to the area centroid of the dot.
+//
+// For an ellipse the fitted centre is the region's centroid. A dot bent by lens distortion
+// is not an ellipse, and a least-squares ellipse then centres elsewhere, by a second-order
+// amount (up to ~0.03 px for a 60-px dot in the corner of a strong lens, docs/bias_model.md).
+// The centroid of the region S follows from the fit's residual r = I - M: blurring keeps
+// first moments, and M is symmetric about the fitted centre c, so
+//   c_S - c = sum_p (p - c) r(p) / (k * area),
+// summed over the band where S and the fitted ellipse differ (the boundary +- 2 px + 3
+// sigma; its noise is that of a centroid over the band only, ~1.5x the fit's own). The
+// calibration's bias model predicts exactly this centroid (circlecal/circle_image.hpp).
+// Returns false (no correction) when the band leaves the image or holds clutter.
+bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d* delta) {
+  const Eigen::Matrix2d A = matrix_of(x);
+  const Eigen::Matrix2d M = A.inverse();
+  const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
+  const double sigma = sigma_of_t(x[kT]);
+  const Kernel K = make_kernel(x[kT]);
+  const double band = 0.5 + 2.5 * sigma + 0.01 * e.large;  // px either side of the boundary
+  const double inner_u = std::max(0.0, 1.0 - band / e.small), outer_u = 1.0 + band / e.small;
+  const double cell_u = 0.7072 / e.small;  // a pixel's half-diagonal in the unit frame
+  const Eigen::Vector2d c(x[kCx], x[kCy]);
+  const int pad = static_cast<int>(std::ceil(band)) + K.radius + 2;
+  const int x0 = static_cast<int>(std::floor(c.x() - A.row(0).norm())) - pad;
+  const int x1 = static_cast<int>(std::ceil(c.x() + A.row(0).norm())) + pad;
+  const int y0 = static_cast<int>(std::floor(c.y() - A.row(1).norm())) - pad;
+  const int y1 = static_cast<int>(std::ceil(c.y() + A.row(1).norm())) + pad;
+  if (x0 < 0 || y0 < 0 || x1 >= image.width || y1 >= image.height) return false;
+  const int w = x1 - x0 + 1, h = y1 - y0 + 1;
+  // Coverage, exact on the boundary cells only, then the separable blur.
+  std::vector<double> cov(static_cast<std::size_t>(w) * h), tmp(cov.size());
+  for (int y = y0; y <= y1; ++y)
+    for (int xx = x0; xx <= x1; ++xx) {
+      const double u = (M * (Eigen::Vector2d(xx, y) - c)).norm();
+      double v = 0.0;
+      if (u < 1.0 - cell_u) v = 1.0;
+      else if (u <= 1.0 + cell_u) v = coverage::ellipse_pixel_coverage(c, A, xx, y);
+      cov[static_cast<std::size_t>(y - y0) * w + (xx - x0)] = v;
+    }
+  const int R = K.radius;
+  for (int r = 0; r < h; ++r)
+    for (int q = 0; q < w; ++q) {
+      double sum = 0.0;
+      for (int m = -R; m <= R; ++m) {
+        const int qq = std::clamp(q + m, 0, w - 1);
+        sum += K.w[m + R] * cov[static_cast<std::size_t>(r) * w + qq];
+      }
+      tmp[static_cast<std::size_t>(r) * w + q] = sum;
+    }
+  const double k = x[kK], background = x[kH];
+  Eigen::Vector2d moment(0.0, 0.0);
+  for (int r = 0; r < h; ++r)
+    for (int q = 0; q < w; ++q) {
+      const Eigen::Vector2d p(x0 + q, y0 + r);
+      const double u = (M * (p - c)).norm();
+      if (u < inner_u || u > outer_u) continue;
+      double blurred = 0.0;
+      for (int m = -R; m <= R; ++m) {
+        const int rr = std::clamp(r + m, 0, h - 1);
+        blurred += K.w[m + R] * tmp[static_cast<std::size_t>(rr) * w + q];
+      }
+      const double residual = image.at(x0 + q, y0 + r) - (background + k * blurred);
+      if (!std::isfinite(residual) || std::abs(residual) > 0.25 * std::abs(k)) return false;  // clutter
+      moment += (p - c) * residual;
+    }
+  *delta = moment / (k * kPi * e.large * e.small);
+  return delta->allFinite();
+}
+
+
 class ModelFitLocator final : public Locator {
  public:
-  explicit ModelFitLocator(const LocatorOptions& options) : options_(options) {}
-  std::string_view name() const override { return "model_fit"; }
+  ModelFitLocator(const LocatorOptions& options, bool centroid) : options_(options), centroid_(centroid) {}
+  std::string_view name() const override { return centroid_ ? "model_centroid" : "model_fit"; }
   LocateResult locate(const GrayImage& image, const DotHint& hint) const override;
 
  private:
   LocatorOptions options_;
+  bool centroid_;  // "model_centroid": report the area centroid (centroid_correction)
 };
 
 LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint) const {
@@ -1391,6 +1463,10 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   LocateResult r;
   r.status = LocateStatus::ok;
   r.center_px = Eigen::Vector2d(x[kCx], x[kCy]);
+  if (centroid_) {
+    Eigen::Vector2d delta;
+    if (centroid_correction(image, x, &delta) && delta.norm() < 0.5) r.center_px += delta;
+  }
   r.radius_px = std::sqrt(a * b);
   r.ellipse.center_px = r.center_px;
   r.ellipse.semi_axis_a_px = a;
@@ -1409,7 +1485,11 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
 }  // namespace
 
 std::unique_ptr<Locator> make_model_fit_locator(const LocatorOptions& options) {
-  return std::make_unique<ModelFitLocator>(options);
+  return std::make_unique<ModelFitLocator>(options, false);
+}
+
+std::unique_ptr<Locator> make_model_centroid_locator(const LocatorOptions& options) {
+  return std::make_unique<ModelFitLocator>(options, true);
 }
 
 }  // namespace circlecal

@@ -14,6 +14,7 @@ struct Entry {
 };
 
 constexpr Entry kRegistry[] = {
+    {"model_centroid", make_model_centroid_locator},  // the default: what the bias model predicts
     {"model_fit", make_model_fit_locator},
     {"spatial_moment", make_spatial_moment_locator},
     {"ellipse_moment", make_ellipse_moment_locator},

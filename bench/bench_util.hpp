@@ -1,0 +1,51 @@
+#pragma once
+// Small helpers shared by the benchmarks: OpenCV image conversion, a clock, number
+// formatting, medians and a camera with the principal point at the image centre.
+
+#include <circlecal/camera.hpp>
+#include <circlecal/image.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace circlecal::bench {
+
+inline cv::Mat to_cv(const GrayImage& img) {
+  cv::Mat m(img.height, img.width, CV_8UC1);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) m.at<uchar>(y, x) = cv::saturate_cast<uchar>(img.at(x, y));
+  return m;
+}
+
+inline double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+inline std::string fmt(double v, const char* f = "%.3f") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+inline double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// opencv5 camera, square pixels, principal point at the image centre.
+inline CameraIntrinsics centred_camera(int w, int h, double f, std::vector<double> dist) {
+  CameraIntrinsics c;
+  c.model = CameraModel::opencv5;
+  c.width = w;
+  c.height = h;
+  c.params = {f, f, 0.5 * (w - 1), 0.5 * (h - 1)};
+  c.params.insert(c.params.end(), dist.begin(), dist.end());
+  return c;
+}
+
+}  // namespace circlecal::bench
