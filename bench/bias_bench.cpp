@@ -137,11 +137,11 @@ std::vector<cv::Point3f> opencv_object_points(const GridSpec& g) {
   return pts;
 }
 
-CameraIntrinsics opencv_calibrate(const Measured& m, const Scene& s) {
+CameraIntrinsics opencv_calibrate(const Measured& m, const Scene& s, double* rms) {
   std::vector<std::vector<cv::Point3f>> object(m.opencv.size(), opencv_object_points(s.grid));
   cv::Mat k, d;
   std::vector<cv::Mat> rv, tv;
-  cv::calibrateCamera(object, m.opencv, cv::Size(s.camera.width, s.camera.height), k, d, rv, tv, 0,
+  *rms = cv::calibrateCamera(object, m.opencv, cv::Size(s.camera.width, s.camera.height), k, d, rv, tv, 0,
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-14));
   CameraIntrinsics c{CameraModel::opencv5, s.camera.width, s.camera.height,
                      {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2)}};
@@ -153,7 +153,7 @@ struct Row {
   std::string label;
   Measured m;
   double floor = 0, none = 0, model = 0, opencv = 0;
-  double rms_none = 0, rms_model = 0;
+  double rms_none = 0, rms_model = 0, rms_opencv = 0;
   double t_none = 0, t_model = 0;
 };
 
@@ -205,7 +205,7 @@ Row run_scene(const Scene& s, int views, const std::string& locator) {
   r.model = model.ok() ? truth_error(model.intrinsics, s, r.m) : nan;
   r.rms_none = none.rms_reprojection_error_px;
   r.rms_model = model.rms_reprojection_error_px;
-  r.opencv = r.m.opencv_found >= 3 ? truth_error(opencv_calibrate(r.m, s), s, r.m) : nan;
+  r.opencv = r.m.opencv_found >= 3 ? truth_error(opencv_calibrate(r.m, s, &r.rms_opencv), s, r.m) : nan;
   return r;
 }
 
@@ -257,7 +257,7 @@ int main(int argc, char** argv) {
          std::to_string(r.m.opencv_found) + "/" + std::to_string(r.m.views) + " | " + fmt(r.m.locator_rms_px, "%.4f") +
          " | " + fmt(r.m.bias_rms_px, "%.3f") + " | " + fmt(r.floor, "%.4f") + " | " + fmt(r.none, "%.4f") + " (" +
          fmt(r.rms_none, "%.3f") + ") | " + fmt(r.model, "%.4f") + " (" + fmt(r.rms_model, "%.3f") + ") | " +
-         fmt(r.opencv, "%.4f") + " | " + fmt(r.model / r.floor, "%.2f") + "x | " + fmt(r.none / r.model, "%.1f") +
+         fmt(r.opencv, "%.4f") + " (" + fmt(r.rms_opencv, "%.3f") + ") | " + fmt(r.model / r.floor, "%.2f") + "x | " + fmt(r.none / r.model, "%.1f") +
          "x | " + fmt(r.opencv / r.model, "%.1f") + "x | " + fmt(r.t_model / r.t_none, "%.2f") + "x (" +
          fmt(1e3 * r.t_model, "%.0f") + " / " + fmt(1e3 * r.t_none, "%.0f") + " ms) |\n");
   }

@@ -206,7 +206,9 @@ TEST_F(CalibWritersTest, CameramodelRejectsFisheye) {
 }
 
 TEST_F(CalibWritersTest, ReportJsonRoundTrips) {
-  const CalibrationResult r = make_result(CameraModel::opencv5);
+  CalibrationResult r = make_result(CameraModel::opencv5);
+  r.residuals_px = {{{0.125, -0.25}}, {}, {}};
+  r.bias_px = {{{0.0625, 0.1}}, {}, {}};
   ReportExtras x;
   x.locator = "moments";
   x.timings_s = {{"locate", 1.2345678901234567}, {"calibrate", 0.30000000000000004}};
@@ -237,6 +239,9 @@ TEST_F(CalibWritersTest, ReportJsonRoundTrips) {
   EXPECT_EQ(j.at("solver_summary"), r.solver_summary);
   EXPECT_EQ(j["cam_from_board"][1]["rotation_rad"][2].get<double>(), 0.30000000000000004);
   EXPECT_EQ(j["cam_from_board"][2]["used"], false);
+  EXPECT_EQ(j["cam_from_board"][0]["residuals_px"][0][1].get<double>(), -0.25);
+  EXPECT_EQ(j["cam_from_board"][0]["bias_px"][0][0].get<double>(), 0.0625);
+  EXPECT_EQ(j["cam_from_board"][1]["bias_px"].size(), 0u);
   EXPECT_EQ(j.at("locator"), "moments");
   EXPECT_EQ(j["timings_s"].at("locate").get<double>(), 1.2345678901234567);
   EXPECT_EQ(j["versions"].at("opencv"), "4.6.0");

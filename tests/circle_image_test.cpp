@@ -154,8 +154,9 @@ TEST(PredictedCircleCentre, MatchesTheLocatedCentreOfARenderedDot) {
   // The same through a moderate (k1 = -0.12) and the strong (k1 = -0.35) lens.
   CameraIntrinsics moderate = strong_opencv5();
   moderate.params = {900.0, 902.0, 645.3, 478.9, -0.12, 0.04, 0.0005, -0.0003, 0.0};
-  EXPECT_LT(worst_located_minus_predicted(moderate, 0.016, 0.5, "model_centroid"), 0.005);
-  EXPECT_LT(worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "model_centroid"), 0.005);
+  // Measured 2e-5 and 6e-5 px; the bound is 0.005 px.
+  EXPECT_LT(worst_located_minus_predicted(moderate, 0.016, 0.5, "model_centroid"), 0.001);
+  EXPECT_LT(worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "model_centroid"), 0.001);
   EXPECT_GT(worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "model_fit"), 0.01);  // why not model_fit
 }
 

@@ -60,7 +60,7 @@ void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r
 
 // JSON report: model, image size, named parameters (fx fy cx cy k1 ...) with their sigmas,
 // RMS and per-view RMS, outliers, status/converged/message, iterations, solver summary,
-// per-view poses and usage, plus `extras` ("truth" only when extras.has_truth). Doubles at full round-trip precision
+// per-view poses, usage, per-point residuals_px and bias_px ([x, y] each), plus `extras` ("truth" only when extras.has_truth). Doubles at full round-trip precision
 // (non-finite values become null).
 void write_report_json(const std::string& path, const CalibrationResult& r, const ReportExtras& extras);
 

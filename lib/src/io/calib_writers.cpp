@@ -142,6 +142,16 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
     jv["used"] = v < r.view_used.size() ? json(static_cast<bool>(r.view_used[v])) : json(nullptr);
     jv["rotation_rad"] = {pose.rotation_rad.x(), pose.rotation_rad.y(), pose.rotation_rad.z()};
     jv["translation_m"] = {pose.translation_m.x(), pose.translation_m.y(), pose.translation_m.z()};
+    // Per point: the residual (predicted - observed) and the bias model's estimate of the
+    // bias (predicted measured centre - projected centre), px, [x, y].
+    auto points = [](const std::vector<std::vector<Eigen::Vector2d>>& all, std::size_t view) {
+      json a = json::array();
+      if (view < all.size())
+        for (const Eigen::Vector2d& p : all[view]) a.push_back({p.x(), p.y()});
+      return a;
+    };
+    jv["residuals_px"] = points(r.residuals_px, v);
+    jv["bias_px"] = points(r.bias_px, v);
     views.push_back(jv);
   }
   j["cam_from_board"] = views;
