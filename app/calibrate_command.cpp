@@ -39,6 +39,26 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
   }
   std::printf("  RMS reprojection error %.4f px, %zu outlier points rejected\n", result.rms_reprojection_error_px,
               result.outliers.size());
+  if (!result.outliers.empty()) {
+    std::printf("  outliers (image: points):");
+    std::size_t shown = 0;
+    for (std::size_t v = 0; v < det.used_paths.size(); ++v) {
+      std::string pts;
+      for (const PointIndex& o : result.outliers)
+        if (static_cast<std::size_t>(o.view) == v) pts += (pts.empty() ? "" : " ") + std::to_string(o.point);
+      if (pts.empty()) continue;
+      if (shown++ == 4) {
+        std::printf(" ... (all in report.json)");
+        break;
+      }
+      std::printf("%s %s: %s", shown > 1 ? ";" : "", std::filesystem::path(det.used_paths[v]).filename().c_str(),
+                  pts.c_str());
+    }
+    std::printf("\n");
+  }
+  if (!result.param_covariance.empty())
+    std::printf("  projection uncertainty over the observed region: RMS %.4f px, max %.4f px (1 sigma)\n",
+                result.projection_sigma_rms_px, result.projection_sigma_max_px);
   std::vector<std::size_t> order(result.view_rms_px.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),

@@ -172,3 +172,37 @@ TEST(ProjectionDifference, FocalLengthChangeOfAThousandth) {
     }
   }
 }
+
+namespace circlecal {
+namespace {
+
+TEST(ProjectionUncertainty, PropagatesTheIntrinsicsCovariance) {
+  const CameraIntrinsics cam{CameraModel::pinhole, 640, 480, {500.0, 500.0, 320.0, 240.0}};
+  const std::vector<Eigen::Vector2d> region = {{100, 100}, {500, 100}, {500, 400}, {100, 400}};
+  // Principal point with sigma 0.3 px in x and y: every pixel moves by that, sqrt(2) * 0.3.
+  std::vector<double> c(16, 0.0);
+  c[2 * 4 + 2] = c[3 * 4 + 3] = 0.09;
+  ProjectionUncertainty u = projection_uncertainty(cam, c, region);
+  ASSERT_GT(u.count, 100);
+  EXPECT_NEAR(u.rms_px, std::sqrt(2.0) * 0.3, 1e-6);
+  EXPECT_NEAR(u.max_px, std::sqrt(2.0) * 0.3, 1e-6);
+  // fx with sigma 2 px: u - cx = fx * x moves by x * 2, i.e. |u - cx| / fx * 2.
+  std::fill(c.begin(), c.end(), 0.0);
+  c[0] = 4.0;
+  u = projection_uncertainty(cam, c, region);
+  double sum2 = 0.0;
+  int n = 0;
+  for (const Eigen::Vector2d& q : region_samples(region, 16.0)) {
+    const double s = std::abs(q.x() - 320.0) / 500.0 * 2.0;
+    sum2 += s * s;
+    ++n;
+  }
+  EXPECT_EQ(u.count, n);
+  EXPECT_NEAR(u.rms_px, std::sqrt(sum2 / n), 1e-6);
+  EXPECT_NEAR(u.max_px, 208.0 / 500.0 * 2.0, 1e-6);  // the farthest sample column, x = 112 = 7 * 16
+  // A covariance of the wrong size gives nothing.
+  EXPECT_EQ(projection_uncertainty(cam, std::vector<double>(9, 0.0), region).count, 0);
+}
+
+}  // namespace
+}  // namespace circlecal

@@ -72,6 +72,11 @@ struct CalibrationResult {
   bool converged = false;
   CameraIntrinsics intrinsics;
   std::vector<double> param_stddev;          // per parameter, 0 for fixed ones; empty if not computed
+  std::vector<double> param_covariance;      // n x n, row-major, same order; empty if not computed
+  // The projection's standard deviation over the observed region (the hull of the inlier
+  // points), from param_covariance: projection_diff.hpp's projection_uncertainty. px.
+  double projection_sigma_rms_px = 0.0;
+  double projection_sigma_max_px = 0.0;
   std::vector<Pose> cam_from_board;          // per input view (zero pose for unusable views)
   std::vector<bool> view_used;
   double rms_reprojection_error_px = 0.0;    // sqrt(mean |r|^2) over inlier points (OpenCV's RMS)

@@ -56,4 +56,24 @@ ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const Came
 // points are degenerate (all equal or on one line).
 std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> points);
 
+// The pixels the region holds: (i*step, j*step) for integers i, j, inside or on the convex
+// hull of `region_points_px` (step 1 of projection_difference above).
+std::vector<Eigen::Vector2d> region_samples(const std::vector<Eigen::Vector2d>& region_points_px, double step_px);
+
+// How uncertain the camera's projection is over the observed region: at each region sample
+// q, the ray through q (unproject) is held fixed in the camera frame and the intrinsics'
+// covariance (n x n, row-major, parameter order of camera_models.hpp, e.g.
+// CalibrationResult::param_covariance) is propagated to the projection,
+// sigma(q) = sqrt(trace(J C J^T)), J = d project / d params (central differences).
+// Holding the ray fixed ignores the poses' share (mrcal also propagates the frame's
+// uncertainty); the figure is therefore an upper bound of the same order.
+struct ProjectionUncertainty {
+  double rms_px = 0.0;  // sqrt(mean sigma^2) over the samples
+  double max_px = 0.0;
+  int count = 0;        // 0 when the covariance is missing or the region degenerate
+};
+ProjectionUncertainty projection_uncertainty(const CameraIntrinsics& camera, const std::vector<double>& covariance,
+                                             const std::vector<Eigen::Vector2d>& region_points_px,
+                                             double step_px = 16.0);
+
 }  // namespace circlecal

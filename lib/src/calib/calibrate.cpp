@@ -4,6 +4,7 @@
 #include <circlecal/calibrate.hpp>
 
 #include <circlecal/circle_image.hpp>
+#include <circlecal/projection_diff.hpp>
 
 #include "calib/init.hpp"
 #include "calib/reprojection_cost.hpp"
@@ -118,6 +119,7 @@ Residuals compute_residuals(const CostSpec& spec, const Problem& p, const std::v
 struct SolveOutput {
   ceres::Solver::Summary summary;
   std::vector<double> stddev;
+  std::vector<double> covariance;  // n x n row-major, scaled by the residual variance
   bool covariance_ok = false;
 };
 
@@ -215,9 +217,16 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
     for (size_t i = 0; i < object.size(); ++i)
       if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm();
   const double variance = sum_sq / dof;
+  // fy = aspect * fx under fix_aspect_ratio: fy's row and column are fx's, scaled.
+  if (spec.aspect > 0.0)
+    for (int i = 0; i < n; ++i) {
+      c[1 * n + i] = spec.aspect * c[0 * n + i];
+      c[i * n + 1] = spec.aspect * c[i * n + 0];
+    }
+  out.covariance.resize(c.size());
+  for (size_t i = 0; i < c.size(); ++i) out.covariance[i] = c[i] * variance;
   out.stddev.resize(n);
-  for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, c[i * n + i]) * variance);
-  if (spec.aspect > 0.0) out.stddev[1] = out.stddev[0] * spec.aspect;
+  for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, out.covariance[i * n + i]));
   out.covariance_ok = true;
   return out;
 }
@@ -412,6 +421,7 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   if (aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * aspect;
   result.intrinsics.params = p.intrinsics;
   result.param_stddev = out.stddev;
+  result.param_covariance = out.covariance;
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
   const Residuals r = compute_residuals(spec, p, obs, object);
@@ -435,6 +445,15 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     total_n += cnt;
   }
   result.rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
+  if (!result.param_covariance.empty()) {
+    std::vector<Eigen::Vector2d> region;
+    for (size_t k = 0; k < used.size(); ++k)
+      for (size_t i = 0; i < object.size(); ++i)
+        if (inlier[k][i]) region.push_back(obs[k][i]);
+    const ProjectionUncertainty u = projection_uncertainty(result.intrinsics, result.param_covariance, region);
+    result.projection_sigma_rms_px = u.rms_px;
+    result.projection_sigma_max_px = u.max_px;
+  }
 
   std::ostringstream msg;
   switch (out.summary.termination_type) {

@@ -121,31 +121,37 @@ std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> points) {
   return hull;
 }
 
-ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const CameraIntrinsics& b,
-                                           const std::vector<Eigen::Vector2d>& region_points_px,
-                                           const ProjectionDiffOptions& options) {
-  ProjectionDiffResult result;
+std::vector<Eigen::Vector2d> region_samples(const std::vector<Eigen::Vector2d>& region_points_px, double step_px) {
+  std::vector<Eigen::Vector2d> pixels;
   const std::vector<Eigen::Vector2d> hull = convex_hull(region_points_px);
-  if (hull.size() < 3 || !options.IsValid(nullptr)) return result;
+  if (hull.size() < 3 || !(step_px > 0.0) || !std::isfinite(step_px)) return pixels;
   Eigen::Vector2d lo = hull.front(), hi = hull.front();
   for (const Eigen::Vector2d& p : hull) {
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  const double step = options.grid_step_px;
+  for (double j = std::ceil(lo.y() / step_px); j * step_px <= hi.y(); j += 1.0)
+    for (double i = std::ceil(lo.x() / step_px); i * step_px <= hi.x(); i += 1.0) {
+      const Eigen::Vector2d q(i * step_px, j * step_px);
+      if (point_in_hull(hull, q)) pixels.push_back(q);
+    }
+  return pixels;
+}
+
+ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const CameraIntrinsics& b,
+                                           const std::vector<Eigen::Vector2d>& region_points_px,
+                                           const ProjectionDiffOptions& options) {
+  ProjectionDiffResult result;
+  if (!options.IsValid(nullptr)) return result;
   std::vector<Eigen::Vector2d> pixels;
   std::vector<Eigen::Vector3d> rays_a, rays_b;
-  for (double j = std::ceil(lo.y() / step); j * step <= hi.y(); j += 1.0) {
-    for (double i = std::ceil(lo.x() / step); i * step <= hi.x(); i += 1.0) {
-      const Eigen::Vector2d q(i * step, j * step);
-      if (!point_in_hull(hull, q)) continue;
-      const auto va = unproject(a, q);
-      const auto vb = unproject(b, q);
-      if (!va || !vb) continue;
-      pixels.push_back(q);
-      rays_a.push_back(*va);
-      rays_b.push_back(*vb);
-    }
+  for (const Eigen::Vector2d& q : region_samples(region_points_px, options.grid_step_px)) {
+    const auto va = unproject(a, q);
+    const auto vb = unproject(b, q);
+    if (!va || !vb) continue;
+    pixels.push_back(q);
+    rays_a.push_back(*va);
+    rays_b.push_back(*vb);
   }
   Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
   if (options.fit_rotation && !pixels.empty()) {
@@ -167,6 +173,40 @@ ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const Came
   }
   if (result.count > 0) result.rms_px = std::sqrt(sum2 / result.count);
   result.b_from_a = r;
+  return result;
+}
+
+ProjectionUncertainty projection_uncertainty(const CameraIntrinsics& camera, const std::vector<double>& covariance,
+                                             const std::vector<Eigen::Vector2d>& region_points_px, double step_px) {
+  ProjectionUncertainty result;
+  const int n = static_cast<int>(camera.params.size());
+  if (static_cast<int>(covariance.size()) != n * n || n != num_params(camera.model)) return result;
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> cov(covariance.data(), n,
+                                                                                                     n);
+  double sum2 = 0.0;
+  for (const Eigen::Vector2d& q : region_samples(region_points_px, step_px)) {
+    const auto ray = unproject(camera, q);
+    if (!ray) continue;
+    // d q / d params by central differences, the ray held fixed in the camera frame.
+    Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, n);
+    bool ok = true;
+    for (int i = 0; i < n && ok; ++i) {
+      const double h = 1e-6 * std::max(1.0, std::abs(camera.params[i]));
+      CameraIntrinsics plus = camera, minus = camera;
+      plus.params[i] += h;
+      minus.params[i] -= h;
+      const auto qp = project(plus, *ray), qm = project(minus, *ray);
+      ok = qp && qm;
+      if (ok) j.col(i) = (*qp - *qm) / (2.0 * h);
+    }
+    if (!ok) continue;
+    const double var = (j * cov * j.transpose()).trace();  // sigma_x^2 + sigma_y^2
+    const double sigma = std::sqrt(std::max(0.0, var));
+    sum2 += sigma * sigma;
+    result.max_px = std::max(result.max_px, sigma);
+    ++result.count;
+  }
+  if (result.count > 0) result.rms_px = std::sqrt(sum2 / result.count);
   return result;
 }
 

@@ -130,6 +130,9 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   j["message"] = r.message;
   j["rms_reprojection_error_px"] = r.rms_reprojection_error_px;
   j["view_rms_px"] = r.view_rms_px;
+  j["projection_sigma_rms_px"] = r.projection_sigma_rms_px;
+  j["projection_sigma_max_px"] = r.projection_sigma_max_px;
+  j["parameter_covariance"] = r.param_covariance;
   json outliers = json::array();
   for (const PointIndex& o : r.outliers) outliers.push_back({{"view", o.view}, {"point", o.point}});
   j["outliers"] = outliers;
