@@ -289,12 +289,12 @@ TEST(Calibrate, OptionsValidation) {
   EXPECT_FALSE(o.IsValid(&error));
 }
 
-// The autodiff Jacobian of the functor against central differences, per model.
-template <typename Model>
-void check_jacobian(const std::vector<double>& params_in) {
+// The autodiff Jacobian of a functor (the plain one, or the bias model's) against central
+// differences, per model.
+template <typename Model, typename Cost = calib::ReprojectionCost<Model>>
+void check_jacobian(const std::vector<double>& params_in, const Cost& cost) {
   constexpr int kN = Model::kNumParams;
   using Jet = ceres::Jet<double, kN + 6>;
-  const calib::ReprojectionCost<Model> cost(Eigen::Vector2d(300.0, 200.0), Eigen::Vector3d(0.09, 0.06, 0.0), 0.0);
   double x[kN + 6];
   for (int i = 0; i < kN; ++i) x[i] = params_in[i];
   const double pose[6] = {0.3, -0.2, 0.1, -0.1, 0.05, 0.5};
@@ -318,12 +318,21 @@ void check_jacobian(const std::vector<double>& params_in) {
   }
 }
 
+template <typename Model>
+void check_both_jacobians(CameraModel model) {
+  const Eigen::Vector2d observed(300.0, 200.0);
+  const Eigen::Vector3d point(0.09, 0.06, 0.0);
+  const std::vector<double> params = test_camera(model).params;
+  check_jacobian<Model>(params, calib::ReprojectionCost<Model>(observed, point, 0.0));
+  check_jacobian<Model>(params, calib::CircleCentreCost<Model>(observed, point, 0.02, 0.0, kBiasModelSamples));
+}
+
 TEST(Calibrate, FunctorJacobianMatchesCentralDifferences) {
-  check_jacobian<PinholeModel>(test_camera(CameraModel::pinhole).params);
-  check_jacobian<OpenCV4Model>(test_camera(CameraModel::opencv4).params);
-  check_jacobian<OpenCV5Model>(test_camera(CameraModel::opencv5).params);
-  check_jacobian<OpenCV8Model>(test_camera(CameraModel::opencv8).params);
-  check_jacobian<Fisheye4Model>(test_camera(CameraModel::fisheye4).params);
+  check_both_jacobians<PinholeModel>(CameraModel::pinhole);
+  check_both_jacobians<OpenCV4Model>(CameraModel::opencv4);
+  check_both_jacobians<OpenCV5Model>(CameraModel::opencv5);
+  check_both_jacobians<OpenCV8Model>(CameraModel::opencv8);
+  check_both_jacobians<Fisheye4Model>(CameraModel::fisheye4);
 }
 
 }  // namespace
