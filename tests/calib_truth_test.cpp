@@ -14,15 +14,7 @@
 namespace circlecal {
 namespace {
 
-GridSpec board() {
-  GridSpec g;
-  g.kind = GridKind::symmetric;
-  g.cols = 10;
-  g.rows = 8;
-  g.spacing_m = 0.025;
-  g.radius_m = 0.0075;
-  return g;
-}
+GridSpec board() { return {GridKind::symmetric, 10, 8, 0.025, 0.0075}; }  // kind, cols, rows, spacing, radius
 
 CameraIntrinsics camera_opencv5(int width, int height, double f) {
   CameraIntrinsics c;

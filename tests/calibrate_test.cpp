@@ -16,15 +16,7 @@ namespace {
 constexpr double kNoisePx = 0.05;
 constexpr int kWidth = 1280, kHeight = 960;
 
-GridSpec test_grid() {
-  GridSpec g;
-  g.kind = GridKind::symmetric;
-  g.cols = 10;
-  g.rows = 8;
-  g.spacing_m = 0.03;
-  g.radius_m = 0.008;
-  return g;
-}
+GridSpec test_grid() { return {GridKind::symmetric, 10, 8, 0.03, 0.008}; }  // kind, cols, rows, spacing, radius
 
 CameraIntrinsics test_camera(CameraModel model) {
   CameraIntrinsics c;

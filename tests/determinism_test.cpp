@@ -33,15 +33,7 @@ std::vector<std::string> demo_images() {
   return files;
 }
 
-GridSpec demo_grid() {
-  GridSpec g;
-  g.kind = GridKind::symmetric;
-  g.cols = 10;
-  g.rows = 8;
-  g.spacing_m = 0.025;
-  g.radius_m = 0.0075;
-  return g;
-}
+GridSpec demo_grid() { return {GridKind::symmetric, 10, 8, 0.025, 0.0075}; }  // kind, cols, rows, spacing, radius
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -45,15 +45,7 @@ double diagonal_fov_deg(const CameraIntrinsics& c) {
   return 2.0 * lo * 180.0 / kPi;
 }
 
-GridSpec board() {
-  GridSpec g;
-  g.kind = GridKind::symmetric;
-  g.cols = 10;
-  g.rows = 8;
-  g.spacing_m = 0.03;
-  g.radius_m = 0.008;
-  return g;
-}
+GridSpec board() { return {GridKind::symmetric, 10, 8, 0.03, 0.008}; }  // kind, cols, rows, spacing, radius
 
 struct Set {
   std::vector<ViewObservation> views;

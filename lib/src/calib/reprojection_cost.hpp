@@ -13,8 +13,15 @@
 
 namespace circlecal::calib {
 
+// The model's parameters from the intrinsics block; when aspect_ratio > 0, fy is replaced
+// by fx * aspect_ratio (fix_aspect_ratio).
+template <typename Model, typename T>
+void model_params(const T* intrinsics, double aspect_ratio, T* params) {
+  for (int i = 0; i < Model::kNumParams; ++i) params[i] = intrinsics[i];
+  if (aspect_ratio > 0.0) params[1] = params[0] * aspect_ratio;
+}
+
 // residual = project(intrinsics, R(pose[0..2]) * X + pose[3..5]) - observed, pixels.
-// When aspect_ratio > 0, fy is replaced by fx * aspect_ratio (fix_aspect_ratio).
 template <typename Model>
 struct ReprojectionCost {
   static constexpr int kNumParams = Model::kNumParams;
@@ -29,8 +36,7 @@ struct ReprojectionCost {
     ceres::AngleAxisRotatePoint(cam_from_board, p_board, p_cam);
     for (int i = 0; i < 3; ++i) p_cam[i] += cam_from_board[3 + i];
     T params[kNumParams];
-    for (int i = 0; i < kNumParams; ++i) params[i] = intrinsics[i];
-    if (aspect_ratio_ > 0.0) params[1] = params[0] * aspect_ratio_;
+    model_params<Model>(intrinsics, aspect_ratio_, params);
     T uv[2];
     if (!Model::project(params, p_cam, uv)) return false;
     residual[0] = uv[0] - observed_px_.x();
@@ -57,8 +63,7 @@ struct CircleCentreCost {
   template <typename T>
   bool operator()(const T* intrinsics, const T* cam_from_board, T* residual) const {
     T params[kNumParams];
-    for (int i = 0; i < kNumParams; ++i) params[i] = intrinsics[i];
-    if (aspect_ratio_ > 0.0) params[1] = params[0] * aspect_ratio_;
+    model_params<Model>(intrinsics, aspect_ratio_, params);
     T uv[2];
     if (!predicted_circle_centre<Model>(params, cam_from_board, p_board_.x(), p_board_.y(), radius_m_, samples_, uv))
       return false;
