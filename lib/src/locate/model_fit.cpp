@@ -1134,10 +1134,12 @@ using locate_detail::fail;
 // The centroid of the region S follows from the fit's residual r = I - M: blurring keeps
 // first moments, and M is symmetric about the fitted centre c, so
 //   c_S - c = sum_p (p - c) r(p) / (k * area),
-// summed over the band where S and the fitted ellipse differ (the boundary +- 2 px + 3
-// sigma; its noise is that of a centroid over the band only, ~1.5x the fit's own). The
+// summed over the band where S and the fitted ellipse differ (the boundary +- 0.5 px +
+// 2.5 sigma + 1% of the semi-major axis; its noise is that of a centroid over the band
+// only, ~1.4x the fit's own, docs/locator_benchmark.md). The
 // calibration's bias model predicts exactly this centroid (circlecal/circle_image.hpp).
-// Returns false (no correction) when the band leaves the image or holds clutter.
+// Returns false (no correction) when the band leaves the image, holds clutter, or a ring
+// just beyond it is not background (a neighbour's edge close enough to reach the band).
 bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d* delta) {
   const Eigen::Matrix2d A = matrix_of(x);
   const Eigen::Matrix2d M = A.inverse();
@@ -1146,9 +1148,12 @@ bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d*
   const Kernel K = make_kernel(x[kT]);
   const double band = 0.5 + 2.5 * sigma + 0.01 * e.large;  // px either side of the boundary
   const double inner_u = std::max(0.0, 1.0 - band / e.small), outer_u = 1.0 + band / e.small;
+  // A ring beyond the band must hold background only: a neighbour (on a tight, tilted
+  // grid) whose blurred edge reached into the band would bias the moment.
+  const double ring_u = outer_u + (2.0 + 1.5 * sigma) / e.small;
   const double cell_u = 0.7072 / e.small;  // a pixel's half-diagonal in the unit frame
   const Eigen::Vector2d c(x[kCx], x[kCy]);
-  const int pad = static_cast<int>(std::ceil(band)) + K.radius + 2;
+  const int pad = static_cast<int>(std::ceil(band + 2.0 + 1.5 * sigma)) + K.radius + 2;
   const int x0 = static_cast<int>(std::floor(c.x() - A.row(0).norm())) - pad;
   const int x1 = static_cast<int>(std::ceil(c.x() + A.row(0).norm())) + pad;
   const int y0 = static_cast<int>(std::floor(c.y() - A.row(1).norm())) - pad;
@@ -1181,6 +1186,10 @@ bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d*
     for (int q = 0; q < w; ++q) {
       const Eigen::Vector2d p(x0 + q, y0 + r);
       const double u = (M * (p - c)).norm();
+      if (u > outer_u && u <= ring_u) {
+        if (!(std::abs(image.at(x0 + q, y0 + r) - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
+        continue;
+      }
       if (u < inner_u || u > outer_u) continue;
       double blurred = 0.0;
       for (int m = -R; m <= R; ++m) {
