@@ -43,9 +43,12 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
     std::printf("  outliers (image: points):");
     std::size_t shown = 0;
     for (std::size_t v = 0; v < det.used_paths.size(); ++v) {
-      std::string pts;
+      std::vector<int> ids;
       for (const PointIndex& o : result.outliers)
-        if (static_cast<std::size_t>(o.view) == v) pts += (pts.empty() ? "" : " ") + std::to_string(o.point);
+        if (static_cast<std::size_t>(o.view) == v) ids.push_back(o.point);
+      std::sort(ids.begin(), ids.end());
+      std::string pts;
+      for (int id : ids) pts += (pts.empty() ? "" : " ") + std::to_string(id);
       if (pts.empty()) continue;
       if (shown++ == 4) {
         std::printf(" ... (all in report.json)");
