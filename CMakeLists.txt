@@ -17,6 +17,11 @@ if(CIRCLECAL_SANITIZE)
   # Any finding aborts the process, so ctest fails on it.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+  # Under -fsanitize=address Eigen switches to its own aligned malloc/free, while the
+  # uninstrumented Ceres keeps glibc's: Eigen templates instantiated on both sides then
+  # free with the other's allocator (ASan: "attempting free on address which was not
+  # malloc()-ed" in ceres::CovarianceImpl). Keep Eigen's allocator as in the libraries.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(CIRCLECAL_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)

@@ -4,24 +4,21 @@
 # under ctest. Any sanitizer finding aborts the process (-fno-sanitize-recover=all), so it
 # fails its test and this script. -O1 -g, asserts on (no NDEBUG).
 #   scripts/sanitize.sh [extra CMake configure arguments]
-# With clang (the default when installed) the same build also holds the libFuzzer targets
-# (-DCIRCLECAL_FUZZ=ON), so scripts/fuzz.sh reuses it instead of building the library a
-# third time. CC=gcc CXX=g++ selects gcc (no fuzz targets).
+# The compiler is gcc, as for scripts/test.sh, so that both suites see the same test data
+# (several tests draw Vector2d(n(rng), n(rng)), whose argument order gcc and clang
+# evaluate differently); CC=clang CXX=clang++ selects clang. The libFuzzer targets have
+# their own clang build (scripts/fuzz.sh).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${CIRCLECAL_ASAN_BUILD_DIR:-$root/build-asan}
 jobs=${CIRCLECAL_JOBS:-$(nproc)}
-"$root/scripts/install_deps.sh" --extra
+"$root/scripts/install_deps.sh"
 generator=()
 command -v ninja >/dev/null 2>&1 && generator=(-G Ninja)
 if [[ ! -f "$build/CMakeCache.txt" ]]; then
-  cc=${CC:-$(command -v clang || command -v gcc)}
-  cxx=${CXX:-$(command -v clang++ || command -v g++)}
-  fuzz=OFF
-  [[ "$("$cxx" --version)" == *clang* ]] && fuzz=ON
-  CC=$cc CXX=$cxx cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  CC=${CC:-gcc} CXX=${CXX:-g++} cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g" \
-    -DCIRCLECAL_SANITIZE=ON -DCIRCLECAL_FUZZ=$fuzz -DCIRCLECAL_BUILD_BENCH=OFF "$@"
+    -DCIRCLECAL_SANITIZE=ON -DCIRCLECAL_BUILD_BENCH=OFF "$@"
 else
   cmake -S "$root" -B "$build" "$@" >/dev/null
 fi
@@ -33,5 +30,8 @@ built=$(date +%s)
 export ASAN_OPTIONS=${ASAN_OPTIONS:-halt_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/scripts/lsan.supp}
-ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1500
+# consumer_find_package builds a separate project against the installed library; linked
+# without the sanitizer runtime it cannot use an instrumented libcirclecal.a. It checks
+# packaging, not memory safety, and runs in the normal suite (scripts/test.sh).
+ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 1500 -E '^consumer_find_package$'
 echo "sanitize: build $((built - start)) s, tests $(( $(date +%s) - built )) s"
