@@ -217,7 +217,11 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
     try {
       writer(staged);
     } catch (const Error& e) {
-      throw Error("cannot write '" + target + "': " + e.what());
+      // The writer names the staged file; the user knows the target.
+      std::string why = e.what();
+      const std::string prefix = "cannot write '" + staged + "': ";
+      if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+      throw Error("cannot write '" + target + "': " + why);
     }
   };
   ReportExtras extras;

@@ -19,7 +19,7 @@ target_compile_definitions(circlecal_tests PRIVATE
 target_link_libraries(circlecal_tests PRIVATE circlecal::circlecal ${OpenCV_LIBS} ${MRCAL_LIBRARY}
   nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(circlecal_tests calib_circles)
-gtest_discover_tests(circlecal_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(circlecal_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 
 # The installed package, used by a project outside the tree: install into a temporary
 # prefix, then find_package(circlecal) + build + run tests/consumer (tests/consumer/run.sh).
