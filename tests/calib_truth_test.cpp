@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -24,25 +26,6 @@ CameraIntrinsics camera_opencv5(int width, int height, double f) {
   // A moderately distorting lens, principal point off the image centre.
   c.params = {f, 0.998 * f, 0.5 * (width - 1) + 6.0, 0.5 * (height - 1) - 4.0, -0.25, 0.08, 0.0005, -0.0003, -0.01};
   return c;
-}
-
-// The true projected centres of the board in each pose, plus N(0, noise_px^2) per coordinate.
-std::vector<ViewObservation> project_views(const CameraIntrinsics& camera, const GridSpec& grid,
-                                           const std::vector<Pose>& poses, double noise_px, std::uint64_t seed) {
-  const auto object = grid_object_points(grid);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, noise_px);
-  std::vector<ViewObservation> views;
-  for (const Pose& pose : poses) {
-    ViewObservation v;
-    for (const auto& p : object) {
-      const auto uv = project(camera, transform(pose, p));
-      if (!uv) return {};
-      v.points_px.push_back(*uv + Eigen::Vector2d(noise(rng), noise(rng)));
-    }
-    views.push_back(v);
-  }
-  return views;
 }
 
 // With Gaussian noise and a correct covariance, |est - truth| <= 3 sigma holds for 99.7% of
@@ -66,7 +49,7 @@ TEST(CalibTruth, SigmasAreConsistentWithTheTruth) {
     po.max_tilt_deg = 50.0;
     const std::vector<Pose> poses = sample_board_poses(truth, grid, po);
     ASSERT_EQ(poses.size(), 8u);
-    const auto views = project_views(truth, grid, poses, kNoisePx, 1000 + seed);
+    const auto views = test::project_views(truth, grid, poses, kNoisePx, 1000 + seed);
     ASSERT_EQ(views.size(), 8u);
     CalibrationOptions options;
     options.bias = BiasCorrection::none;  // true projected centres: the plain model

@@ -6,6 +6,8 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
+
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <random>
@@ -41,19 +43,8 @@ std::vector<ViewObservation> synth_views(const CameraIntrinsics& camera, const G
   po.count = count;
   po.seed = seed;
   const std::vector<Pose> poses = sample_board_poses(camera, grid, po);
-  const auto object = grid_object_points(grid);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, noise_px);
-  std::vector<ViewObservation> views;
-  for (const Pose& pose : poses) {
-    ViewObservation v;
-    for (const auto& p : object) {
-      const auto uv = project(camera, transform(pose, p));
-      EXPECT_TRUE(uv.has_value());
-      v.points_px.push_back(*uv + Eigen::Vector2d(noise(rng), noise(rng)));
-    }
-    views.push_back(v);
-  }
+  const std::vector<ViewObservation> views = test::project_views(camera, grid, poses, noise_px, seed);
+  EXPECT_EQ(views.size(), poses.size());
   if (poses_out) *poses_out = poses;
   return views;
 }

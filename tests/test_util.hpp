@@ -1,6 +1,10 @@
 #pragma once
 // Small helpers shared by the tests: temporary directories and running the CLI.
 
+#include <circlecal/calibrate.hpp>
+#include <circlecal/camera.hpp>
+#include <circlecal/grid.hpp>
+
 #include <cstdio>
 #include <filesystem>
 #include <random>
@@ -8,6 +12,27 @@
 #include <sys/wait.h>
 
 namespace circlecal::test {
+
+// The true projected centres of the board in each pose, plus N(0, noise_px^2) per
+// coordinate; empty when a point does not project.
+inline std::vector<ViewObservation> project_views(const CameraIntrinsics& camera, const GridSpec& grid,
+                                                  const std::vector<Pose>& poses, double noise_px,
+                                                  std::uint64_t seed) {
+  const auto object = grid_object_points(grid);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::vector<ViewObservation> views;
+  for (const Pose& pose : poses) {
+    ViewObservation v;
+    for (const auto& p : object) {
+      const auto uv = project(camera, transform(pose, p));
+      if (!uv) return {};
+      v.points_px.push_back(*uv + Eigen::Vector2d(noise(rng), noise(rng)));
+    }
+    views.push_back(v);
+  }
+  return views;
+}
 
 // A fresh directory under the system temp dir, removed when the object goes away.
 class TempDir {
