@@ -2,7 +2,9 @@
 // Small helpers shared by the benchmarks: OpenCV image conversion, a clock, number
 // formatting, medians and a camera with the principal point at the image centre.
 
+#include <circlecal/atomic_file.hpp>
 #include <circlecal/camera.hpp>
+#include <circlecal/error.hpp>
 #include <circlecal/image.hpp>
 
 #include <opencv2/core.hpp>
@@ -46,6 +48,19 @@ inline CameraIntrinsics centred_camera(int w, int h, double f, std::vector<doubl
   c.params = {f, f, 0.5 * (w - 1), 0.5 * (h - 1)};
   c.params.insert(c.params.end(), dist.begin(), dist.end());
   return c;
+}
+
+// Writes a benchmark's markdown report (atomically) unless `path` is empty; the exit code:
+// 0, or 1 with the error on stderr.
+inline int write_report(const std::string& path, const std::string& text) {
+  if (path.empty()) return 0;
+  try {
+    write_file_atomically(path, text);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
 }
 
 }  // namespace circlecal::bench

@@ -28,7 +28,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
@@ -263,13 +262,5 @@ int main(int argc, char** argv) {
   }
   both("\nTargets (issue 5): model <= 2x floor; none / model >= 5x; opencv / model >= 5x; solve time model / none "
        "<= 3x.\n");
-  if (!out_path.empty()) {
-    std::ofstream f(out_path);
-    f << md.str();
-    if (!f) {
-      std::fprintf(stderr, "bias_bench: cannot write %s\n", out_path.c_str());
-      return 1;
-    }
-  }
-  return 0;
+  return bench::write_report(out_path, md.str());
 }

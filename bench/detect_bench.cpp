@@ -19,7 +19,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -175,6 +174,5 @@ int main(int argc, char** argv) {
            " | " + fmt(std::sqrt(bias_sq / std::max(1, bias_n)), "%.4f") + " |\n");
     }
   }
-  if (!md_path.empty()) std::ofstream(md_path) << md.str();
-  return 0;
+  return bench::write_report(md_path, md.str());
 }

@@ -11,6 +11,7 @@
 // same hint (true centre + (0.31, -0.23) px, radius x 1.05, polarity automatic), as a
 // candidate detector would give it. Times are wall-clock per locate() call, and are printed
 // as a ratio to OpenCV's SimpleBlobDetector (the "blob" locator) in the same run.
+#include "bench_util.hpp"
 #include "plot.hpp"
 
 #include <circlecal/locate.hpp>
@@ -22,7 +23,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <memory>
@@ -331,13 +331,5 @@ int main(int argc, char** argv) {
     bench::write_line_plot(plot_path, series, po);
     both("Plot: `" + plot_path + "`.\n");
   }
-  if (!md_path.empty()) {
-    std::ofstream out(md_path);
-    out << md.str();
-    if (!out) {
-      std::fprintf(stderr, "error: cannot write '%s'\n", md_path.c_str());
-      return 1;
-    }
-  }
-  return 0;
+  return bench::write_report(md_path, md.str());
 }

@@ -76,15 +76,7 @@ DotHint hint_at(double x, double y, double r, Polarity p = Polarity::automatic) 
   return h;
 }
 
-GridSpec grid(GridKind kind, int cols, int rows) {
-  GridSpec g;
-  g.kind = kind;
-  g.cols = cols;
-  g.rows = rows;
-  g.spacing_m = 0.02;
-  g.radius_m = 0.005;
-  return g;
-}
+GridSpec grid(GridKind kind, int cols, int rows) { return {kind, cols, rows, 0.02, 0.005}; }
 
 }  // namespace
 
@@ -197,16 +189,20 @@ TEST(TinyBlobFlood, HundredThousandTinyBlobsEndWithAStatus) {
     const GridObservation obs = detect_grid(img, grid(GridKind::symmetric, 10, 8), o);
     EXPECT_FALSE(obs.found()) << "run " << run;
     EXPECT_FALSE(obs.message.empty()) << "run " << run;
-    if (run == 0) EXPECT_EQ(obs.status, GridStatus::no_dots) << "1-2 px blobs are below the default minimum radius";
-    if (run == 0) EXPECT_EQ(obs.candidates, 0);
+    if (run == 0) {
+      EXPECT_EQ(obs.status, GridStatus::no_dots) << "1-2 px blobs are below the default minimum radius";
+      EXPECT_EQ(obs.candidates, 0);
+    }
     if (run == 1) {
       EXPECT_GT(obs.candidates, 20000);
       EXPECT_EQ(obs.status, GridStatus::too_many_candidates) << obs.message;
       EXPECT_NE(obs.message.find("more than the limit of 20000 (GridOrderOptions::max_candidates)"), std::string::npos)
           << obs.message;
     }
-    if (run == 2) EXPECT_NE(obs.status, GridStatus::too_many_candidates) << obs.message;
-    if (run == 2) continue;
+    if (run == 2) {
+      EXPECT_NE(obs.status, GridStatus::too_many_candidates) << obs.message;
+      continue;
+    }
     // Every locator on a sample of the candidates, and on the blobs themselves.
     const DotCandidateResult cands = find_dot_candidates(img, o.candidates);
     for (std::size_t i = 0; i < cands.dots.size(); i += std::max<std::size_t>(1, cands.dots.size() / 50))

@@ -119,8 +119,7 @@ Residuals compute_residuals(const CostSpec& spec, const Problem& p, const std::v
 struct SolveOutput {
   ceres::Solver::Summary summary;
   std::vector<double> stddev;
-  std::vector<double> covariance;  // n x n row-major, scaled by the residual variance
-  bool covariance_ok = false;
+  std::vector<double> covariance;  // n x n row-major, scaled by the residual variance; empty: none
 };
 
 enum class Precision { start, full };
@@ -227,7 +226,6 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
   for (size_t i = 0; i < c.size(); ++i) out.covariance[i] = c[i] * variance;
   out.stddev.resize(n);
   for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, out.covariance[i * n + i]));
-  out.covariance_ok = true;
   return out;
 }
 
@@ -473,7 +471,7 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   }
   msg << "; " << used.size() << " of " << views.size() << " views, RMS " << result.rms_reprojection_error_px
       << " px, " << result.outliers.size() << " outliers";
-  if (options.compute_covariance && !out.covariance_ok) msg << "; covariance unavailable (rank-deficient)";
+  if (options.compute_covariance && out.covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
   result.message = msg.str();
   return result;
 }

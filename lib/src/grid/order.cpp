@@ -101,13 +101,7 @@ namespace order_detail {
 
 PatternLattice make_pattern_lattice(GridKind kind, int cols, int rows) {
   PatternLattice P;
-  GridSpec g;
-  g.kind = kind;
-  g.cols = cols;
-  g.rows = rows;
-  g.spacing_m = 1.0;
-  g.radius_m = 0.1;
-  const std::vector<Eigen::Vector3d> obj = grid_object_points(g);
+  const std::vector<Eigen::Vector3d> obj = grid_object_points(GridSpec{kind, cols, rows, 1.0, 0.1});
   if (obj.size() < 4 || static_cast<int>(obj.size()) != cols * rows) return P;
   // The basis: the shortest differences among the first 3 x 3 points, by angle in [0, pi).
   std::vector<Eigen::Vector2d> sample;

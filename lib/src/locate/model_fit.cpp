@@ -1161,14 +1161,16 @@ bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d*
   if (x0 < 0 || y0 < 0 || x1 >= image.width || y1 >= image.height) return false;
   const int w = x1 - x0 + 1, h = y1 - y0 + 1;
   // Coverage, exact on the boundary cells only, then the separable blur.
-  std::vector<double> cov(static_cast<std::size_t>(w) * h), tmp(cov.size());
+  // u: each cell's radius in the ellipse's unit frame (1 on the boundary).
+  std::vector<double> cov(static_cast<std::size_t>(w) * h), tmp(cov.size()), unit(cov.size());
   for (int y = y0; y <= y1; ++y)
     for (int xx = x0; xx <= x1; ++xx) {
-      const double u = (M * (Eigen::Vector2d(xx, y) - c)).norm();
+      const std::size_t i = static_cast<std::size_t>(y - y0) * w + (xx - x0);
+      const double u = unit[i] = (M * (Eigen::Vector2d(xx, y) - c)).norm();
       double v = 0.0;
       if (u < 1.0 - cell_u) v = 1.0;
       else if (u <= 1.0 + cell_u) v = coverage::ellipse_pixel_coverage(c, A, xx, y);
-      cov[static_cast<std::size_t>(y - y0) * w + (xx - x0)] = v;
+      cov[i] = v;
     }
   const int R = K.radius;
   for (int r = 0; r < h; ++r)
@@ -1185,7 +1187,7 @@ bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d*
   for (int r = 0; r < h; ++r)
     for (int q = 0; q < w; ++q) {
       const Eigen::Vector2d p(x0 + q, y0 + r);
-      const double u = (M * (p - c)).norm();
+      const double u = unit[static_cast<std::size_t>(r) * w + q];
       if (u > outer_u && u <= ring_u) {
         if (!(std::abs(image.at(x0 + q, y0 + r) - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
         continue;
