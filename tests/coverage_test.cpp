@@ -1,5 +1,5 @@
 // Exact coverage geometry: analytic disk/rectangle areas and the polygon rasteriser.
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 
 #include <gtest/gtest.h>
 

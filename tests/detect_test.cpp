@@ -4,7 +4,7 @@
 #include <circlecal/image_io.hpp>
 #include <circlecal/synth.hpp>
 
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>

@@ -1,9 +1,9 @@
-// Exact ellipse / disk coverage (lib/src/synth/ellipse_coverage.cpp) against independent
+// Exact ellipse / disk coverage (lib/src/geometry/ellipse_coverage.cpp) against independent
 // references: an analytic disk ∩ rectangle area written here, and semi-analytic row
 // integration (exact chord per row, midpoint rule across rows) for rotated ellipses and
 // polygons.
 
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,7 +6,7 @@
 // the start to rough hints, small elongated dots, neighbours and a board edge; bad input.
 
 #include "locate/locators.hpp"
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 
 #include <circlecal/locate.hpp>
 #include <circlecal/synth.hpp>

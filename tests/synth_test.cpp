@@ -1,7 +1,7 @@
 // Ground-truth renderer: noise, quantisation, blur, disks, grid views and pose sampling.
 #include <circlecal/synth.hpp>
 
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 #include "synth/render_internal.hpp"
 
 #include <gtest/gtest.h>

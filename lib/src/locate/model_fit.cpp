@@ -3,7 +3,7 @@
 //   I(p) = h + k * B(p),   B = K_t ⊛ C,   C(p) = coverage(c, A; pixel p)
 //
 // over the pixels of a window around the dot. C is the exact fraction of pixel p covered by
-// the ellipse (synth/ellipse_coverage.cpp, with analytic derivatives). The ellipse is the
+// the ellipse (geometry/ellipse_coverage.cpp, with analytic derivatives). The ellipse is the
 // unit disk mapped by the symmetric positive-definite A = [[s11, s12], [s12, s22]] and
 // shifted by c: no angle, so the parametrisation is smooth through the circle, and every
 // ellipse has exactly one such A (polar decomposition).
@@ -50,7 +50,7 @@
 
 #include "locate/locators.hpp"
 #include "locate/common.hpp"
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 
 #include <Eigen/Dense>
 

@@ -2,7 +2,7 @@
 // blur, noise and quantisation.
 #include <circlecal/synth.hpp>
 
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 #include "synth/render_internal.hpp"
 
 #include <opencv2/core.hpp>

@@ -1,6 +1,6 @@
 // Exact pixel-coverage geometry: analytic disk/rectangle areas and the signed-area polygon
 // rasteriser. disk_convex_polygon_area and ellipse_pixel_coverage live in ellipse_coverage.cpp.
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 
 #include <algorithm>
 #include <cmath>

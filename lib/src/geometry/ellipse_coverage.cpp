@@ -22,7 +22,7 @@
 // covered area by ∫_{arcs in pixel} cross(δc + δA u, A u') dφ, a trigonometric polynomial
 // integrated in closed form over the arcs found above.
 
-#include "synth/coverage.hpp"
+#include "geometry/coverage.hpp"
 
 #include <Eigen/Dense>
 
