@@ -261,6 +261,70 @@ TEST(ModelFit, NoisyCircleReachesCramerRaoBound) {
   EXPECT_GT(ratio, 0.7);
 }
 
+// Uneven light: background and contrast both affine across the dot (an additive and a
+// multiplicative gradient) is inside the model, so the fit is exact again; with the light
+// held even (affine_light = false, the model of earlier versions) the same image is biased.
+TEST(ModelFit, AffineLightIsInsideTheModel) {
+  circlecal::LocatorOptions even;
+  even.affine_light = false;
+  const auto affine = locator();
+  const auto constant = circlecal::make_model_fit_locator(even);
+  double worst_affine = 0.0, worst_constant = 0.0;
+  for (int t = 0; t < 6; ++t) {
+    const Vector2d c(40.0 + 0.17 * t, 41.0 - 0.13 * t);
+    const Matrix2d A = ellipse_matrix(22.0, 14.0, 0.3 + 0.5 * t);
+    // 20% of the contrast per dot diameter, in a direction that turns with t.
+    const double angle = 0.9 * t, gx = std::cos(angle), gy = std::sin(angle);
+    GrayImage img(84, 84, 0.0f);
+    for (int y = 0; y < img.height; ++y) {
+      for (int x = 0; x < img.width; ++x) {
+        const double s = (gx * (x - c.x()) + gy * (y - c.y())) / 44.0;
+        const double bg = 150.0 * (1.0 + 0.2 * s) + 5.0 * s;  // light x reflectance + an offset
+        const double k = -100.0 * (1.0 + 0.2 * s);
+        img.at(x, y) = static_cast<float>(bg + k * ellipse_pixel_coverage(c, A, x, y));
+      }
+    }
+    const LocateResult a = affine->locate(img, rough_hint(c, 18.0));
+    const LocateResult b = constant->locate(img, rough_hint(c, 18.0));
+    ASSERT_TRUE(a.ok()) << a.message;
+    ASSERT_TRUE(b.ok()) << b.message;
+    worst_affine = std::max(worst_affine, (a.center_px - c).norm());
+    worst_constant = std::max(worst_constant, (b.center_px - c).norm());
+  }
+  std::printf("[model_fit] 20%%-per-diameter light gradient: worst centre error %.2g px (even-light model %.3g px)\n",
+              worst_affine, worst_constant);
+  EXPECT_LT(worst_affine, 1e-5);
+  EXPECT_GT(worst_constant, 100.0 * worst_affine);
+}
+
+// The four light slopes cost the centre little precision on evenly lit dots: the RMS error
+// with them free is within 10% of the RMS error with them held at 0, on the same images.
+TEST(ModelFit, AffineLightCostsLittlePrecisionOnEvenLight) {
+  circlecal::LocatorOptions even;
+  even.affine_light = false;
+  const auto affine = locator();
+  const auto constant = circlecal::make_model_fit_locator(even);
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> offset(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  double e_affine = 0.0, e_constant = 0.0;
+  const int trials = 150;
+  for (int t = 0; t < trials; ++t) {
+    const double ox = offset(rng), oy = offset(rng);
+    const Vector2d c(40.0 + ox, 40.0 + oy);
+    GrayImage img = render_exact(82, 82, c, 20.0 * Matrix2d::Identity(), 50.0, 150.0);
+    for (float& v : img.pixels) v = static_cast<float>(v + noise(rng));
+    const LocateResult a = affine->locate(img, rough_hint(c, 20.0));
+    const LocateResult b = constant->locate(img, rough_hint(c, 20.0));
+    ASSERT_TRUE(a.ok() && b.ok());
+    e_affine += (a.center_px - c).squaredNorm();
+    e_constant += (b.center_px - c).squaredNorm();
+  }
+  const double ratio = std::sqrt(e_affine / e_constant);
+  std::printf("[model_fit] even light, r=20, 40 dB: RMS error with affine light / with even light = %.3f\n", ratio);
+  EXPECT_LT(ratio, 1.1);
+}
+
 TEST(ModelFit, NoisyEllipseNearCramerRaoBound) {
   const auto loc = locator();
   const double dot = 150.0, bg = 50.0, sigma = 1.0;
@@ -560,9 +624,11 @@ TEST(ModelFit, ContinuousPsfImagesHaveABoundedModelMismatch) {
       max_err = std::max(max_err, (res.center_px - c).norm());
     }
     std::printf("[model_fit] continuous PSF sigma %.1f (r=20): max centre error %.3g px\n", blur, max_err);
-    // Measured 2.7e-3 px at sigma 0.5, 1.0e-3 at 1, 1.3e-4 at 2 (r = 20): ~1.5-2x that, so
-    // a regression towards the sharp model's bias fails.
-    const double bound = blur < 0.75 ? 5e-3 : (blur < 1.5 ? 1.5e-3 : 3e-4);
+    // Measured 3.7e-3 px at sigma 0.5, 2.0e-3 at 1, 1.0e-3 at 2 (r = 20) with the affine
+    // light (the even-light model had 2.7e-3 / 1.0e-3 / 1.3e-4: the light's slopes take up
+    // part of the kernel mismatch's pixel-grid asymmetry). The bounds are ~1.5x that, 10-100x
+    // below the sharp model's bias, so a regression towards it fails.
+    const double bound = blur < 0.75 ? 5.5e-3 : (blur < 1.5 ? 3e-3 : 1.6e-3);
     EXPECT_LT(max_err, bound) << blur;
   }
 }

@@ -62,6 +62,9 @@ struct LocatorOptions {
                                 // minimum dot/background difference
   double window_scale = 1.6;    // half-size of the analysis window in dot radii
   int max_iterations = 100;     // iterative fits (most converge in under 10)
+  // Model locators: background and contrast vary affinely across the window (uneven light,
+  // vignetting, shading); false holds both constant, for evenly lit images.
+  bool affine_light = true;
   bool IsValid(std::string* error) const;
 };
 

@@ -68,17 +68,20 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-constexpr int kNumParams = 8;
-using Vec8 = Eigen::Matrix<double, kNumParams, 1>;
-using Mat8 = Eigen::Matrix<double, kNumParams, kNumParams>;
+constexpr int kNumParams = 12;
+using Params = Eigen::Matrix<double, kNumParams, 1>;
+using ParamMatrix = Eigen::Matrix<double, kNumParams, kNumParams>;
 
-enum Param { kCx = 0, kCy, kS11, kS12, kS22, kT, kH, kK };
+// Geometry (centre, A), blur t, then the light: background h and contrast k at the fit
+// disc's centre, and their slopes per disc radius along x and y (see Illumination).
+enum Param { kCx = 0, kCy, kS11, kS12, kS22, kT, kH, kK, kHx, kHy, kKx, kKy };
 constexpr int kNumShape = 6;  // geometry and blur: the parameters with convergence tolerances
+constexpr int kNumLight = 6;  // h, k, hx, hy, kx, ky
 
 // ---------------------------------------------------------------------------------------
 // Geometry helpers.
 
-Eigen::Matrix2d matrix_of(const Vec8& x) {
+Eigen::Matrix2d matrix_of(const Params& x) {
   Eigen::Matrix2d A;
   A << x[kS11], x[kS12], x[kS12], x[kS22];
   return A;
@@ -104,12 +107,12 @@ SymEigen sym_eigen(double p, double q, double s) {
   return e;
 }
 
-bool spd(const Vec8& x) {
+bool spd(const Params& x) {
   return x.allFinite() && x[kS11] > 0.0 && x[kS22] > 0.0 && x[kS11] * x[kS22] - x[kS12] * x[kS12] > 0.0;
 }
 
 // Symmetric A with semi-axes a, b, the first at `angle`.
-void set_axes(double a, double b, double angle, Vec8* x) {
+void set_axes(double a, double b, double angle, Params* x) {
   const double cs = std::cos(angle), sn = std::sin(angle);
   (*x)[kS11] = a * cs * cs + b * sn * sn;
   (*x)[kS12] = (a - b) * cs * sn;
@@ -221,14 +224,26 @@ std::vector<Span> disc_spans(const Window& w, const std::vector<std::uint8_t>* e
   return spans;
 }
 
+// The fitted light at a pixel: background h(p) and contrast k(p), affine over the fit disc
+// of `w` (see Model::evaluate).
+struct Light {
+  double h = 0.0, k = 0.0, hx = 0.0, hy = 0.0, kx = 0.0, ky = 0.0;
+  double cx = 0.0, cy = 0.0, inv_s = 1.0;
+  Light(const Params& x, const Window& w)
+      : h(x[kH]), k(x[kK]), hx(x[kHx]), hy(x[kHy]), kx(x[kKx]), ky(x[kKy]), cx(w.cx), cy(w.cy),
+        inv_s(w.radius > 0.0 ? 1.0 / w.radius : 1.0) {}
+  double background(double px, double py) const { return h + (hx * (px - cx) + hy * (py - cy)) * inv_s; }
+  double contrast(double px, double py) const { return k + (kx * (px - cx) + ky * (py - cy)) * inv_s; }
+};
+
 // ---------------------------------------------------------------------------------------
 // The model and its normal equations.
 
 struct Evaluation {
   double cost = 0.0;
   bool has_normal = false;  // H computed (a "full" evaluation)
-  Mat8 H = Mat8::Zero();    // J^T J
-  Vec8 g = Vec8::Zero();    // J^T r, exact in every evaluation
+  ParamMatrix H = ParamMatrix::Zero();    // J^T J
+  Params g = Params::Zero();    // J^T r, exact in every evaluation
   int boundary_pixels = 0;
 };
 
@@ -325,7 +340,7 @@ class Model {
     image_ = image;
     win_ = window;
   }
-  void evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, Evaluation* ev);
+  void evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev);
 
  private:
   void resize(std::size_t n) {
@@ -361,7 +376,7 @@ class Model {
   std::vector<Run> fit_runs_;  // grid index ranges [a, b) of the fit cells written to Rg_
 };
 
-void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, Evaluation* ev) {
+void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev) {
   const Eigen::Matrix2d A = matrix_of(x);
   const Eigen::Matrix2d M = A.inverse();
   const Eigen::Vector2d c(x[kCx], x[kCy]);
@@ -496,13 +511,22 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
     window_union(tact_, R, R, gh - R, gw, &count_, &oact_);
   }
 
-  // ---- Cost, exact gradient for (t, h, k), and for a full evaluation J^T J, over the fit
+  // ---- Cost, exact gradient for (t, light), and for a full evaluation J^T J, over the fit
   // pixels, by segments: on the output runs the model is B (column pass here); between them
-  // it is constant (C is 0 or 1 there: no band cell within R). Residuals on the output runs
-  // go to Rg_ for the adjoint.
+  // C is 0 or 1 (no band cell within R), so the model is the light alone. Residuals on the
+  // output runs, times the local contrast, go to Rg_ for the adjoint.
+  //
+  // The light is affine over the disc: with (u, v) = (p - disc centre) / disc radius,
+  //   I(p) = h(p) + k(p) B(p),  h = h0 + hx u + hy v,  k = k0 + kx u + ky v,
+  // which covers both additive (background) and multiplicative (illumination) gradients,
+  // vignetting to first order over one dot. Its six parameters enter linearly.
+  const double hx = x[kHx], hy = x[kHy], kx = x[kKx], ky = x[kKy];
+  const double inv_s = win_.radius > 0.0 ? 1.0 / win_.radius : 1.0;
   double cost = 0.0;
-  double n_out = 0.0, res_out = 0.0, n_in = 0.0, res_in = 0.0;
-  double g_t = 0.0, g_h = 0.0, g_k = 0.0;
+  double g_t = 0.0;
+  std::array<double, kNumLight> g_light{};  // h, k, hx, hy, kx, ky
+  // Moments 1, u, v, uu, uv, vv of the constant pixels outside and inside the ellipse (H).
+  std::array<double, 6> mom_out{}, mom_in{};
   std::size_t n_model = 0;
   if (full) {
     std::size_t bound = 0;
@@ -515,20 +539,40 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
     o0_.resize(static_cast<std::size_t>(gw));
     o1_.resize(static_cast<std::size_t>(gw));
   }
-  const auto constant = [&](const float* obs, int n, bool inside) {
-    const double base = inside ? h + k : h;
-    double c2 = 0.0, c1 = 0.0;
+  const auto constant = [&](const float* obs, int px0, int n, double v, bool inside) {
+    const double hr = h + hy * v, kr = k + ky * v;
+    const double base0 = inside ? hr + kr : hr, slope = inside ? hx + kx : hx;
+    double c2 = 0.0, c1 = 0.0, cu = 0.0, su = 0.0, suu = 0.0;
     for (int j = 0; j < n; ++j) {
-      const double res = base - obs[j];
+      const double u = (px0 + j - win_.cx) * inv_s;
+      const double res = base0 + slope * u - obs[j];
       c2 += res * res;
       c1 += res;
+      cu += res * u;
+      su += u;
+      suu += u * u;
     }
     cost += c2;
-    (inside ? n_in : n_out) += n;
-    (inside ? res_in : res_out) += c1;
+    g_light[0] += c1;
+    g_light[2] += cu;
+    g_light[3] += c1 * v;
+    if (inside) {
+      g_light[1] += c1;
+      g_light[4] += cu;
+      g_light[5] += c1 * v;
+    }
+    std::array<double, 6>& m = inside ? mom_in : mom_out;
+    m[0] += n;
+    m[1] += su;
+    m[2] += n * v;
+    m[3] += suu;
+    m[4] += su * v;
+    m[5] += n * v * v;
   };
   for (const Span& s : spans) {
     const float* row = image_->pixels.data() + static_cast<std::size_t>(s.y) * image_->width;
+    const double v = (s.y - win_.cy) * inv_s;
+    const double hr = h + hy * v, kr = k + ky * v;
     const bool row_in = any && s.y >= oy0 && s.y <= oy1;
     int px = s.x_begin;
     if (row_in) {
@@ -536,12 +580,12 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
       const std::size_t grow = static_cast<std::size_t>(s.y - gy0) * gw;
       const int xa = std::max(s.x_begin, ox0), xb = std::min(s.x_end, ox1 + 1);
       if (xa < xb) {
-        constant(row + px, xa - px, false);  // left of the output region: B = 0
+        constant(row + px, px, xa - px, v, false);  // left of the output region: B = 0
         px = xa;
         for (int kk = oact_.off[oy]; kk < oact_.off[oy + 1] && px < xb; ++kk) {
           const int ra = std::max(oact_.runs[kk].a + gx0, px), rb = std::min(oact_.runs[kk].b + gx0, xb);
           if (ra >= rb) continue;
-          if (ra > px) constant(row + px, ra - px, C_[grow + (px - gx0)] > 0.5);
+          if (ra > px) constant(row + px, px, ra - px, v, C_[grow + (px - gx0)] > 0.5);
           const std::size_t i0 = grow + (ra - gx0);
           const int n = rb - ra;
           // Column pass: B and dB/dt of the run.
@@ -561,48 +605,67 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
           }
           double* rg = Rg_.data() + i0;
           const float* obs = row + ra;
-          double c2 = 0.0, c1 = 0.0, ck = 0.0, ct = 0.0;
+          double c2 = 0.0, c1 = 0.0, cu = 0.0, ck = 0.0, cku = 0.0, ct = 0.0;
           for (int j = 0; j < n; ++j) {
-            const double res = h + k * B[j] - obs[j];
+            const double u = (ra + j - win_.cx) * inv_s;
+            const double kp = kr + kx * u;
+            const double res = hr + hx * u + kp * B[j] - obs[j];
             c2 += res * res;
             c1 += res;
+            cu += res * u;
             ck += B[j] * res;
-            ct += dBt[j] * res;
-            rg[j] = res;
+            cku += B[j] * res * u;
+            ct += kp * dBt[j] * res;
+            rg[j] = kp * res;
           }
           cost += c2;
-          g_h += c1;
-          g_k += ck;
-          g_t += k * ct;
+          g_light[0] += c1;
+          g_light[1] += ck;
+          g_light[2] += cu;
+          g_light[3] += c1 * v;
+          g_light[4] += cku;
+          g_light[5] += ck * v;
+          g_t += ct;
           fit_runs_.push_back({static_cast<int>(i0), static_cast<int>(i0) + n});
           if (full) {
-            const float kf = static_cast<float>(k);
+            float* jt = J_[kT].data() + n_model;
+            float* jh = J_[kH].data() + n_model;
+            float* jk = J_[kK].data() + n_model;
+            float* jhx = J_[kHx].data() + n_model;
+            float* jhy = J_[kHy].data() + n_model;
+            float* jkx = J_[kKx].data() + n_model;
+            float* jky = J_[kKy].data() + n_model;
+            for (int j = 0; j < n; ++j) {
+              const double u = (ra + j - win_.cx) * inv_s;
+              const double kp = kr + kx * u;
+              jt[j] = static_cast<float>(kp * dBt[j]);
+              jh[j] = 1.0f;
+              jk[j] = static_cast<float>(B[j]);
+              jhx[j] = static_cast<float>(u);
+              jhy[j] = static_cast<float>(v);
+              jkx[j] = static_cast<float>(B[j] * u);
+              jky[j] = static_cast<float>(B[j] * v);
+            }
             for (int ch = 0; ch < 5; ++ch) {
               float* jj = J_[ch].data() + n_model;
               std::fill_n(jj, n, 0.0f);
               for (int nn = -RH; nn <= RH; ++nn) {
-                const float wn = kf * static_cast<float>(K.w[nn + R]);
+                const float wn = static_cast<float>(K.w[nn + R]);
                 const float* src = TJ_[ch].data() + i0 - static_cast<std::ptrdiff_t>(nn) * gw;
                 for (int j = 0; j < n; ++j) jj[j] += wn * src[j];
               }
-            }
-            float* jt = J_[kT].data() + n_model;
-            float* jh = J_[kH].data() + n_model;
-            float* jk = J_[kK].data() + n_model;
-            for (int j = 0; j < n; ++j) {
-              jt[j] = static_cast<float>(k * dBt[j]);
-              jh[j] = 1.0f;
-              jk[j] = static_cast<float>(B[j]);
+              // Times the local contrast k(p) = jt's factor: k(p) = kr + kx u.
+              for (int j = 0; j < n; ++j) jj[j] *= static_cast<float>(kr + kx * ((ra + j - win_.cx) * inv_s));
             }
           }
           n_model += static_cast<std::size_t>(n);
           px = rb;
         }
-        if (px < xb) constant(row + px, xb - px, C_[grow + (px - gx0)] > 0.5);
+        if (px < xb) constant(row + px, px, xb - px, v, C_[grow + (px - gx0)] > 0.5);
         px = xb;
       }
     }
-    if (px < s.x_end) constant(row + px, s.x_end - px, false);  // outside the output region
+    if (px < s.x_end) constant(row + px, px, s.x_end - px, v, false);  // outside the output region
   }
 
   // ---- Adjoint for the geometry gradient: U = residuals convolved along the row, on the
@@ -643,7 +706,6 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
         for (int ch = 0; ch < 5; ++ch) g_geo[ch] += dC_[ch][b] * r;
       }
     }
-    g_geo *= k;
   }
   // Restore the zero invariants.
   for (const Run& r : fit_runs_) std::fill(Rg_.begin() + r.a, Rg_.begin() + r.b, 0.0);
@@ -661,8 +723,8 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
     }
   }
 
-  Vec8 g;
-  g << g_geo, g_t, g_h + res_out + res_in, g_k + res_in;
+  Params g;
+  g << g_geo, g_t, g_light[0], g_light[1], g_light[2], g_light[3], g_light[4], g_light[5];
   ev->cost = cost;
   ev->boundary_pixels = static_cast<int>(n_model);
   ev->g = g;
@@ -670,7 +732,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
   if (full) {
     // J^T J of the output cells: dot products of float rows, in float blocks of 256 summed
     // in double (H is only needed to ~1e-5).
-    Mat8 H;
+    ParamMatrix H;
     const std::size_t n = n_model;
     for (int a = 0; a < kNumParams; ++a) {
       for (int b = a; b < kNumParams; ++b) {
@@ -686,10 +748,22 @@ void Model::evaluate(const std::vector<Span>& spans, const Vec8& x, bool full, E
         H(a, b) = H(b, a) = sum;
       }
     }
-    H(kH, kH) += n_out + n_in;
-    H(kH, kK) += n_in;
-    H(kK, kH) += n_in;
-    H(kK, kK) += n_in;
+    // The constant pixels: light gradients (1, u, v) for h, and for k inside the ellipse.
+    const auto moments = [](const std::array<double, 6>& m) {
+      Eigen::Matrix3d out;
+      out << m[0], m[1], m[2], m[1], m[3], m[4], m[2], m[4], m[5];
+      return out;
+    };
+    const Eigen::Matrix3d Mo = moments(mom_out), Mi = moments(mom_in);
+    const int hi[3] = {kH, kHx, kHy}, ki[3] = {kK, kKx, kKy};
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        H(hi[a], hi[b]) += Mo(a, b) + Mi(a, b);
+        H(hi[a], ki[b]) += Mi(a, b);
+        H(ki[a], hi[b]) += Mi(a, b);
+        H(ki[a], ki[b]) += Mi(a, b);
+      }
+    }
     ev->H = H;
   }
 }
@@ -711,30 +785,42 @@ constexpr double kRefreshPx = 0.01;
 
 // The t column of J is k dB/dσ · dσ/dt, with dσ/dt = σ³/t changing much faster than
 // dB/dσ once the blur is resolved (σ >~ 0.6 px): H computed at t_at, rescaled to t.
-Mat8 rescaled_for_blur(const Mat8& H, double t_at, double t) {
+ParamMatrix rescaled_for_blur(const ParamMatrix& H, double t_at, double t) {
   constexpr double kResolved = 0.25;  // t at σ = 0.6
   if (!(t_at > kResolved) || !(t > kResolved)) return H;
   const double s_at = sigma_of_t(t_at), s = sigma_of_t(t);
   const double f = (s * s * s / t) / (s_at * s_at * s_at / t_at);
-  Mat8 out = H;
+  ParamMatrix out = H;
   out.row(kT) *= f;
   out.col(kT) *= f;
   return out;
 }
 template <typename OutOfBounds>
 bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const OutOfBounds& out_of_bounds,
-                         int max_iterations, Vec8* x_io, Evaluation* ev_out) {
-  Vec8 x = *x_io;
+                         int max_iterations, bool affine_light, Params* x_io, Evaluation* ev_out) {
+  Params x = *x_io;
   std::size_t n_pixels = 0;
   for (const Span& s : spans) n_pixels += static_cast<std::size_t>(s.x_end - s.x_begin);
+  // Even light: the four slopes stay where they are (0), their rows and columns decoupled.
+  const auto evaluate = [&](const Params& at, bool full, Evaluation* e) {
+    model->evaluate(spans, at, full, e);
+    if (affine_light) return;
+    for (int i = kHx; i <= kKy; ++i) {
+      e->g[i] = 0.0;
+      if (!e->has_normal) continue;
+      e->H.row(i).setZero();
+      e->H.col(i).setZero();
+      e->H(i, i) = 1.0;
+    }
+  };
   Evaluation ev;
-  model->evaluate(spans, x, true, &ev);
-  Mat8 H_at = ev.H;  // H where it was last computed, at t_at
+  evaluate(x, true, &ev);
+  ParamMatrix H_at = ev.H;  // H where it was last computed, at t_at
   double t_at = x[kT];
-  Mat8 H = H_at;
+  ParamMatrix H = H_at;
   const auto tolerances = [&](double cost) {
     const double sigma2 = cost / std::max<double>(1.0, static_cast<double>(n_pixels) - kNumParams);
-    const Mat8 cov = H.ldlt().solve(Mat8::Identity());
+    const ParamMatrix cov = H.ldlt().solve(ParamMatrix::Identity());
     Eigen::Matrix<double, kNumShape, 1> tol;
     for (int i = 0; i < kNumShape; ++i) {
       const double se = std::sqrt(std::max(0.0, sigma2 * cov(i, i)));
@@ -748,9 +834,9 @@ bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const Out
   double last_accepted_step = std::numeric_limits<double>::infinity();
   int since_full = 0;
   for (int it = 0; it < max_iterations && !converged; ++it) {
-    Mat8 Hd = H;
+    ParamMatrix Hd = H;
     for (int i = 0; i < kNumParams; ++i) Hd(i, i) += lambda * std::max(H(i, i), 1e-12);
-    const Vec8 delta = Hd.ldlt().solve(-ev.g);
+    const Params delta = Hd.ldlt().solve(-ev.g);
     if (!delta.allFinite()) {
       lambda *= 10.0;
       if (lambda > 1e12) break;
@@ -758,7 +844,7 @@ bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const Out
     }
     const bool small = (delta.head<kNumShape>().cwiseAbs().array() < tol.array()).all();
     const double step = delta.head<5>().cwiseAbs().maxCoeff();
-    const Vec8 x_new = x + delta;
+    const Params x_new = x + delta;
     if (small) {
       // Within tolerance of the minimum: take the step without evaluating it (it is below
       // 10% of the standard errors, and inside the bounds unless x is on one).
@@ -771,7 +857,7 @@ bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const Out
       Evaluation ev_new;
       const double sigma = sigma_of_t(x[kT]);
       const bool full = step > kRefreshPx * std::max(1.0, 2.0 * sigma) || since_full >= 4;
-      model->evaluate(spans, x_new, full, &ev_new);
+      evaluate(x_new, full, &ev_new);
       if (std::isfinite(ev_new.cost) && ev_new.cost <= ev.cost) {
         x = x_new;
         ev = ev_new;
@@ -965,7 +1051,7 @@ struct EllipseGuess {
   Eigen::Vector2d c{0.0, 0.0};
   double a = 0.0, b = 0.0, angle = 0.0;
   Eigen::Matrix2d inverse() const {
-    Vec8 x = Vec8::Zero();
+    Params x = Params::Zero();
     set_axes(a, b, angle, &x);
     return matrix_of(x).inverse();
   }
@@ -1059,7 +1145,7 @@ double edge_sigma(const GrayImage& image, const Window& sub, const Window& searc
 // averaged over 3x3 (robust to noise), are more than halfway from the background grey to the
 // dot grey. The seeds are dilated by 2 + 2σ px (the neighbour's own blurred edge), not
 // closer than 1 + σ px to the ellipse.
-void build_mask(const GrayImage& image, const Window& w, const Vec8& x, std::vector<std::uint8_t>* mask) {
+void build_mask(const GrayImage& image, const Window& w, const Params& x, std::vector<std::uint8_t>* mask) {
   const int side = w.side();
   const int height = w.y1 - w.y0 + 1;
   const std::size_t n = w.size();
@@ -1068,13 +1154,13 @@ void build_mask(const GrayImage& image, const Window& w, const Vec8& x, std::vec
   const Eigen::Vector2d c(x[kCx], x[kCy]);
   const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
   const double sigma = sigma_of_t(x[kT]);
-  const double h = x[kH], inv_k = 1.0 / x[kK];
+  const Light light(x, w);
   // |M v| >= |v| / a, so unit-frame distance d / b beyond the unit circle is >= d px outside.
   const double bb = std::max(e.small, 0.5);
   const double far_u = 1.0 + (3.0 + 2.0 * sigma) / bb;
   const double near_u = 1.0 + (1.0 + sigma) / bb;
   const auto unit_d2 = [&](int px, int y) { return (M * (Eigen::Vector2d(px, y) - c)).squaredNorm(); };
-  const auto v = [&](int px, int y) { return (image.at(px, y) - h) * inv_k; };
+  const auto v = [&](int px, int y) { return (image.at(px, y) - light.background(px, y)) / light.contrast(px, y); };
   // Seeds: dot-like pixels of the far zone. Along a row |M (p - c)|² is a quadratic in x,
   // so the row's part inside far_u is skipped as a whole.
   std::vector<std::uint8_t> seed;
@@ -1140,7 +1226,9 @@ using locate_detail::fail;
 // calibration's bias model predicts exactly this centroid (circlecal/circle_image.hpp).
 // Returns false (no correction) when the band leaves the image, holds clutter, or a ring
 // just beyond it is not background (a neighbour's edge close enough to reach the band).
-bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d* delta) {
+constexpr double kRelitMinSemiAxisPx = 11.0;
+bool centroid_correction(const GrayImage& image, const Params& x, const Window& fit_window,
+                         const std::vector<Span>& fit_spans, Eigen::Vector2d* delta) {
   const Eigen::Matrix2d A = matrix_of(x);
   const Eigen::Matrix2d M = A.inverse();
   const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
@@ -1182,23 +1270,58 @@ bool centroid_correction(const GrayImage& image, const Vec8& x, Eigen::Vector2d*
       }
       tmp[static_cast<std::size_t>(r) * w + q] = sum;
     }
-  const double k = x[kK], background = x[kH];
+  // The light, refitted (affine background and contrast, as in the fit) on the fit pixels
+  // off the band only: the dot's interior and the background beyond the band. A dot that distortion
+  // bends is not an ellipse; part of its bend (the odd harmonics of the boundary) looks like
+  // a light gradient to the fit, which then takes it out of the band's residual. The
+  // interior and the ring do not see the bend, so this light leaves it in the residual.
+  const Light fitted(x, fit_window);
+  const auto blurred_at = [&](int r, int q) {
+    double sum = 0.0;
+    for (int m = -R; m <= R; ++m) {
+      const int rr = std::clamp(r + m, 0, h - 1);
+      sum += K.w[m + R] * tmp[static_cast<std::size_t>(rr) * w + q];
+    }
+    return sum;
+  };
+  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+  int interior = 0;
+  for (const Span& sp : fit_spans) {
+    for (int px = sp.x_begin; px < sp.x_end; ++px) {
+      const double u = (M * (Eigen::Vector2d(px, sp.y) - c)).norm();
+      if (u >= inner_u && u <= outer_u) continue;
+      const int q = px - x0, r = sp.y - y0;
+      const double B = q >= 0 && q < w && r >= 0 && r < h ? blurred_at(r, q) : 0.0;
+      interior += u < inner_u;
+      const double du = (px - fitted.cx) * fitted.inv_s, dv = (sp.y - fitted.cy) * fitted.inv_s;
+      Eigen::Matrix<double, 6, 1> phi;
+      phi << 1.0, B, du, dv, B * du, B * dv;
+      N += phi * phi.transpose();
+      rhs += phi * static_cast<double>(image.at(px, sp.y));
+    }
+  }
+  Params relit = x;
+  const Eigen::Matrix<double, 6, 1> l = N.ldlt().solve(rhs);
+  // A narrow interior makes the contrast's slopes noise (they then cost more than the bend
+  // they recover, which is small on small dots anyway): the fit's light is kept there.
+  if (interior >= 30 && e.small >= kRelitMinSemiAxisPx && l.allFinite()) relit.segment<kNumLight>(kH) = l;
+  const Light light(relit, fit_window);
+  const double k = light.contrast(c.x(), c.y());
+  if (!(std::abs(k) > 0.0)) return false;
   Eigen::Vector2d moment(0.0, 0.0);
   for (int r = 0; r < h; ++r)
     for (int q = 0; q < w; ++q) {
       const Eigen::Vector2d p(x0 + q, y0 + r);
+      const double background = light.background(p.x(), p.y()), kp = light.contrast(p.x(), p.y());
       const double u = unit[static_cast<std::size_t>(r) * w + q];
       if (u > outer_u && u <= ring_u) {
         if (!(std::abs(image.at(x0 + q, y0 + r) - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
         continue;
       }
       if (u < inner_u || u > outer_u) continue;
-      double blurred = 0.0;
-      for (int m = -R; m <= R; ++m) {
-        const int rr = std::clamp(r + m, 0, h - 1);
-        blurred += K.w[m + R] * tmp[static_cast<std::size_t>(rr) * w + q];
-      }
-      const double residual = image.at(x0 + q, y0 + r) - (background + k * blurred);
+      // In units of the centre's contrast: the residual over the local contrast k(p).
+      const double residual = (image.at(x0 + q, y0 + r) - (background + kp * blurred_at(r, q))) * (k / kp);
       if (!std::isfinite(residual) || std::abs(residual) > 0.25 * std::abs(k)) return false;  // clutter
       moment += (p - c) * residual;
     }
@@ -1390,13 +1513,13 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   angle0 = guess.angle;
   if (!(b0 > 0.5) || !(a0 < 1e4)) return fail(LocateStatus::did_not_converge, "degenerate dot moments");
 
-  Vec8 x;
-  x << c0.x(), c0.y(), 0.0, 0.0, 0.0, t_of_sigma(sigma0), h0, k0;
+  Params x;
+  x << c0.x(), c0.y(), 0.0, 0.0, 0.0, t_of_sigma(sigma0), h0, k0, 0.0, 0.0, 0.0, 0.0;
   set_axes(a0, b0, angle0, &x);
   const double r_eff = std::sqrt(a0 * b0);
   const double sigma_max = std::clamp(std::max(3.0, b0), 3.0, 8.0);
   const double t_max = t_of_sigma(sigma_max);
-  const auto out_of_bounds = [&](const Vec8& p) {
+  const auto out_of_bounds = [&](const Params& p) {
     if (!spd(p)) return true;
     if (std::hypot(p[kCx] - c0.x(), p[kCy] - c0.y()) > 0.5 * r_eff + 1.0) return true;
     if (p[kT] < kTMin || p[kT] > t_max) return true;
@@ -1409,6 +1532,8 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   thread_local Model model;
   Evaluation ev;
   bool converged = false;
+  Window win;  // the last fit's window: the reference of the light's slopes
+  std::vector<Span> spans;  // and its pixels
   for (int attempt = 0; attempt < 2; ++attempt) {
     const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
     const double sigma = sigma_of_t(x[kT]);
@@ -1423,7 +1548,8 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
         x[kCy] + half_y + rim > image.height - 0.5) {
       return fail(LocateStatus::touches_border, "the dot's neighbourhood leaves the image");
     }
-    Window win = square_around(fcx, fcy, static_cast<int>(std::ceil(want)));
+    const Window previous = win;
+    win = square_around(fcx, fcy, static_cast<int>(std::ceil(want)));
     win.x0 = std::max(win.x0, 0);
     win.y0 = std::max(win.y0, 0);
     win.x1 = std::min(win.x1, image.width - 1);
@@ -1431,15 +1557,26 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     win.cx = x[kCx];
     win.cy = x[kCy];
     win.radius = want;
+    if (attempt > 0) {  // the same light, referred to the new disc
+      const Light light(x, previous);
+      const double f = win.radius * light.inv_s;
+      x[kH] = light.background(win.cx, win.cy);
+      x[kK] = light.contrast(win.cx, win.cy);
+      x[kHx] *= f;
+      x[kHy] *= f;
+      x[kKx] *= f;
+      x[kKy] *= f;
+    }
 
     // Levenberg-Marquardt on the disc minus clutter. The mask depends on the geometry; the
     // fit is repeated while the mask from its result changes (in practice at most once).
     std::vector<std::uint8_t> mask, new_mask;
     build_mask(image, win, x, &mask);
-    std::vector<Span> spans = disc_spans(win, &mask);
+    spans = disc_spans(win, &mask);
     model.bind(&image, win);
     for (int round = 0; round < 3; ++round) {
-      converged = levenberg_marquardt(&model, spans, out_of_bounds, std::max(1, options_.max_iterations), &x, &ev);
+      converged = levenberg_marquardt(&model, spans, out_of_bounds, std::max(1, options_.max_iterations),
+                                      options_.affine_light, &x, &ev);
       if (!converged || out_of_bounds(x)) break;
       build_mask(image, win, x, &new_mask);
       if (new_mask == mask) break;
@@ -1457,7 +1594,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   if (!converged || out_of_bounds(x) || !x.allFinite()) {
     return fail(LocateStatus::did_not_converge, converged ? "the fit ran away from the start" : "the fit did not converge");
   }
-  const double k = x[kK];
+  const double k = Light(x, win).contrast(x[kCx], x[kCy]);
   if (!(std::abs(k) >= options_.min_contrast)) {
     return fail(LocateStatus::no_contrast, "fitted contrast below min_contrast");
   }
@@ -1476,7 +1613,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   r.center_px = Eigen::Vector2d(x[kCx], x[kCy]);
   if (centroid_) {
     Eigen::Vector2d delta;
-    if (centroid_correction(image, x, &delta) && delta.norm() < 0.5) r.center_px += delta;
+    if (centroid_correction(image, x, win, spans, &delta) && delta.norm() < 0.5) r.center_px += delta;
   }
   r.radius_px = std::sqrt(a * b);
   r.ellipse.center_px = r.center_px;
