@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 #include <random>
 
@@ -158,6 +160,18 @@ TEST(PredictedCircleCentre, MatchesTheLocatedCentreOfARenderedDot) {
   EXPECT_LT(worst_located_minus_predicted(moderate, 0.016, 0.5, "model_centroid"), 0.001);
   EXPECT_LT(worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "model_centroid"), 0.001);
   EXPECT_GT(worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "model_fit"), 0.01);  // why not model_fit
+}
+
+// The edge locators under the strong lens: ellipse_moment measures the fitted ellipse's
+// centre, edge_centroid the area centroid of the edge points' contour, which is what the
+// bias model predicts.
+TEST(PredictedCircleCentre, EdgeCentroidMeasuresThePredictionUnderAStrongLens) {
+  const double ellipse = worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "ellipse_moment");
+  const double contour = worst_located_minus_predicted(strong_opencv5(), 0.016, 0.5, "edge_centroid");
+  std::printf("[edge_centroid] strong lens, 60 deg: worst |located - predicted| %.4f px (ellipse_moment %.4f px)\n",
+              contour, ellipse);
+  EXPECT_LT(contour, 0.5 * ellipse);
+  EXPECT_LT(contour, 0.02);  // measured 0.0105: edge-point noise, not the bend
 }
 
 // Calibration from measured centres, with the bias model on and off, against the floor:

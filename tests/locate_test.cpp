@@ -19,7 +19,7 @@ namespace {
 // exception: pixel-level edge points carry +-0.5 px quantisation and its measured maximum
 // is 0.099 px (seed: 0.071 px), so its bound only catches gross failures.
 const std::map<std::string, double> kMaxErrorIdeal8bit = {
-    {"model_fit", 0.002},  {"model_centroid", 0.002}, {"spatial_moment", 0.006}, {"ellipse_moment", 0.006}, {"lyvers", 0.008},
+    {"model_fit", 0.002},  {"model_centroid", 0.002}, {"spatial_moment", 0.006}, {"ellipse_moment", 0.006}, {"edge_centroid", 0.006}, {"lyvers", 0.008},
     {"centroid", 0.002},   {"circle_fit", 0.15},      {"blob", 0.03},
 };
 
@@ -199,4 +199,49 @@ TEST(Locators, OptionsAreValidated) {
   DiskRenderOptions d;
   const LocateResult r = make_locator("spatial_moment", bad)->locate(render_disk(d), hint_near(d.center_px, 20));
   EXPECT_EQ(r.status, LocateStatus::invalid_input);
+}
+
+// Every locator locates every dot that is whole in the image with a little background
+// around it: a single-dot crop (r = 20 in 64x64, 12 px of background), dots 4 px from each
+// border of a larger image, and a dot beside a neighbour close to the border. Only a dot
+// whose own outline is cut by the border is refused, as touches_border.
+TEST(Locators, DotsNearTheBorderAreLocatedAndCutDotsRefused) {
+  struct Scene {
+    const char* what;
+    int width, height;
+    Eigen::Vector2d center;
+    double radius;
+    bool whole;
+  };
+  const Scene scenes[] = {
+      {"r=20 crop 64x64", 64, 64, {31.6, 31.3}, 20.0, true},
+      {"4 px from the left", 160, 120, {24.3, 60.2}, 20.0, true},
+      {"4 px from the top", 160, 120, {80.2, 24.4}, 20.0, true},
+      {"4 px from the right", 160, 120, {135.6, 60.3}, 20.0, true},
+      {"4 px from the bottom", 160, 120, {80.4, 95.7}, 20.0, true},
+      {"r=8, 3.5 px from a corner", 60, 60, {11.6, 11.4}, 8.0, true},
+      {"cut by the left border", 160, 120, {12.3, 60.2}, 20.0, false},
+      {"cut by the bottom border", 160, 120, {80.4, 110.0}, 20.0, false},
+  };
+  for (const auto& name : locator_names()) {
+    const auto loc = make_locator(name);
+    for (const Scene& s : scenes) {
+      DiskRenderOptions o;
+      o.width = s.width;
+      o.height = s.height;
+      o.center_px = s.center;
+      o.radius_px = s.radius;
+      o.blur_sigma_px = 0.7;
+      o.depth = SampleDepth::u8;
+      const LocateResult r = loc->locate(render_disk(o), hint_near(s.center, s.radius));
+      if (s.whole) {
+        ASSERT_TRUE(r.ok()) << name << " on " << s.what << ": " << r.message;
+        // Within each method's clean-image bound (kMaxErrorIdeal8bit), with room for blur.
+        EXPECT_LT((r.center_px - s.center).norm(), 2.0 * kMaxErrorIdeal8bit.at(name) + 0.01) << name << " on " << s.what;
+      } else {
+        EXPECT_FALSE(r.ok()) << name << " on " << s.what;
+        EXPECT_EQ(r.status, LocateStatus::touches_border) << name << " on " << s.what << ": " << r.message;
+      }
+    }
+  }
 }

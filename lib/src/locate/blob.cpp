@@ -33,8 +33,13 @@ class BlobLocator final : public Locator {
     params.maxArea = static_cast<float>(4.0 * M_PI * hint.radius_px * hint.radius_px + 50.0);
     auto detector = cv::SimpleBlobDetector::create(params);
     std::vector<cv::KeyPoint> keypoints;
-    detector->detect(roi, keypoints);
-    const Eigen::Vector2d local_hint = hint.center_px - Eigen::Vector2d(window.x0, window.y0);
+    // The window may be clipped by the image border: the background is extended by
+    // replication so that the detector's contours never meet the window's edge.
+    const int pad = static_cast<int>(std::ceil(hint.radius_px)) + 4;
+    cv::Mat padded;
+    cv::copyMakeBorder(roi, padded, pad, pad, pad, pad, cv::BORDER_REPLICATE);
+    detector->detect(padded, keypoints);
+    const Eigen::Vector2d local_hint = hint.center_px - Eigen::Vector2d(window.x0 - pad, window.y0 - pad);
     const cv::KeyPoint* best = nullptr;
     double best_d = hint.radius_px;
     for (const auto& kp : keypoints) {
@@ -44,8 +49,16 @@ class BlobLocator final : public Locator {
         best = &kp;
       }
     }
-    if (!best) return fail(LocateStatus::no_contrast, "SimpleBlobDetector found no blob at the hint");
-    return circle_result({best->pt.x + window.x0, best->pt.y + window.y0}, best->size / 2.0, levels);
+    if (!best) {
+      // A dot cut by the border is no blob to the detector: say why, when that is the case.
+      const Ellipse hinted{hint.center_px, hint.radius_px, hint.radius_px, 0.0};
+      if (auto cut = check_outline_inside(image, hinted, kBorderMarginPx)) return *cut;
+      return fail(LocateStatus::no_contrast, "SimpleBlobDetector found no blob at the hint");
+    }
+    LocateResult r =
+        circle_result({best->pt.x + window.x0 - pad, best->pt.y + window.y0 - pad}, best->size / 2.0, levels);
+    if (auto cut = check_outline_inside(image, r.ellipse, kBorderMarginPx)) return *cut;
+    return r;
   }
 
  private:

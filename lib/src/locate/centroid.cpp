@@ -38,7 +38,9 @@ class CentroidLocator final : public Locator {
     }
     if (!(sw > 0.0)) return fail(LocateStatus::no_contrast, "no pixel differs from the background");
     // Radius: that of the disk with the same summed weight (area-equivalent).
-    return circle_result({sx / sw, sy / sw}, std::sqrt(sw / levels.contrast() / M_PI), levels);
+    LocateResult r = circle_result({sx / sw, sy / sw}, std::sqrt(sw / levels.contrast() / M_PI), levels);
+    if (auto cut = check_outline_inside(image, r.ellipse, kBorderMarginPx)) return *cut;
+    return r;
   }
 
  private:

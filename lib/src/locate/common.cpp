@@ -45,13 +45,29 @@ std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& h
   const int half = static_cast<int>(std::ceil(options.window_scale * hint.radius_px)) + extra_px;
   const int cx = static_cast<int>(std::lround(hint.center_px.x()));
   const int cy = static_cast<int>(std::lround(hint.center_px.y()));
-  Window w{cx - half, cy - half, cx + half, cy + half};
-  if (w.x0 < 0 || w.y0 < 0 || w.x1 >= image.width || w.y1 >= image.height)
-    return fail(LocateStatus::touches_border, "the dot's neighbourhood leaves the image");
+  // The window is clipped to the image: only a dot whose own outline is cut is refused,
+  // here when its core is, and after the fit by check_outline_inside.
+  const int core = static_cast<int>(std::ceil(0.5 * hint.radius_px)) + 1;
+  if (cx - core < 0 || cy - core < 0 || cx + core >= image.width || cy + core >= image.height)
+    return fail(LocateStatus::touches_border, "the hinted dot is cut by the image border");
+  Window w{std::max(0, cx - half), std::max(0, cy - half), std::min(image.width - 1, cx + half),
+           std::min(image.height - 1, cy + half)};
   for (int y = w.y0; y <= w.y1; ++y)
     for (int x = w.x0; x <= w.x1; ++x)
       if (!std::isfinite(image.at(x, y))) return fail(LocateStatus::invalid_input, "non-finite pixel near the dot");
   *window = w;
+  return std::nullopt;
+}
+
+std::optional<LocateResult> check_outline_inside(const GrayImage& image, const Ellipse& outline, double margin_px) {
+  const double c = std::cos(outline.angle_rad), s = std::sin(outline.angle_rad);
+  const double a = outline.semi_axis_a_px, b = outline.semi_axis_b_px;
+  const double ex = std::sqrt(a * a * c * c + b * b * s * s) + margin_px;
+  const double ey = std::sqrt(a * a * s * s + b * b * c * c) + margin_px;
+  const Eigen::Vector2d& p = outline.center_px;
+  // Pixel centres at integers: the image covers [-0.5, width - 0.5].
+  if (!(p.x() - ex >= -0.5 && p.y() - ey >= -0.5 && p.x() + ex <= image.width - 0.5 && p.y() + ey <= image.height - 0.5))
+    return fail(LocateStatus::touches_border, "the dot's outline (with its blur and 2 px of background) is cut by the image border");
   return std::nullopt;
 }
 

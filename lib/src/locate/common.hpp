@@ -18,9 +18,17 @@ struct Window {
 };
 
 // Checks the image and hint and returns the analysis window of half-size
-// window_scale * radius + extra_px around the hint; on failure, a result with the status.
+// window_scale * radius + extra_px around the hint, clipped to the image; on failure, a
+// result with the status (touches_border only when the dot's core is cut).
+// Neighbours and clutter inside the window are each locator's to leave out (edge direction
+// and outlier tests, connected components), not a reason to refuse the dot.
 std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& hint, const LocatorOptions& options,
                                         int extra_px, Window* window);
+
+// touches_border unless the outline, grown by margin_px (the blur and 2 px of background),
+// lies inside the image: the one refusal at the border, after a fit.
+std::optional<LocateResult> check_outline_inside(const GrayImage& image, const Ellipse& outline, double margin_px);
+constexpr double kBorderMarginPx = 3.0;  // 2 px of background + ~1 px of blur
 
 struct DotLevels {
   double dot = 0.0;         // grey inside the dot (median of the inner disk)

@@ -13,6 +13,7 @@ std::unique_ptr<Locator> make_circle_fit_locator(const LocatorOptions& options);
 std::unique_ptr<Locator> make_lyvers_locator(const LocatorOptions& options);
 std::unique_ptr<Locator> make_spatial_moment_locator(const LocatorOptions& options);
 std::unique_ptr<Locator> make_ellipse_moment_locator(const LocatorOptions& options);
+std::unique_ptr<Locator> make_edge_centroid_locator(const LocatorOptions& options);
 std::unique_ptr<Locator> make_blob_locator(const LocatorOptions& options);
 std::unique_ptr<Locator> make_model_fit_locator(const LocatorOptions& options);
 std::unique_ptr<Locator> make_model_centroid_locator(const LocatorOptions& options);

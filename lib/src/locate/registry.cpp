@@ -18,6 +18,7 @@ constexpr Entry kRegistry[] = {
     {"model_fit", make_model_fit_locator},
     {"spatial_moment", make_spatial_moment_locator},
     {"ellipse_moment", make_ellipse_moment_locator},
+    {"edge_centroid", make_edge_centroid_locator},  // the seed's edge points as a closed contour
     {"lyvers", make_lyvers_locator},
     {"circle_fit", make_circle_fit_locator},
     {"centroid", make_centroid_locator},
