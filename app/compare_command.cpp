@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <memory>
 #include <optional>
 
@@ -98,6 +99,66 @@ std::string explanation(bool truth, const Row* best) {
   return s;
 }
 
+// The views every compared locator found. A locator that found fewer than half of the
+// most successful locator's views would shrink the common set for all: it is left out of
+// the comparison (its detection becomes a failure that says so). Each remaining run keeps
+// only the common views; the others move to its rejected list.
+struct CommonViews {
+  std::vector<int> found;  // per locator, its own count of views
+  int listed = 0;
+  int used = 0;            // the common views
+};
+CommonViews restrict_to_common_views(std::vector<std::optional<DetectionRun>>* dets,
+                                     std::vector<std::string>* failures) {
+  CommonViews out;
+  out.found.assign(dets->size(), 0);
+  std::size_t most = 0;
+  for (std::size_t i = 0; i < dets->size(); ++i) {
+    if (!(*dets)[i]) continue;
+    out.found[i] = static_cast<int>((*dets)[i]->views.size());
+    out.listed = static_cast<int>((*dets)[i]->detections.size());
+    most = std::max(most, (*dets)[i]->views.size());
+  }
+  std::optional<std::vector<std::string>> common;  // sorted paths
+  for (std::size_t i = 0; i < dets->size(); ++i) {
+    std::optional<DetectionRun>& d = (*dets)[i];
+    if (!d) continue;
+    if (2 * d->views.size() < most) {
+      (*failures)[i] = "found the grid in " + std::to_string(d->views.size()) + " images, fewer than half of the " +
+                       std::to_string(most) + " another locator found: not compared";
+      d.reset();
+      continue;
+    }
+    std::vector<std::string> paths = d->used_paths;
+    std::sort(paths.begin(), paths.end());
+    if (!common) {
+      common = paths;
+    } else {
+      std::vector<std::string> both;
+      std::set_intersection(common->begin(), common->end(), paths.begin(), paths.end(), std::back_inserter(both));
+      common = both;
+    }
+  }
+  if (!common) return out;
+  out.used = static_cast<int>(common->size());
+  for (std::optional<DetectionRun>& d : *dets) {
+    if (!d) continue;
+    DetectionRun kept = *d;
+    kept.views.clear();
+    kept.used_paths.clear();
+    for (std::size_t v = 0; v < d->views.size(); ++v) {
+      if (std::binary_search(common->begin(), common->end(), d->used_paths[v])) {
+        kept.views.push_back(d->views[v]);
+        kept.used_paths.push_back(d->used_paths[v]);
+      } else {
+        kept.rejected.push_back({d->used_paths[v], "not found by every compared locator (compare uses the common views)"});
+      }
+    }
+    d = std::move(kept);
+  }
+  return out;
+}
+
 int run_compare(const CompareArgs& args) {
   install_interrupt_handler();
   const RunConfig cfg = load_config(args.config);
@@ -115,23 +176,31 @@ int run_compare(const CompareArgs& args) {
   std::optional<RenderTruth> truth;
   if (!cfg.truth_path.empty()) truth = read_truth(cfg.truth_path);
 
-  std::vector<Row> rows;
-  for (const std::string& locator : locators) {
-    std::optional<DetectionRun> det;
-    std::string failure;
+  // Detection once per locator, for both bias settings.
+  std::vector<std::optional<DetectionRun>> dets(locators.size());
+  std::vector<std::string> failures(locators.size());
+  for (std::size_t i = 0; i < locators.size(); ++i) {
     try {
-      det = detect_views(cfg, locator);  // once per locator, for both bias settings
+      dets[i] = detect_views(cfg, locators[i]);
     } catch (const Error& e) {
-      failure = e.what();
+      failures[i] = e.what();
     }
+  }
+  const CommonViews common = restrict_to_common_views(&dets, &failures);
+
+  std::vector<Row> rows;
+  for (std::size_t i = 0; i < locators.size(); ++i) {
+    const std::string& locator = locators[i];
+    const std::optional<DetectionRun>& det = dets[i];
+    const std::string& failure = failures[i];
     for (BiasCorrection bias : {BiasCorrection::none, BiasCorrection::model}) {
       Row row;
       row.locator = locator;
       row.bias = bias;
       row.dir_name = locator + (bias == BiasCorrection::model ? "-bias" : "");
+      row.found = common.found[i];
+      row.listed = common.listed;
       if (det) {
-        row.found = static_cast<int>(det->views.size());
-        row.listed = static_cast<int>(det->detections.size());
         CalibrationOptions options = cfg.calibration;
         options.bias = bias;
         try {
@@ -165,9 +234,14 @@ int run_compare(const CompareArgs& args) {
       r.vs_best = projection_difference(r.run->result.intrinsics, best->run->result.intrinsics, observed_region(*r.run));
 
   const std::string md_table = table(rows, truth.has_value(), best);
+  const std::string views_line = "Every row calibrates the same " + std::to_string(common.used) + " of " +
+                                 std::to_string(common.listed) +
+                                 " listed images: those in which every compared locator found the grid (the "
+                                 "intersection; 'grids found' is each locator's own count). A locator that found "
+                                 "fewer than half of the best locator's grids is not compared (its row says so).\n\n";
   const std::string md = "# Locator comparison\n\nConfig: `" + cfg.source + "`" +
-                         (truth ? ", truth: `" + cfg.truth_path + "`" : std::string()) + ".\n\n" + md_table +
-                         explanation(truth.has_value(), best);
+                         (truth ? ", truth: `" + cfg.truth_path + "`" : std::string()) + ".\n\n" + views_line +
+                         md_table + explanation(truth.has_value(), best);
   OutputSet set;
   const std::filesystem::path out(out_dir);
   for (const Row& r : rows)
@@ -177,7 +251,7 @@ int run_compare(const CompareArgs& args) {
   write_file_atomically(set.stage(md_path), md);
   set.commit();
 
-  std::printf("%s", md_table.c_str());
+  std::printf("%s%s", views_line.c_str(), md_table.c_str());
   std::printf("%s", explanation(truth.has_value(), best).c_str());
   std::printf("wrote %s and, per row, %s/<locator>[-bias]/\n", md_path.c_str(), out_dir.c_str());
   return kExitOk;

@@ -18,3 +18,9 @@ target_link_libraries(bias_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 add_executable(calib_bench calib_bench.cpp)
 target_compile_options(calib_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(calib_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# Every locator on the real photographs of ../shared (docs/real_benchmark.md).
+add_executable(real_bench real_bench.cpp)
+target_compile_options(real_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_compile_definitions(real_bench PRIVATE CIRCLECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(real_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})

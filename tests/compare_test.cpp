@@ -128,9 +128,10 @@ TEST_F(Compare, UnknownLocatorIsNamedAndNothingIsWritten) {
   EXPECT_FALSE(fs::exists(dir_.file("o")));
 }
 
-TEST(CompareDemo, ALocatorThatCannotCalibrateGetsARowAndTheOthersStillWork) {
-  // In demo views 00 and 02 one dot is too near the border for the centroid's window
-  // (model_fit locates it): with views 00, 02, 03 the centroid has one view, too few.
+TEST(CompareDemo, EveryLocatorCalibratesTheSameViews) {
+  // Views 00 and 02 have a dot near the border, which the centroid's window refused before
+  // windows were clipped to the image: now every locator finds all three views, and the
+  // comparison says that every row calibrates the same ones.
   TempDir dir;
   const std::string demo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo";
   const std::string cfg = dir.file("three.yaml");
@@ -151,12 +152,10 @@ TEST(CompareDemo, ALocatorThatCannotCalibrateGetsARowAndTheOthersStillWork) {
     }
   ASSERT_EQ(rows.size(), 4u) << md;
   EXPECT_EQ(rows["model_fit/none"][2], "3/3");
-  EXPECT_EQ(rows["centroid/none"][2], "1/3");
-  EXPECT_NE(rows["centroid/none"][3].find("too_few_views"), std::string::npos) << md;
-  EXPECT_NE(rows["centroid/model"][3].find("too_few_views"), std::string::npos) << md;
+  EXPECT_EQ(rows["centroid/none"][2], "3/3");
+  EXPECT_NE(md.find("Every row calibrates the same 3 of 3 listed images"), std::string::npos) << md;
   EXPECT_TRUE(fs::exists(dir.file("out/model_fit/camera.yaml")));
-  EXPECT_TRUE(fs::exists(dir.file("out/model_fit-bias/camera.yaml")));
-  EXPECT_FALSE(fs::exists(dir.file("out/centroid")));
+  EXPECT_TRUE(fs::exists(dir.file("out/centroid-bias/camera.yaml")));
 }
 
 TEST_F(Compare, WhenNoLocatorWorksItFailsNamingThemAndWritesNothing) {

@@ -28,7 +28,7 @@ std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& h
 // touches_border unless the outline, grown by margin_px (the blur and 2 px of background),
 // lies inside the image: the one refusal at the border, after a fit.
 std::optional<LocateResult> check_outline_inside(const GrayImage& image, const Ellipse& outline, double margin_px);
-constexpr double kBorderMarginPx = 3.0;  // 2 px of background + ~1 px of blur
+constexpr double kBorderMarginPx = 1.0;  // a pixel of background beyond the outline
 
 struct DotLevels {
   double dot = 0.0;         // grey inside the dot (median of the inner disk)

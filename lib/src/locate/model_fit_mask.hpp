@@ -1,0 +1,15 @@
+#pragma once
+// model_fit's clutter mask (model_fit_mask.cpp). Private to the library.
+
+#include "locate/model_fit_model.hpp"
+
+namespace circlecal::model_fit_detail {
+
+// Pixels of the square to leave out of the fit: clutter (neighbouring dots, a board edge)
+// well outside the ellipse of x. Seeds: pixels more than 3 + 2σ px outside the ellipse that,
+// averaged over 3x3 (robust to noise), are more than halfway from the background grey to the
+// dot grey. The seeds are dilated by 2 + 2σ px (the neighbour's own blurred edge), not
+// closer than 1 + σ px to the ellipse.
+void build_mask(const GrayImage& image, const Window& w, const Params& x, std::vector<std::uint8_t>* mask);
+
+}  // namespace circlecal::model_fit_detail

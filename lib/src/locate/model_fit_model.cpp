@@ -1,0 +1,402 @@
+// model_fit's model: exact coverage, blur, light, cost, exact gradient and J^T J over the fit
+// pixels (the method comment is in model_fit.cpp).
+#include "locate/model_fit_model.hpp"
+
+#include "geometry/coverage.hpp"
+
+namespace circlecal::model_fit_detail {
+
+void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev) {
+  const Eigen::Matrix2d A = matrix_of(x);
+  const Eigen::Matrix2d M = A.inverse();
+  const Eigen::Vector2d c(x[kCx], x[kCy]);
+  const double h = x[kH];
+  const double k = x[kK];
+  const Kernel K = make_kernel(x[kT]);
+  const int R = K.radius;
+  // The Jacobian channels (H only) use the kernel cut at 3σ: it holds 99.7% of the weight.
+  const int RH = std::min(R, std::max(1, static_cast<int>(std::ceil(3.0 * sigma_of_t(x[kT])))));
+
+  // Output region: the window ∩ the ellipse's bounding box dilated by 1 + R (elsewhere in
+  // the window B = 0). The grid is the output region dilated by R.
+  const double ex = std::hypot(A(0, 0), A(0, 1)), ey = std::hypot(A(1, 0), A(1, 1));
+  const int ox0 = clamped_floor(c.x() - ex - 1 - R, win_.x0, win_.x1 + 1);
+  const int ox1 = clamped_ceil(c.x() + ex + 1 + R, win_.x0 - 1, win_.x1);
+  const int oy0 = clamped_floor(c.y() - ey - 1 - R, win_.y0, win_.y1 + 1);
+  const int oy1 = clamped_ceil(c.y() + ey + 1 + R, win_.y0 - 1, win_.y1);
+  const bool any = ox0 <= ox1 && oy0 <= oy1;
+  const int gx0 = ox0 - R, gy0 = oy0 - R;
+  const int gw = any ? ox1 - ox0 + 1 + 2 * R : 0;
+  const int gh = any ? oy1 - oy0 + 1 + 2 * R : 0;
+  band_cells_.clear();
+  for (auto& d : dC_) d.clear();
+  band_row_.assign(1, 0);
+  fit_runs_.clear();
+  oact_.reset(0);
+
+  if (any) {
+    resize(static_cast<std::size_t>(gw) * static_cast<std::size_t>(gh));
+
+    // ---- Exact coverage and its derivatives. A mapped pixel's bounding circle (radius rho
+    // in the unit frame) is fully outside if |q| >= 1 + rho, inside if |q| <= 1 - rho; along
+    // a row |q|² is a quadratic in x, so each row splits into outside / band / inside runs.
+    const Eigen::Vector2d m1 = M.col(0);
+    const double rho =
+        0.5 * std::sqrt(std::max((M.col(0) + M.col(1)).squaredNorm(), (M.col(0) - M.col(1)).squaredNorm()));
+    const double out2 = (1.0 + rho) * (1.0 + rho);
+    const double in2 = rho < 1.0 ? (1.0 - rho) * (1.0 - rho) : -1.0;
+    const double a2 = m1.squaredNorm();
+    Eigen::Vector2d dc;
+    Eigen::Matrix2d dA;
+    band_.reset(gh);
+    for (int ly = 0; ly < gh; ++ly) {
+      const std::size_t row = static_cast<std::size_t>(ly) * gw;
+      double* Crow = C_.data() + row;
+      std::fill_n(Crow, gw, 0.0);
+      const Eigen::Vector2d q0 = M * (Eigen::Vector2d(gx0, gy0 + ly) - c);
+      const double b1 = q0.dot(m1), c0 = q0.squaredNorm();
+      // |q0 + t m1|² < r2  <=>  t in (t_lo, t_hi); cells [first, last] (with a 1e-9 margin).
+      const auto range = [&](double r2, double grow, int* first, int* last) {
+        const double disc = b1 * b1 - a2 * (c0 - r2);
+        if (!(disc > 0.0)) return false;
+        const double s = std::sqrt(disc);
+        *first = clamped_ceil((-b1 - s) / a2 - grow, 0, gw);
+        *last = clamped_floor((-b1 + s) / a2 + grow, -1, gw - 1);
+        return *first <= *last;
+      };
+      int o_first, o_last;
+      if (range(out2, 1e-9, &o_first, &o_last)) {
+        int i_first = o_last + 1, i_last = o_last;  // empty inner run unless found
+        if (in2 > 0.0 && range(in2, -1e-9, &i_first, &i_last)) {
+          i_first = std::max(i_first, o_first);
+          i_last = std::min(i_last, o_last);
+        }
+        if (i_first > i_last) {
+          i_first = o_last + 1;
+          i_last = o_last;
+        }
+        std::fill(Crow + i_first, Crow + i_last + 1, 1.0);
+        const auto band_run = [&](int a, int b) {  // [a, b)
+          if (a >= b) return;
+          band_.runs.push_back({a, b});
+          Eigen::Vector2d q = q0 + static_cast<double>(a) * m1;
+          for (int lx = a; lx < b; ++lx, q += m1) {
+            Crow[lx] = coverage::detail::ellipse_coverage_unit_frame(q, M, A, &dc, &dA);
+            band_cells_.push_back(row + lx);
+            dC_[0].push_back(static_cast<float>(dc.x()));
+            dC_[1].push_back(static_cast<float>(dc.y()));
+            dC_[2].push_back(static_cast<float>(dA(0, 0)));
+            dC_[3].push_back(static_cast<float>(dA(0, 1) + dA(1, 0)));
+            dC_[4].push_back(static_cast<float>(dA(1, 1)));
+          }
+        };
+        band_run(o_first, i_first);
+        band_run(std::max(i_first, i_last + 1), o_last + 1);
+      }
+      band_.end_row();
+      band_row_.push_back(static_cast<int>(band_cells_.size()));
+    }
+
+    // ---- Row pass on the output columns [R, gw - R), every grid row: on the band dilated
+    // by R along the row; elsewhere C is constant over the kernel, T = (C, 0, ...). The
+    // Jacobian channels are scattered from the band cells.
+    tact_.reset(gh);
+    for (int ly = 0; ly < gh; ++ly) {
+      const std::size_t row = static_cast<std::size_t>(ly) * gw;
+      std::copy_n(C_.data() + row + R, gw - 2 * R, T0_.data() + row + R);
+      for (int kk = band_.off[ly]; kk < band_.off[ly + 1]; ++kk) {
+        tact_.add(band_.runs[kk].a - R, band_.runs[kk].b + R, R, gw - R);
+      }
+      tact_.end_row();
+      for (int kk = tact_.off[ly]; kk < tact_.off[ly + 1]; ++kk) {
+        const std::size_t ia = row + tact_.runs[kk].a;
+        const int len = tact_.runs[kk].b - tact_.runs[kk].a;
+        double* t0 = T0_.data() + ia;
+        double* t1 = T1_.data() + ia;
+        std::fill_n(t0, len, 0.0);
+        for (int m = -R; m <= R; ++m) {
+          const double wm = K.w[m + R], dwm = K.dw[m + R];
+          const double* src = C_.data() + ia - m;
+          for (int j = 0; j < len; ++j) {
+            t0[j] += wm * src[j];
+            t1[j] += dwm * src[j];
+          }
+        }
+      }
+      if (full) {
+        for (int b = band_row_[ly]; b < band_row_[ly + 1]; ++b) {
+          const int lx = static_cast<int>(band_cells_[b] - row);
+          const int m0 = std::max(-RH, R - lx), m1e = std::min(RH, gw - R - 1 - lx);
+          for (int ch = 0; ch < 5; ++ch) {
+            const float d = dC_[ch][b];
+            float* t = TJ_[ch].data() + band_cells_[b];
+            for (int m = m0; m <= m1e; ++m) t[m] += static_cast<float>(K.w[m + R]) * d;
+          }
+        }
+      }
+    }
+
+    // ---- Output runs of rows [R, gh - R): the row-pass cells dilated by R along the column.
+    // Elsewhere B = C (0 or 1). The column pass itself runs in the fit loop, on fit cells.
+    window_union(tact_, R, R, gh - R, gw, &count_, &oact_);
+  }
+
+  // ---- Cost, exact gradient for (t, light), and for a full evaluation J^T J, over the fit
+  // pixels, by segments: on the output runs the model is B (column pass here); between them
+  // C is 0 or 1 (no band cell within R), so the model is the light alone. Residuals on the
+  // output runs, times the local contrast, go to Rg_ for the adjoint.
+  //
+  // The light is affine over the disc: with (u, v) = (p - disc centre) / disc radius,
+  //   I(p) = h(p) + k(p) B(p),  h = h0 + hx u + hy v,  k = k0 + kx u + ky v,
+  // which covers both additive (background) and multiplicative (illumination) gradients,
+  // vignetting to first order over one dot. Its six parameters enter linearly.
+  const double hx = x[kHx], hy = x[kHy], kx = x[kKx], ky = x[kKy];
+  const double inv_s = win_.radius > 0.0 ? 1.0 / win_.radius : 1.0;
+  double cost = 0.0;
+  double g_t = 0.0;
+  std::array<double, kNumLight> g_light{};  // h, k, hx, hy, kx, ky
+  // Moments 1, u, v, uu, uv, vv of the constant pixels outside and inside the ellipse (H).
+  std::array<double, 6> mom_out{}, mom_in{};
+  std::size_t n_model = 0;
+  if (full) {
+    std::size_t bound = 0;
+    for (const Run& r : oact_.runs) bound += static_cast<std::size_t>(r.b - r.a);
+    for (auto& v : J_) {
+      if (v.size() < bound) v.resize(bound);
+    }
+  }
+  if (o0_.size() < static_cast<std::size_t>(gw)) {
+    o0_.resize(static_cast<std::size_t>(gw));
+    o1_.resize(static_cast<std::size_t>(gw));
+  }
+  const auto constant = [&](const float* obs, int px0, int n, double v, bool inside) {
+    const double hr = h + hy * v, kr = k + ky * v;
+    const double base0 = inside ? hr + kr : hr, slope = inside ? hx + kx : hx;
+    double c2 = 0.0, c1 = 0.0, cu = 0.0, su = 0.0, suu = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double u = (px0 + j - win_.cx) * inv_s;
+      const double res = base0 + slope * u - obs[j];
+      c2 += res * res;
+      c1 += res;
+      cu += res * u;
+      su += u;
+      suu += u * u;
+    }
+    cost += c2;
+    g_light[0] += c1;
+    g_light[2] += cu;
+    g_light[3] += c1 * v;
+    if (inside) {
+      g_light[1] += c1;
+      g_light[4] += cu;
+      g_light[5] += c1 * v;
+    }
+    std::array<double, 6>& m = inside ? mom_in : mom_out;
+    m[0] += n;
+    m[1] += su;
+    m[2] += n * v;
+    m[3] += suu;
+    m[4] += su * v;
+    m[5] += n * v * v;
+  };
+  for (const Span& s : spans) {
+    const float* row = image_->pixels.data() + static_cast<std::size_t>(s.y) * image_->width;
+    const double v = (s.y - win_.cy) * inv_s;
+    const double hr = h + hy * v, kr = k + ky * v;
+    const bool row_in = any && s.y >= oy0 && s.y <= oy1;
+    int px = s.x_begin;
+    if (row_in) {
+      const int oy = s.y - oy0;
+      const std::size_t grow = static_cast<std::size_t>(s.y - gy0) * gw;
+      const int xa = std::max(s.x_begin, ox0), xb = std::min(s.x_end, ox1 + 1);
+      if (xa < xb) {
+        constant(row + px, px, xa - px, v, false);  // left of the output region: B = 0
+        px = xa;
+        for (int kk = oact_.off[oy]; kk < oact_.off[oy + 1] && px < xb; ++kk) {
+          const int ra = std::max(oact_.runs[kk].a + gx0, px), rb = std::min(oact_.runs[kk].b + gx0, xb);
+          if (ra >= rb) continue;
+          if (ra > px) constant(row + px, px, ra - px, v, C_[grow + (px - gx0)] > 0.5);
+          const std::size_t i0 = grow + (ra - gx0);
+          const int n = rb - ra;
+          // Column pass: B and dB/dt of the run.
+          double* B = o0_.data();
+          double* dBt = o1_.data();
+          std::fill_n(B, n, 0.0);
+          std::fill_n(dBt, n, 0.0);
+          for (int nn = -R; nn <= R; ++nn) {
+            const double wn = K.w[nn + R], dwn = K.dw[nn + R];
+            const std::size_t is = i0 - static_cast<std::ptrdiff_t>(nn) * gw;
+            const double* s0 = T0_.data() + is;
+            const double* s1 = T1_.data() + is;
+            for (int j = 0; j < n; ++j) {
+              B[j] += wn * s0[j];
+              dBt[j] += wn * s1[j] + dwn * s0[j];
+            }
+          }
+          double* rg = Rg_.data() + i0;
+          const float* obs = row + ra;
+          double c2 = 0.0, c1 = 0.0, cu = 0.0, ck = 0.0, cku = 0.0, ct = 0.0;
+          for (int j = 0; j < n; ++j) {
+            const double u = (ra + j - win_.cx) * inv_s;
+            const double kp = kr + kx * u;
+            const double res = hr + hx * u + kp * B[j] - obs[j];
+            c2 += res * res;
+            c1 += res;
+            cu += res * u;
+            ck += B[j] * res;
+            cku += B[j] * res * u;
+            ct += kp * dBt[j] * res;
+            rg[j] = kp * res;
+          }
+          cost += c2;
+          g_light[0] += c1;
+          g_light[1] += ck;
+          g_light[2] += cu;
+          g_light[3] += c1 * v;
+          g_light[4] += cku;
+          g_light[5] += ck * v;
+          g_t += ct;
+          fit_runs_.push_back({static_cast<int>(i0), static_cast<int>(i0) + n});
+          if (full) {
+            float* jt = J_[kT].data() + n_model;
+            float* jh = J_[kH].data() + n_model;
+            float* jk = J_[kK].data() + n_model;
+            float* jhx = J_[kHx].data() + n_model;
+            float* jhy = J_[kHy].data() + n_model;
+            float* jkx = J_[kKx].data() + n_model;
+            float* jky = J_[kKy].data() + n_model;
+            for (int j = 0; j < n; ++j) {
+              const double u = (ra + j - win_.cx) * inv_s;
+              const double kp = kr + kx * u;
+              jt[j] = static_cast<float>(kp * dBt[j]);
+              jh[j] = 1.0f;
+              jk[j] = static_cast<float>(B[j]);
+              jhx[j] = static_cast<float>(u);
+              jhy[j] = static_cast<float>(v);
+              jkx[j] = static_cast<float>(B[j] * u);
+              jky[j] = static_cast<float>(B[j] * v);
+            }
+            for (int ch = 0; ch < 5; ++ch) {
+              float* jj = J_[ch].data() + n_model;
+              std::fill_n(jj, n, 0.0f);
+              for (int nn = -RH; nn <= RH; ++nn) {
+                const float wn = static_cast<float>(K.w[nn + R]);
+                const float* src = TJ_[ch].data() + i0 - static_cast<std::ptrdiff_t>(nn) * gw;
+                for (int j = 0; j < n; ++j) jj[j] += wn * src[j];
+              }
+              // Times the local contrast k(p) = jt's factor: k(p) = kr + kx u.
+              for (int j = 0; j < n; ++j) jj[j] *= static_cast<float>(kr + kx * ((ra + j - win_.cx) * inv_s));
+            }
+          }
+          n_model += static_cast<std::size_t>(n);
+          px = rb;
+        }
+        if (px < xb) constant(row + px, px, xb - px, v, C_[grow + (px - gx0)] > 0.5);
+        px = xb;
+      }
+    }
+    if (px < s.x_end) constant(row + px, px, s.x_end - px, v, false);  // outside the output region
+  }
+
+  // ---- Adjoint for the geometry gradient: U = residuals convolved along the row, on the
+  // band dilated by R along the column, then (K ⊛ r)(q) = Σ_n w_n U(q + n rows) at the band
+  // cells q whose footprint lies in the grid (the others are > R from every fit pixel).
+  Eigen::Matrix<double, 5, 1> g_geo = Eigen::Matrix<double, 5, 1>::Zero();
+  if (any && !band_cells_.empty() && n_model > 0) {
+    RowRuns& inner = inner_;
+    inner.reset(gh);
+    for (int ly = 0; ly < gh; ++ly) {
+      if (ly >= R && ly < gh - R) {
+        for (int kk = band_.off[ly]; kk < band_.off[ly + 1]; ++kk) inner.add(band_.runs[kk].a, band_.runs[kk].b, R, gw - R);
+      }
+      inner.end_row();
+    }
+    window_union(inner, R, 0, gh, gw, &count_, &uact_);
+    for (int ly = 0; ly < gh; ++ly) {
+      const std::size_t row = static_cast<std::size_t>(ly) * gw;
+      for (int kk = uact_.off[ly]; kk < uact_.off[ly + 1]; ++kk) {
+        const std::size_t ia = row + uact_.runs[kk].a;
+        const int len = uact_.runs[kk].b - uact_.runs[kk].a;
+        double* u = U_.data() + ia;
+        std::fill_n(u, len, 0.0);
+        for (int m = -R; m <= R; ++m) {
+          const double wm = K.w[m + R];
+          const double* src = Rg_.data() + ia + m;
+          for (int j = 0; j < len; ++j) u[j] += wm * src[j];
+        }
+      }
+    }
+    for (int ly = R; ly < gh - R; ++ly) {
+      for (int b = band_row_[ly]; b < band_row_[ly + 1]; ++b) {
+        const std::size_t i = band_cells_[b];
+        const int lx = static_cast<int>(i - static_cast<std::size_t>(ly) * gw);
+        if (lx < R || lx >= gw - R) continue;
+        double r = 0.0;
+        for (int nn = -R; nn <= R; ++nn) r += K.w[nn + R] * U_[i + static_cast<std::ptrdiff_t>(nn) * gw];
+        for (int ch = 0; ch < 5; ++ch) g_geo[ch] += dC_[ch][b] * r;
+      }
+    }
+  }
+  // Restore the zero invariants.
+  for (const Run& r : fit_runs_) std::fill(Rg_.begin() + r.a, Rg_.begin() + r.b, 0.0);
+  if (any) {
+    for (int ly = 0; ly < gh; ++ly) {
+      const std::size_t row = static_cast<std::size_t>(ly) * gw;
+      for (int kk = tact_.off[ly]; kk < tact_.off[ly + 1]; ++kk) {
+        const std::size_t ia = row + tact_.runs[kk].a;
+        const int len = tact_.runs[kk].b - tact_.runs[kk].a;
+        std::fill_n(T1_.data() + ia, len, 0.0);
+        if (full) {
+          for (auto& t : TJ_) std::fill_n(t.data() + ia, len, 0.0f);
+        }
+      }
+    }
+  }
+
+  Params g;
+  g << g_geo, g_t, g_light[0], g_light[1], g_light[2], g_light[3], g_light[4], g_light[5];
+  ev->cost = cost;
+  ev->boundary_pixels = static_cast<int>(n_model);
+  ev->g = g;
+  ev->has_normal = full;
+  if (full) {
+    // J^T J of the output cells: dot products of float rows, in float blocks of 256 summed
+    // in double (H is only needed to ~1e-5).
+    ParamMatrix H;
+    const std::size_t n = n_model;
+    for (int a = 0; a < kNumParams; ++a) {
+      for (int b = a; b < kNumParams; ++b) {
+        const float* ja = J_[a].data();
+        const float* jb = J_[b].data();
+        double sum = 0.0;
+        for (std::size_t i0 = 0; i0 < n; i0 += 256) {
+          const std::size_t i1 = std::min(n, i0 + 256);
+          float block = 0.0f;
+          for (std::size_t i = i0; i < i1; ++i) block += ja[i] * jb[i];
+          sum += block;
+        }
+        H(a, b) = H(b, a) = sum;
+      }
+    }
+    // The constant pixels: light gradients (1, u, v) for h, and for k inside the ellipse.
+    const auto moments = [](const std::array<double, 6>& m) {
+      Eigen::Matrix3d out;
+      out << m[0], m[1], m[2], m[1], m[3], m[4], m[2], m[4], m[5];
+      return out;
+    };
+    const Eigen::Matrix3d Mo = moments(mom_out), Mi = moments(mom_in);
+    const int hi[3] = {kH, kHx, kHy}, ki[3] = {kK, kKx, kKy};
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        H(hi[a], hi[b]) += Mo(a, b) + Mi(a, b);
+        H(hi[a], ki[b]) += Mi(a, b);
+        H(ki[a], hi[b]) += Mi(a, b);
+        H(ki[a], ki[b]) += Mi(a, b);
+      }
+    }
+    ev->H = H;
+  }
+}
+
+
+}  // namespace circlecal::model_fit_detail

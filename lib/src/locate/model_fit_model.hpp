@@ -1,0 +1,330 @@
+#pragma once
+// model_fit's parameters, geometry helpers, blur kernel, fit pixels, light and the model
+// (Model::evaluate in model_fit_model.cpp). The method: model_fit.cpp. Private to the library.
+
+#include <circlecal/image.hpp>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace circlecal::model_fit_detail {
+
+constexpr double kPi = 3.14159265358979323846;
+
+constexpr int kNumParams = 12;
+using Params = Eigen::Matrix<double, kNumParams, 1>;
+using ParamMatrix = Eigen::Matrix<double, kNumParams, kNumParams>;
+
+// Geometry (centre, A), blur t, then the light: background h and contrast k at the fit
+// disc's centre, and their slopes per disc radius along x and y (see Illumination).
+enum Param { kCx = 0, kCy, kS11, kS12, kS22, kT, kH, kK, kHx, kHy, kKx, kKy };
+constexpr int kNumShape = 6;  // geometry and blur: the parameters with convergence tolerances
+constexpr int kNumLight = 6;  // h, k, hx, hy, kx, ky
+
+// ---------------------------------------------------------------------------------------
+// Geometry helpers.
+
+inline Eigen::Matrix2d matrix_of(const Params& x) {
+  Eigen::Matrix2d A;
+  A << x[kS11], x[kS12], x[kS12], x[kS22];
+  return A;
+}
+
+// Eigen-decomposition of the symmetric [[p, q], [q, s]]: eigenvalues large >= small and the
+// angle of the large one's eigenvector from +x towards +y, in (-pi/2, pi/2]; 0 for p = s, q = 0.
+struct SymEigen {
+  double large = 0.0;
+  double small = 0.0;
+  double angle = 0.0;
+};
+
+inline SymEigen sym_eigen(double p, double q, double s) {
+  SymEigen e;
+  const double m = 0.5 * (p + s);
+  const double d = std::hypot(0.5 * (p - s), q);
+  e.large = m + d;
+  const double det = p * s - q * q;
+  e.small = e.large > 0.0 ? det / e.large : m - d;  // det / large: no cancellation
+  e.angle = 0.5 * std::atan2(2.0 * q, p - s);
+  if (e.angle <= -0.5 * kPi) e.angle += kPi;
+  return e;
+}
+
+inline bool spd(const Params& x) {
+  return x.allFinite() && x[kS11] > 0.0 && x[kS22] > 0.0 && x[kS11] * x[kS22] - x[kS12] * x[kS12] > 0.0;
+}
+
+// Symmetric A with semi-axes a, b, the first at `angle`.
+inline void set_axes(double a, double b, double angle, Params* x) {
+  const double cs = std::cos(angle), sn = std::sin(angle);
+  (*x)[kS11] = a * cs * cs + b * sn * sn;
+  (*x)[kS12] = (a - b) * cs * sn;
+  (*x)[kS22] = a * sn * sn + b * cs * cs;
+}
+
+// floor / ceil of v clamped to [lo, hi] (v may be huge or NaN while a fit runs away).
+inline int clamped_floor(double v, int lo, int hi) {
+  if (!(v > lo)) return lo;
+  if (!(v < hi)) return hi;
+  return static_cast<int>(std::floor(v));
+}
+inline int clamped_ceil(double v, int lo, int hi) {
+  if (!(v > lo)) return lo;
+  if (!(v < hi)) return hi;
+  return static_cast<int>(std::ceil(v));
+}
+
+// ---------------------------------------------------------------------------------------
+// The blur kernel: w_m = t^(m²) / Z for |m| <= R, and dw_m / dt.
+
+constexpr double kTMin = -0.15;    // lower bound of t (mild sharpening)
+constexpr double kTailLog = 11.5;  // taps below exp(-kTailLog) of the centre tap are dropped
+constexpr int kMaxRadius = 48;
+
+inline double t_of_sigma(double sigma) { return sigma > 0.05 ? std::exp(-0.5 / (sigma * sigma)) : 0.0; }
+inline double sigma_of_t(double t) { return t > 0.0 && t < 1.0 ? std::sqrt(-0.5 / std::log(t)) : 0.0; }
+
+struct Kernel {
+  int radius = 1;
+  std::array<double, 2 * kMaxRadius + 1> w{};   // index m + radius
+  std::array<double, 2 * kMaxRadius + 1> dw{};  // d w / dt
+  double variance() const {
+    double v = 0.0;
+    for (int m = -radius; m <= radius; ++m) v += static_cast<double>(m) * m * w[m + radius];
+    return v;
+  }
+};
+
+inline Kernel make_kernel(double t) {
+  Kernel K;
+  const double at = std::abs(t);
+  if (at > 1e-12) {
+    const double r = std::ceil(std::sqrt(kTailLog / -std::log(std::min(at, 0.999999)))) - 1.0;
+    K.radius = static_cast<int>(std::clamp(r, 1.0, static_cast<double>(kMaxRadius)));
+  }
+  const int R = K.radius;
+  double z = 0.0, dz = 0.0;
+  for (int m = -R; m <= R; ++m) {
+    const int e = m * m;
+    const double v = e == 0 ? 1.0 : std::pow(t, e);
+    const double d = e == 0 ? 0.0 : e * std::pow(t, e - 1);
+    K.w[m + R] = v;
+    K.dw[m + R] = d;
+    z += v;
+    dz += d;
+  }
+  for (int i = 0; i <= 2 * R; ++i) {
+    K.w[i] /= z;
+    K.dw[i] = (K.dw[i] - K.w[i] * dz) / z;
+  }
+  return K;
+}
+
+// ---------------------------------------------------------------------------------------
+// Fit pixels.
+
+// A run of fit pixels in row y.
+struct Span {
+  int y = 0;
+  int x_begin = 0;
+  int x_end = 0;  // exclusive
+};
+
+// The square window and the disc of fit pixels inscribed in it.
+struct Window {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // inclusive square
+  double cx = 0.0, cy = 0.0;             // disc centre
+  double radius = 0.0;                   // disc radius
+  int side() const { return x1 - x0 + 1; }
+  std::size_t size() const { return static_cast<std::size_t>(side()) * static_cast<std::size_t>(y1 - y0 + 1); }
+};
+
+// Runs of disc pixels, skipping those flagged in `excluded` (square-sized, row-major).
+inline std::vector<Span> disc_spans(const Window& w, const std::vector<std::uint8_t>* excluded) {
+  std::vector<Span> spans;
+  const int side = w.side();
+  const double r2 = w.radius * w.radius;
+  for (int y = w.y0; y <= w.y1; ++y) {
+    const double dy = y - w.cy;
+    const double rem = r2 - dy * dy;
+    if (rem < 0.0) continue;
+    const double wx = std::sqrt(rem);
+    const int xa = std::max(w.x0, static_cast<int>(std::ceil(w.cx - wx)));
+    const int xb = std::min(w.x1, static_cast<int>(std::floor(w.cx + wx)));
+    if (!excluded) {
+      if (xb >= xa) spans.push_back({y, xa, xb + 1});
+      continue;
+    }
+    const std::uint8_t* row = excluded->data() + static_cast<std::size_t>(y - w.y0) * side;
+    int x = xa;
+    while (x <= xb) {
+      while (x <= xb && row[x - w.x0]) ++x;
+      const int begin = x;
+      while (x <= xb && !row[x - w.x0]) ++x;
+      if (x > begin) spans.push_back({y, begin, x});
+    }
+  }
+  return spans;
+}
+
+// The fitted light at a pixel: background h(p) and contrast k(p), affine over the fit disc
+// of `w` (see Model::evaluate).
+struct Light {
+  double h = 0.0, k = 0.0, hx = 0.0, hy = 0.0, kx = 0.0, ky = 0.0;
+  double cx = 0.0, cy = 0.0, inv_s = 1.0;
+  Light(const Params& x, const Window& w)
+      : h(x[kH]), k(x[kK]), hx(x[kHx]), hy(x[kHy]), kx(x[kKx]), ky(x[kKy]), cx(w.cx), cy(w.cy),
+        inv_s(w.radius > 0.0 ? 1.0 / w.radius : 1.0) {}
+  double background(double px, double py) const { return h + (hx * (px - cx) + hy * (py - cy)) * inv_s; }
+  double contrast(double px, double py) const { return k + (kx * (px - cx) + ky * (py - cy)) * inv_s; }
+};
+
+// ---------------------------------------------------------------------------------------
+// The model and its normal equations.
+
+struct Evaluation {
+  double cost = 0.0;
+  bool has_normal = false;  // H computed (a "full" evaluation)
+  ParamMatrix H = ParamMatrix::Zero();    // J^T J
+  Params g = Params::Zero();    // J^T r, exact in every evaluation
+  int boundary_pixels = 0;
+};
+
+// Runs of grid cells per grid row: row r's runs are runs[off[r] .. off[r + 1]), sorted and
+// disjoint, [a, b) in grid columns.
+struct Run {
+  int a = 0, b = 0;
+};
+struct RowRuns {
+  std::vector<Run> runs;
+  std::vector<int> off;
+  std::vector<int> lo, hi;  // hull of each row's runs (lo >= hi: none)
+  void reset(int rows) {
+    runs.clear();
+    off.assign(1, 0);
+    lo.clear();
+    hi.clear();
+    off.reserve(static_cast<std::size_t>(rows) + 1);
+  }
+  void end_row() {
+    const int begin = off.back();
+    const int end = static_cast<int>(runs.size());
+    off.push_back(end);
+    lo.push_back(end > begin ? runs[begin].a : 0);
+    hi.push_back(end > begin ? runs[end - 1].b : 0);
+  }
+  // Appends [a, b) (clipped to [min, max)) to the current row, merging with its last run.
+  void add(int a, int b, int min, int max) {
+    a = std::max(a, min);
+    b = std::min(b, max);
+    if (a >= b) return;
+    if (static_cast<int>(runs.size()) > off.back() && runs.back().b >= a) {
+      runs.back().b = std::max(runs.back().b, b);
+    } else {
+      runs.push_back({a, b});
+    }
+  }
+};
+
+// out (rows [0, y_end - y_begin) for grid rows [y_begin, y_end)): the union over rows
+// [y - R, y + R] of in's runs, from per-column cover counts.
+inline void window_union(const RowRuns& in, int R, int y_begin, int y_end, int width, std::vector<int>* count,
+                  RowRuns* out) {
+  const int rows = static_cast<int>(in.off.size()) - 1;
+  count->assign(static_cast<std::size_t>(width), 0);
+  int* cnt = count->data();
+  const auto add_row = [&](int r, int d) {
+    if (r < 0 || r >= rows) return;
+    for (int k = in.off[r]; k < in.off[r + 1]; ++k) {
+      for (int x = in.runs[k].a; x < in.runs[k].b; ++x) cnt[x] += d;
+    }
+  };
+  out->reset(y_end - y_begin);
+  for (int r = y_begin - R; r < y_begin + R; ++r) add_row(r, 1);
+  for (int y = y_begin; y < y_end; ++y) {
+    add_row(y + R, 1);
+    int lo = width, hi = 0;
+    for (int r = std::max(0, y - R); r <= std::min(rows - 1, y + R); ++r) {
+      if (in.lo[r] < in.hi[r]) {
+        lo = std::min(lo, in.lo[r]);
+        hi = std::max(hi, in.hi[r]);
+      }
+    }
+    int x = lo;
+    while (x < hi) {
+      while (x < hi && cnt[x] == 0) ++x;
+      const int a = x;
+      while (x < hi && cnt[x] > 0) ++x;
+      if (x > a) out->runs.push_back({a, x});
+    }
+    out->end_row();
+    add_row(y - R, -1);
+  }
+}
+
+// Model images on a grid around the ellipse, and the normal equations over the fit pixels.
+//
+// The gradient g = J^T r is exact in every evaluation, computed by the adjoint for the five
+// geometry parameters: with J_i = k K ⊛ ∂C/∂θ_i (K symmetric),
+//   g_i = Σ_p J_i(p) r(p) = k Σ_q ∂C/∂θ_i(q) (K ⊛ r)(q),
+// where ∂C/∂θ_i is non-zero on the boundary band only, so K ⊛ r is needed there only. The
+// Jacobian columns themselves (five more convolved channels, and J^T J) are only computed
+// in a "full" evaluation, for H. H need not be exact: Levenberg-Marquardt with an exact
+// gradient converges to the exact minimum, so the fit re-uses H while its steps are small
+// (see levenberg_marquardt), and H is computed in float with the kernel cut at 3σ.
+//
+// Everything runs on runs of cells per row: the band (from the row's intersection with the
+// two bounding ellipses, no per-cell tests), the row-pass cells (band dilated by R along
+// the row), the output cells (those dilated by R along the column), the adjoint's cells.
+class Model {
+ public:
+  // Per-thread instances re-use their buffers across calls; bind() before evaluating.
+  void bind(const GrayImage* image, const Window& window) {
+    image_ = image;
+    win_ = window;
+  }
+  void evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev);
+
+ private:
+  void resize(std::size_t n) {
+    // Give back what one big dot took (a buffer over 4x and 16 MB beyond the need).
+    if (C_.size() > 4 * n && C_.size() > (std::size_t{1} << 18)) {
+      C_ = T0_ = T1_ = Rg_ = U_ = std::vector<double>();
+      for (auto& v : TJ_) v = std::vector<float>();
+    }
+    if (C_.size() >= n) return;
+    C_.resize(n);
+    T0_.resize(n);
+    T1_.resize(n, 0.0);
+    Rg_.resize(n, 0.0);
+    U_.resize(n);
+    for (auto& v : TJ_) v.resize(n, 0.0f);
+  }
+
+  const GrayImage* image_ = nullptr;
+  Window win_;
+  // Grid buffers, row-major gw x gh (60 bytes a cell), reused across evaluations. T1_, TJ_
+  // and Rg_ are zero outside the cells an evaluation writes, which it resets before
+  // returning.
+  std::vector<double> C_, T0_, T1_, Rg_, U_;
+  std::array<std::vector<float>, 5> TJ_;  // Jacobian channels after the row pass (full)
+  // The band cells (grid indices, in row order) and their coverage derivatives.
+  std::vector<std::size_t> band_cells_;
+  std::array<std::vector<float>, 5> dC_;  // float: they feed H (~1e-5 suffices) and g (~1e-7)
+  std::vector<int> band_row_;             // band cells of grid row r: [band_row_[r], band_row_[r + 1])
+  std::array<std::vector<float>, kNumParams> J_;  // Jacobian rows of the fit cells (full)
+  std::vector<double> o0_, o1_;                   // one output run of the column pass
+  RowRuns band_, tact_, oact_, inner_, uact_;
+  std::vector<int> count_;
+  std::vector<Run> fit_runs_;  // grid index ranges [a, b) of the fit cells written to Rg_
+};
+
+
+}  // namespace circlecal::model_fit_detail

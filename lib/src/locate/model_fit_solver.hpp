@@ -1,0 +1,127 @@
+#pragma once
+// model_fit's Levenberg-Marquardt solver on the model of model_fit_model.hpp. Private.
+
+#include "locate/model_fit_model.hpp"
+
+namespace circlecal::model_fit_detail {
+
+// ---------------------------------------------------------------------------------------
+// Levenberg-Marquardt from *x. Converged when a step changes no geometry or blur parameter
+// by more than 10% of its standard error (estimated from the residual) or 1e-8. When the
+// iterations run out on a fit that creeps (a mis-specified model: large residuals), it
+// counts as converged if its last steps were below kSettledPx.
+//
+// H (J^T J) is recomputed ("full" evaluation) at the start, after a step larger than
+// kRefreshPx * max(1, 2σ), and after 4 steps without; otherwise the last one is re-used
+// (rescaled for the blur, see rescaled_for_blur) with the exact gradient of each evaluation:
+// a relative error e in H only slows convergence to a rate ~e per step, and J varies on the
+// scale of the edge width (~1 px or 2σ), so such a step changes H by ~1%. The final step,
+// below tolerance, is taken without evaluating it.
+constexpr double kSettledPx = 2e-4;
+constexpr double kRefreshPx = 0.01;
+
+// The t column of J is k dB/dσ · dσ/dt, with dσ/dt = σ³/t changing much faster than
+// dB/dσ once the blur is resolved (σ >~ 0.6 px): H computed at t_at, rescaled to t.
+inline ParamMatrix rescaled_for_blur(const ParamMatrix& H, double t_at, double t) {
+  constexpr double kResolved = 0.25;  // t at σ = 0.6
+  if (!(t_at > kResolved) || !(t > kResolved)) return H;
+  const double s_at = sigma_of_t(t_at), s = sigma_of_t(t);
+  const double f = (s * s * s / t) / (s_at * s_at * s_at / t_at);
+  ParamMatrix out = H;
+  out.row(kT) *= f;
+  out.col(kT) *= f;
+  return out;
+}
+template <typename OutOfBounds>
+inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const OutOfBounds& out_of_bounds,
+                         int max_iterations, bool affine_light, Params* x_io, Evaluation* ev_out) {
+  Params x = *x_io;
+  std::size_t n_pixels = 0;
+  for (const Span& s : spans) n_pixels += static_cast<std::size_t>(s.x_end - s.x_begin);
+  // Even light: the four slopes stay where they are (0), their rows and columns decoupled.
+  const auto evaluate = [&](const Params& at, bool full, Evaluation* e) {
+    model->evaluate(spans, at, full, e);
+    if (affine_light) return;
+    for (int i = kHx; i <= kKy; ++i) {
+      e->g[i] = 0.0;
+      if (!e->has_normal) continue;
+      e->H.row(i).setZero();
+      e->H.col(i).setZero();
+      e->H(i, i) = 1.0;
+    }
+  };
+  Evaluation ev;
+  evaluate(x, true, &ev);
+  ParamMatrix H_at = ev.H;  // H where it was last computed, at t_at
+  double t_at = x[kT];
+  ParamMatrix H = H_at;
+  const auto tolerances = [&](double cost) {
+    const double sigma2 = cost / std::max<double>(1.0, static_cast<double>(n_pixels) - kNumParams);
+    const ParamMatrix cov = H.ldlt().solve(ParamMatrix::Identity());
+    Eigen::Matrix<double, kNumShape, 1> tol;
+    for (int i = 0; i < kNumShape; ++i) {
+      const double se = std::sqrt(std::max(0.0, sigma2 * cov(i, i)));
+      tol[i] = std::isfinite(se) ? std::max(1e-8, 1e-1 * se) : 1e-8;
+    }
+    return tol;
+  };
+  Eigen::Matrix<double, kNumShape, 1> tol = tolerances(ev.cost);
+  double lambda = 1e-6;
+  bool converged = false;
+  double last_accepted_step = std::numeric_limits<double>::infinity();
+  int since_full = 0;
+  for (int it = 0; it < max_iterations && !converged; ++it) {
+    ParamMatrix Hd = H;
+    for (int i = 0; i < kNumParams; ++i) Hd(i, i) += lambda * std::max(H(i, i), 1e-12);
+    const Params delta = Hd.ldlt().solve(-ev.g);
+    if (!delta.allFinite()) {
+      lambda *= 10.0;
+      if (lambda > 1e12) break;
+      continue;
+    }
+    const bool small = (delta.head<kNumShape>().cwiseAbs().array() < tol.array()).all();
+    const double step = delta.head<5>().cwiseAbs().maxCoeff();
+    const Params x_new = x + delta;
+    if (small) {
+      // Within tolerance of the minimum: take the step without evaluating it (it is below
+      // 10% of the standard errors, and inside the bounds unless x is on one).
+      if (!out_of_bounds(x_new)) x = x_new;
+      converged = true;
+      break;
+    }
+    bool accepted = false;
+    if (!out_of_bounds(x_new)) {
+      Evaluation ev_new;
+      const double sigma = sigma_of_t(x[kT]);
+      const bool full = step > kRefreshPx * std::max(1.0, 2.0 * sigma) || since_full >= 4;
+      evaluate(x_new, full, &ev_new);
+      if (std::isfinite(ev_new.cost) && ev_new.cost <= ev.cost) {
+        x = x_new;
+        ev = ev_new;
+        accepted = true;
+        last_accepted_step = step;
+        lambda = std::max(lambda * 0.1, 1e-12);
+        if (ev.has_normal) {
+          H = H_at = ev.H;
+          t_at = x[kT];
+          since_full = 0;
+        } else {
+          H = rescaled_for_blur(H_at, t_at, x[kT]);
+          ++since_full;
+        }
+        tol = tolerances(ev.cost);
+      }
+    }
+    if (!accepted) {
+      lambda *= 10.0;
+      if (lambda > 1e12) break;
+    }
+  }
+  if (!converged && lambda <= 1e-3 && last_accepted_step < kSettledPx) converged = true;
+  *x_io = x;
+  *ev_out = ev;
+  return converged;
+}
+
+
+}  // namespace circlecal::model_fit_detail

@@ -1,0 +1,241 @@
+// model_fit's start (see model_fit.cpp for the method).
+#include "locate/model_fit_start.hpp"
+
+namespace circlecal::model_fit_detail {
+
+// ---------------------------------------------------------------------------------------
+// Start: threshold, connected component, moments, edge width.
+
+double median(std::vector<double>* v) {
+  if (v->empty()) return 0.0;
+  const std::size_t mid = v->size() / 2;
+  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(mid), v->end());
+  double m = (*v)[mid];
+  if (v->size() % 2 == 0) {
+    m = 0.5 * (m + *std::max_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(mid)));
+  }
+  return m;
+}
+
+// The q-quantile (0..1) of *v (reorders it).
+double quantile(std::vector<double>* v, double q) {
+  if (v->empty()) return 0.0;
+  const std::size_t i = std::min(v->size() - 1, static_cast<std::size_t>(q * static_cast<double>(v->size())));
+  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(i), v->end());
+  return (*v)[i];
+}
+
+// Otsu's threshold of the square's pixels (256 bins between lo and hi).
+double otsu_threshold(const GrayImage& image, const Window& s, double lo, double hi) {
+  constexpr int kBins = 256;
+  std::array<double, kBins> hist{};
+  const double scale = kBins / (hi - lo);
+  // A grid of at most ~4096 samples: the histogram's shape needs no more.
+  const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(s.size()) / 4096.0)));
+  for (int y = s.y0; y <= s.y1; y += stride) {
+    for (int x = s.x0; x <= s.x1; x += stride) {
+      const int b = std::clamp(static_cast<int>((image.at(x, y) - lo) * scale), 0, kBins - 1);
+      hist[b] += 1.0;
+    }
+  }
+  double total = 0.0, sum = 0.0;
+  for (int b = 0; b < kBins; ++b) {
+    total += hist[b];
+    sum += b * hist[b];
+  }
+  double w0 = 0.0, s0 = 0.0, best = -1.0;
+  int best_bin = kBins / 2;
+  for (int b = 0; b + 1 < kBins; ++b) {
+    w0 += hist[b];
+    s0 += b * hist[b];
+    const double w1 = total - w0;
+    if (w0 <= 0.0 || w1 <= 0.0) continue;
+    const double d = s0 / w0 - (sum - s0) / w1;
+    const double between = w0 * w1 * d * d;
+    if (between > best) {
+      best = between;
+      best_bin = b;
+    }
+  }
+  return lo + (best_bin + 1) / scale;
+}
+
+
+Labels label_component(const GrayImage& image, const Window& s, double threshold, bool dark, int seed_x, int seed_y) {
+  Labels L;
+  const int side = s.side();
+  const int height = s.y1 - s.y0 + 1;
+  L.label.assign(s.size(), 0);
+  for (int y = s.y0; y <= s.y1; ++y) {
+    const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width + s.x0;
+    std::uint8_t* lab = L.label.data() + static_cast<std::size_t>(y - s.y0) * side;
+    if (dark) {
+      for (int q = 0; q < side; ++q) lab[q] = row[q] < threshold ? 2 : 0;
+    } else {
+      for (int q = 0; q < side; ++q) lab[q] = row[q] > threshold ? 2 : 0;
+    }
+  }
+  const int sx = seed_x - s.x0, sy = seed_y - s.y0;
+  if (L.label[static_cast<std::size_t>(sy) * side + sx] != 2) return L;
+  L.seed_x = seed_x;
+  L.seed_y = seed_y;
+  L.bx0 = L.bx1 = seed_x;
+  L.by0 = L.by1 = seed_y;
+  // Scanline fill: each popped point grows into its whole run of the row, then the runs of
+  // the rows above and below that touch it are pushed.
+  std::vector<std::pair<int, int>> stack{{sx, sy}};
+  while (!stack.empty()) {
+    const auto [px, py] = stack.back();
+    stack.pop_back();
+    std::uint8_t* lab = L.label.data() + static_cast<std::size_t>(py) * side;
+    if (lab[px] != 2) continue;
+    int a = px, b = px;
+    while (a > 0 && lab[a - 1] == 2) --a;
+    while (b + 1 < side && lab[b + 1] == 2) ++b;
+    std::fill(lab + a, lab + b + 1, 1);
+    // Moments of the run [a, b] about the seed.
+    const double n = b - a + 1;
+    const double dx0 = a - sx, dx1 = b - sx, dy = py - sy;
+    const double sum_x = 0.5 * n * (dx0 + dx1);
+    const double sum_xx = (dx1 * (dx1 + 1) * (2 * dx1 + 1) - (dx0 - 1) * dx0 * (2 * dx0 - 1)) / 6.0;
+    L.count += b - a + 1;
+    L.sx += sum_x;
+    L.sy += n * dy;
+    L.sxx += sum_xx;
+    L.sxy += sum_x * dy;
+    L.syy += n * dy * dy;
+    L.bx0 = std::min(L.bx0, a + s.x0);
+    L.bx1 = std::max(L.bx1, b + s.x0);
+    L.by0 = std::min(L.by0, py + s.y0);
+    L.by1 = std::max(L.by1, py + s.y0);
+    if (a == 0 || b == side - 1 || py == 0 || py == height - 1) L.touches_edge = true;
+    for (const int ny : {py - 1, py + 1}) {
+      if (ny < 0 || ny >= height) continue;
+      const std::uint8_t* nl = L.label.data() + static_cast<std::size_t>(ny) * side;
+      for (int q = a; q <= b; ++q) {
+        if (nl[q] == 2 && (q == a || nl[q - 1] != 2)) stack.push_back({q, ny});
+      }
+    }
+  }
+  return L;
+}
+
+// Chessboard dilation by r of a side x height flag image.
+std::vector<std::uint8_t> dilate(const std::vector<std::uint8_t>& in, int side, int height, int r) {
+  if (r <= 0) return in;
+  std::vector<std::uint8_t> tmp(in.size(), 0), out(in.size(), 0);
+  std::vector<int> prefix(static_cast<std::size_t>(std::max(side, height)) + 1);
+  for (int y = 0; y < height; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * side;
+    prefix[0] = 0;
+    for (int x = 0; x < side; ++x) prefix[x + 1] = prefix[x] + (in[row + x] ? 1 : 0);
+    for (int x = 0; x < side; ++x) {
+      tmp[row + x] = prefix[std::min(side, x + r + 1)] - prefix[std::max(0, x - r)] > 0;
+    }
+  }
+  for (int x = 0; x < side; ++x) {
+    prefix[0] = 0;
+    for (int y = 0; y < height; ++y) prefix[y + 1] = prefix[y] + tmp[static_cast<std::size_t>(y) * side + x];
+    for (int y = 0; y < height; ++y) {
+      out[static_cast<std::size_t>(y) * side + x] = prefix[std::min(height, y + r + 1)] - prefix[std::max(0, y - r)] > 0;
+    }
+  }
+  return out;
+}
+
+// Square of half-size `half` around pixel (ix, iy).
+Window square_around(long ix, long iy, int half) {
+  Window w;
+  w.x0 = static_cast<int>(ix) - half;
+  w.x1 = static_cast<int>(ix) + half;
+  w.y0 = static_cast<int>(iy) - half;
+  w.y1 = static_cast<int>(iy) + half;
+  return w;
+}
+
+
+// The uniform ellipse of given area moments: semi-axes 2 sqrt(eigenvalues of the covariance).
+bool ellipse_of_moments(const Eigen::Vector2d& c, double cxx, double cxy, double cyy, EllipseGuess* e) {
+  const SymEigen s = sym_eigen(cxx, cxy, cyy);
+  if (!(s.small > 0.0) || !std::isfinite(s.large)) return false;
+  e->c = c;
+  e->a = 2.0 * std::sqrt(s.large);
+  e->b = 2.0 * std::sqrt(s.small);
+  e->angle = s.angle;
+  return true;
+}
+
+// The binary moments of the labelled component (+ 1/12 per axis: each pixel's own extent).
+bool component_ellipse(const Labels& L, EllipseGuess* e) {
+  if (L.count < 3) return false;
+  const double n = L.count;
+  const double mx = L.sx / n, my = L.sy / n;
+  return ellipse_of_moments(Eigen::Vector2d(L.seed_x + mx, L.seed_y + my), L.sxx / n - mx * mx + 1.0 / 12.0,
+                            L.sxy / n - mx * my, L.syy / n - my * my + 1.0 / 12.0, e);
+}
+
+// The pixels of `sub` within unit-frame distance [lo, hi] of `ref`, not labelled 2 (other
+// objects) in the search window's labels; f(x, y) for each.
+template <typename F>
+void for_near(const Window& sub, const Window& search, const Labels& labels, const EllipseGuess& ref, double lo,
+              double hi, const F& f) {
+  const Eigen::Matrix2d M = ref.inverse();
+  const double lo2 = lo > 0.0 ? lo * lo : -1.0, hi2 = hi * hi;
+  const int side = search.side();
+  for (int y = sub.y0; y <= sub.y1; ++y) {
+    const std::uint8_t* lab = labels.label.data() + static_cast<std::size_t>(y - search.y0) * side - search.x0;
+    Eigen::Vector2d q = M * (Eigen::Vector2d(sub.x0, y) - ref.c);
+    for (int x = sub.x0; x <= sub.x1; ++x, q += M.col(0)) {
+      const double d2 = q.squaredNorm();
+      if (d2 > hi2 || d2 < lo2 || lab[x] == 2) continue;
+      f(x, y);
+    }
+  }
+}
+
+// Grey-weighted area moments of w = (I - h) / k over the pixels within `pad` px outside
+// `ref`: the ellipse of the same moments, the covariance corrected by + 1/12 (each pixel's
+// own extent) - blur_variance.
+bool grey_ellipse(const GrayImage& image, const Window& sub, const Window& search, const Labels& labels, double h,
+                  double k, const EllipseGuess& ref, double pad, double blur_variance, EllipseGuess* out) {
+  double m0 = 0.0, mx = 0.0, my = 0.0, mxx = 0.0, mxy = 0.0, myy = 0.0;
+  const double ox = ref.c.x(), oy = ref.c.y();
+  const double inv_k = 1.0 / k;
+  for_near(sub, search, labels, ref, 0.0, 1.0 + pad / ref.b, [&](int x, int y) {
+    const double w = (image.at(x, y) - h) * inv_k;
+    const double dx = x - ox, dy = y - oy;
+    m0 += w;
+    mx += w * dx;
+    my += w * dy;
+    mxx += w * dx * dx;
+    mxy += w * dx * dy;
+    myy += w * dy * dy;
+  });
+  if (!(m0 > 0.5)) return false;
+  mx /= m0;
+  my /= m0;
+  const double corr = 1.0 / 12.0 - blur_variance;
+  return ellipse_of_moments(Eigen::Vector2d(ox + mx, oy + my), mxx / m0 - mx * mx + corr, mxy / m0 - mx * my,
+                            myy / m0 - my * my + corr, out);
+}
+
+// PSF sigma from the edge width: Σ w(1 - w), w = (I - h) / k unclipped (so that noise
+// averages out), over the pixels within `band` px of the ellipse, is perimeter * σ_e / √π
+// for an erf edge of width σ_e, and σ_e² = σ² + 1/12 (the pixel box's variance along any
+// direction).
+double edge_sigma(const GrayImage& image, const Window& sub, const Window& search, const Labels& labels, double h,
+                  double k, const EllipseGuess& e, double band) {
+  double sum = 0.0;
+  const double inv_k = 1.0 / k;
+  for_near(sub, search, labels, e, 1.0 - band / e.b, 1.0 + band / e.b, [&](int x, int y) {
+    const double w = (image.at(x, y) - h) * inv_k;
+    sum += w * (1.0 - w);
+  });
+  const double perimeter = kPi * (3.0 * (e.a + e.b) - std::sqrt((3.0 * e.a + e.b) * (e.a + 3.0 * e.b)));
+  const double se = std::sqrt(kPi) * sum / perimeter;
+  const double s2 = se * se - 1.0 / 12.0;
+  return s2 > 0.0 && se > 0.0 ? std::sqrt(s2) : 0.0;
+}
+
+
+}  // namespace circlecal::model_fit_detail
