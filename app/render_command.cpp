@@ -99,6 +99,8 @@ struct GridArgs : CommonArgs {
   double max_tilt_deg = 45.0;
   std::string fill = "0.45,0.85";
   std::string polarity = "dark";
+  PhotometricOptions photometric;  // --vignetting ... --jpeg-quality
+  std::string gradient = "";       // FRACTION[,ANGLE_DEG]
 };
 
 int run_grid(const GridArgs& a) {
@@ -144,6 +146,26 @@ int run_grid(const GridArgs& a) {
     return kExitUsage;
   }
 
+  PhotometricOptions photometric = a.photometric;
+  if (!a.gradient.empty()) {
+    std::vector<double> g;
+    try {
+      g = parse_list(a.gradient);
+    } catch (const Error&) {
+    }
+    if (g.empty() || g.size() > 2) {
+      std::cerr << "error: --gradient: expected FRACTION[,ANGLE_DEG], got '" << a.gradient << "'\n";
+      return kExitUsage;
+    }
+    photometric.gradient = g[0];
+    if (g.size() == 2) photometric.gradient_angle_deg = g[1];
+  }
+  photometric.texture_seed = a.seed;
+  if (!photometric.IsValid(&why)) {
+    std::cerr << "error: photometric options: " << why << "\n";
+    return kExitUsage;
+  }
+
   PoseSamplingOptions po;
   po.count = a.views;
   po.max_tilt_deg = a.max_tilt_deg;
@@ -163,6 +185,7 @@ int run_grid(const GridArgs& a) {
   ro.blur_sigma_px = a.blur_sigma_px;
   ro.noise.snr_db = a.snr_db;
   ro.depth = depth_from_bits(a.bits);
+  ro.photometric = photometric;
 
   std::filesystem::create_directories(a.out);
   RenderTruth truth;
@@ -171,6 +194,7 @@ int run_grid(const GridArgs& a) {
   truth.polarity = a.polarity == "light" ? Polarity::light : Polarity::dark;
   truth.blur_sigma_px = a.blur_sigma_px;
   truth.snr_db = a.snr_db;
+  truth.photometric = photometric;
   const auto progress = progress_line_on_terminal("render");
   for (std::size_t i = 0; i < poses.size(); ++i) {
     ro.noise.seed = a.seed * 1000003ULL + i;
@@ -228,6 +252,25 @@ void add_render_command(CLI::App& app, Runner* run) {
   grid->add_option("--fill", g->fill, "Board extent over the image's, as MIN,MAX (default 0.45,0.85)");
   grid->add_option("--polarity", g->polarity, "dark dots on a light board, or light on dark")
       ->check(CLI::IsMember({"dark", "light"}));
+  // Photometric stress (synth.hpp, PhotometricOptions): applied in the documented order,
+  // all off by default; range-checked here and by PhotometricOptions::IsValid.
+  PhotometricOptions& p = g->photometric;
+  grid->add_option("--vignetting", p.vignetting,
+                   "Radial vignetting: fraction darker at the image corners, quadratic in the radius [0, 1)")
+      ->check(CLI::Range(0.0, 0.999));
+  grid->add_option("--gradient", g->gradient,
+                   "Light gradient FRACTION[,ANGLE_DEG]: fraction per dot diameter along a board direction, folded "
+                   "between dots (synth.hpp)");
+  grid->add_option("--gamma", p.gamma, "Gamma on normalised intensity, out = 255 (in/255)^G")
+      ->check(CLI::Range(0.1, 10.0));
+  grid->add_option("--gain", p.gain, "Gain before the sensor's clip at 255 (saturation)")->check(CLI::Range(0.01, 100.0));
+  grid->add_option("--print-texture", p.print_texture,
+                   "RMS relative amplitude of a smooth seeded reflectance texture on the board")
+      ->check(CLI::Range(0.0, 0.3));
+  grid->add_option("--defocus-radius", p.defocus_radius_px, "Pillbox (uniform disk) defocus PSF radius in px")
+      ->check(CLI::Range(0.0, 50.0));
+  grid->add_option("--jpeg-quality", p.jpeg_quality, "JPEG encode + decode at this quality (1..100) before the PNG")
+      ->check(CLI::Range(1, 100));
   grid->callback([run, g] { *run = [g] { return run_grid(*g); }; });
 }
 

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace circlecal {
@@ -50,6 +51,60 @@ struct DiskRenderOptions {
 // One disk, exact analytic area sampling, then blur, noise and quantisation in that order.
 GrayImage render_disk(const DiskRenderOptions& options);
 
+// Pillbox (uniform disk) defocus PSF of radius radius_px, exactly area-integrated over each
+// pixel (the kernel is the disk's coverage of each pixel over its area pi r^2; border
+// replicated); no-op for radius_px <= 0.
+void defocus_blur(GrayImage* image, double radius_px);
+
+// Photometric stress of a rendered view: uneven light, a tone curve, saturation, print
+// texture, defocus and JPEG. Every default is off (the image is then bit-identical to a
+// render without it). Applied in this order (physically: light x reflectance, then the
+// optics, then the sensor, then the file):
+//  1. irradiance = reflectance x vignetting x gradient x texture, the three factors
+//     evaluated at each pixel centre (the reflectance is the exact area sample);
+//  2. optics: the pillbox defocus, then the Gaussian blur (ViewRenderOptions::blur_sigma_px);
+//  3. sensor: Gaussian noise (ViewRenderOptions::noise, sigma from the SNR and the nominal
+//     dot/board contrast), x gain, clipped to [0, 255], gamma, quantised (depth);
+//  4. JPEG encode + decode at jpeg_quality (8-bit: the image is rounded to u8 first).
+// The truth (RenderedDot) is geometric and does not depend on any of this.
+struct PhotometricOptions {
+  // Radial vignetting, quadratic in the distance rho from the image centre
+  // ((W-1)/2, (H-1)/2): factor 1 - vignetting (rho / rho_corner)^2, rho_corner the distance
+  // to the centre of the corner pixel; 0.25 = 25% darker at the corners. [0, 1).
+  double vignetting = 0.0;
+  // Light gradient across each dot, a fraction of the local light per dot diameter
+  // (2 radius_m on the board): the light is a function of the board point (X, Y) hit by the
+  // pixel's ray, piecewise linear in u = X cos(angle) + Y sin(angle) with slope
+  // +-gradient / (2 radius_m). A gradient this steep cannot be one ramp over a whole board,
+  // so it is folded: the slope changes sign halfway between consecutive dot centres along
+  // u, so each dot centre lies mid-ramp (dots alternate up and down) and the light stays
+  // within 1 +- gradient * (half the centre gap along u) / (2 radius_m). For the board axes
+  // (angle 0 or 90) every dot of every grid kind is centred on a ramp; a fold crosses a dot
+  // only if the gap between its u and the next is less than the dot's diameter (other
+  // angles, hexagonal rows along y). [0, 1].
+  double gradient = 0.0;
+  double gradient_angle_deg = 0.0;  // board frame, from the board's x axis
+  // Gamma applied to the normalised intensity: out = 255 (in / 255)^gamma; 1 = off.
+  // 0.45 is a camera's encoding curve, 2.2 its inverse. [0.1, 10].
+  double gamma = 1.0;
+  // Gain (exposure) before the sensor's clip at 255: a gain > 1 saturates the bright greys.
+  // (0, 100]; 1 = off.
+  double gain = 1.0;
+  // Print texture: the board's reflectance (dots included, not the background outside the
+  // board) times 1 + print_texture * n(X, Y), n a smooth seeded noise field on the board,
+  // unit RMS, the sum of 32 plane waves with random directions and phases and wavelengths
+  // uniform in [1, 4] x radius_m. print_texture is its RMS relative amplitude. [0, 0.3].
+  double print_texture = 0.0;
+  std::uint64_t texture_seed = 1;
+  // Pillbox defocus radius in px (defocus_blur). [0, 50]; 0 = off.
+  double defocus_radius_px = 0.0;
+  // JPEG quality 1..100 (OpenCV's IMWRITE_JPEG_QUALITY); 0 = no JPEG.
+  int jpeg_quality = 0;
+
+  bool IsValid(std::string* error) const;
+  bool any() const;  // some effect is on
+};
+
 struct ViewRenderOptions {
   double dot_grey = 40.0;
   double board_grey = 210.0;
@@ -59,6 +114,7 @@ struct ViewRenderOptions {
   NoiseOptions noise;
   SampleDepth depth = SampleDepth::u8;
   double max_sagitta_px = 1e-6;   // outline polygon tolerance against the true curve
+  PhotometricOptions photometric;  // off by default
 };
 
 struct RenderedDot {
@@ -73,7 +129,8 @@ struct RenderedView {
 };
 
 // Renders the board (dots on a board on a background) seen by the camera. Dots partly or
-// wholly behind the camera make the view invalid: dots is then empty.
+// wholly behind the camera, or photometric options that are not IsValid, make the view
+// invalid: dots is then empty.
 RenderedView render_grid_view(const CameraIntrinsics& camera, const Pose& cam_from_board,
                               const GridSpec& grid, const ViewRenderOptions& options);
 

@@ -23,6 +23,7 @@ struct RenderTruth {
   Polarity polarity = Polarity::dark;
   double blur_sigma_px = 0.0;
   double snr_db = 0.0;  // infinity when noise-free (written as null)
+  PhotometricOptions photometric;  // the stress applied (synth.hpp); absent in a file: none
   std::vector<ViewTruth> views;
 };
 

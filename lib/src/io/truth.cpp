@@ -35,6 +35,16 @@ void write_truth(const std::string& path, const RenderTruth& truth) {
   j["polarity"] = truth.polarity == Polarity::light ? "light" : "dark";
   j["blur_sigma_px"] = truth.blur_sigma_px;
   j["snr_db"] = std::isfinite(truth.snr_db) ? json(truth.snr_db) : json(nullptr);
+  const PhotometricOptions& p = truth.photometric;
+  j["photometric"] = {{"vignetting", p.vignetting},
+                      {"gradient_per_dot_diameter", p.gradient},
+                      {"gradient_angle_deg", p.gradient_angle_deg},
+                      {"gamma", p.gamma},
+                      {"gain", p.gain},
+                      {"print_texture", p.print_texture},
+                      {"texture_seed", p.texture_seed},
+                      {"defocus_radius_px", p.defocus_radius_px},
+                      {"jpeg_quality", p.jpeg_quality}};
   j["views"] = json::array();
   for (const ViewTruth& v : truth.views) {
     json jv;
@@ -83,6 +93,20 @@ RenderTruth read_truth(const std::string& path) {
     t.polarity = j.value("polarity", "dark") == "light" ? Polarity::light : Polarity::dark;
     t.blur_sigma_px = j.value("blur_sigma_px", 0.0);
     t.snr_db = j.at("snr_db").is_null() ? std::numeric_limits<double>::infinity() : j.at("snr_db").get<double>();
+    if (j.contains("photometric")) {
+      const json& jp = j.at("photometric");
+      PhotometricOptions& p = t.photometric;
+      p.vignetting = jp.value("vignetting", 0.0);
+      p.gradient = jp.value("gradient_per_dot_diameter", 0.0);
+      p.gradient_angle_deg = jp.value("gradient_angle_deg", 0.0);
+      p.gamma = jp.value("gamma", 1.0);
+      p.gain = jp.value("gain", 1.0);
+      p.print_texture = jp.value("print_texture", 0.0);
+      p.texture_seed = jp.value("texture_seed", std::uint64_t{1});
+      p.defocus_radius_px = jp.value("defocus_radius_px", 0.0);
+      p.jpeg_quality = jp.value("jpeg_quality", 0);
+      if (!p.IsValid(&why)) throw Error("truth file '" + path + "': photometric: " + why);
+    }
     auto v2 = [](const json& a) { return Eigen::Vector2d(a.at(0).get<double>(), a.at(1).get<double>()); };
     auto v3 = [](const json& a) {
       return Eigen::Vector3d(a.at(0).get<double>(), a.at(1).get<double>(), a.at(2).get<double>());

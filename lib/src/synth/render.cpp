@@ -1,11 +1,15 @@
 // Ground-truth renderer: exact area sampling of disks and of projected circle grids, then
+// photometric stress (uneven light, print texture, defocus, gain, gamma, JPEG; synth.hpp),
 // blur, noise and quantisation.
 #include <circlecal/synth.hpp>
+
+#include <circlecal/projection_diff.hpp>
 
 #include "geometry/coverage.hpp"
 #include "synth/render_internal.hpp"
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -56,13 +60,114 @@ void gaussian_blur(GrayImage* image, double sigma_px) {
   dst.copyTo(src);  // src wraps the image buffer
 }
 
+bool PhotometricOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& why) {
+    if (error) *error = why;
+    return false;
+  };
+  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  if (!(in(vignetting, 0.0, 1.0) && vignetting < 1.0))
+    return fail("vignetting must be in [0, 1) (the darkening at the image corner), got " + std::to_string(vignetting));
+  if (!in(gradient, 0.0, 1.0)) return fail("gradient must be in [0, 1] per dot diameter, got " + std::to_string(gradient));
+  if (!std::isfinite(gradient_angle_deg)) return fail("gradient angle must be finite");
+  if (!in(gamma, 0.1, 10.0)) return fail("gamma must be in [0.1, 10], got " + std::to_string(gamma));
+  if (!(in(gain, 0.0, 100.0) && gain > 0.0)) return fail("gain must be in (0, 100], got " + std::to_string(gain));
+  if (!in(print_texture, 0.0, 0.3))
+    return fail("print texture amplitude must be in [0, 0.3], got " + std::to_string(print_texture));
+  if (!in(defocus_radius_px, 0.0, 50.0))
+    return fail("defocus radius must be in [0, 50] px, got " + std::to_string(defocus_radius_px));
+  if (jpeg_quality != 0 && (jpeg_quality < 1 || jpeg_quality > 100))
+    return fail("JPEG quality must be 1..100 (0: no JPEG), got " + std::to_string(jpeg_quality));
+  return true;
+}
+
+bool PhotometricOptions::any() const {
+  return vignetting != 0.0 || gradient != 0.0 || gamma != 1.0 || gain != 1.0 || print_texture != 0.0 ||
+         defocus_radius_px != 0.0 || jpeg_quality != 0;
+}
+
+void defocus_blur(GrayImage* image, double radius_px) {
+  if (image == nullptr || image->empty() || !(radius_px > 0.0) || !std::isfinite(radius_px)) return;
+  int size = 0;
+  const std::vector<double> k = synth_detail::pillbox_kernel(radius_px, &size);
+  cv::Mat kernel(size, size, CV_64F);
+  for (int i = 0; i < size * size; ++i) kernel.at<double>(i / size, i % size) = k[static_cast<std::size_t>(i)];
+  cv::Mat src(image->height, image->width, CV_32F, image->pixels.data());
+  cv::Mat dst;
+  cv::filter2D(src, dst, CV_32F, kernel, cv::Point(-1, -1), 0.0, cv::BORDER_REPLICATE);
+  dst.copyTo(src);
+}
+
+namespace synth_detail {
+
+std::vector<double> pillbox_kernel(double radius_px, int* size) {
+  // Pixel x covers [x - 0.5, x + 0.5]: the disk reaches it when x - 0.5 < radius.
+  const int h = std::max(0, static_cast<int>(std::ceil(radius_px - 0.5)));
+  const int n = 2 * h + 1;
+  *size = n;
+  std::vector<double> k(static_cast<std::size_t>(n) * n, 0.0);
+  const double area = 3.14159265358979323846 * radius_px * radius_px;  // exact: no renormalisation
+  for (int y = -h; y <= h; ++y)
+    for (int x = -h; x <= h; ++x)
+      k[static_cast<std::size_t>(y + h) * n + (x + h)] =
+          coverage::disk_pixel_coverage(Eigen::Vector2d::Zero(), radius_px, x, y) / area;
+  return k;
+}
+
+void jpeg_roundtrip(GrayImage* image, int quality) {
+  if (image == nullptr || image->empty()) return;
+  cv::Mat u8(image->height, image->width, CV_8UC1);
+  for (int y = 0; y < image->height; ++y)
+    for (int x = 0; x < image->width; ++x) u8.at<uchar>(y, x) = cv::saturate_cast<uchar>(image->at(x, y));
+  std::vector<uchar> bytes;
+  cv::imencode(".jpg", u8, bytes, {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)});
+  const cv::Mat back = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
+  if (back.rows != image->height || back.cols != image->width) return;  // cannot happen for a valid encode
+  for (int y = 0; y < image->height; ++y)
+    for (int x = 0; x < image->width; ++x) image->at(x, y) = static_cast<float>(back.at<uchar>(y, x));
+}
+
+double folded_ramp(const std::vector<double>& centers, double fallback_gap, double u) {
+  if (centers.empty()) return 0.0;
+  const std::size_t n = centers.size();
+  // Beyond the outer centres the lattice continues with the outer gap.
+  auto virtual_ramp = [&](double c0, double gap, double sign0) {
+    const double k = std::round((u - c0) / gap);
+    const double sign = std::fmod(std::abs(k), 2.0) == 0.0 ? sign0 : -sign0;
+    return sign * (u - (c0 + k * gap));
+  };
+  const double first_gap = n > 1 ? centers[1] - centers[0] : fallback_gap;
+  const double last_gap = n > 1 ? centers[n - 1] - centers[n - 2] : fallback_gap;
+  const double last_sign = (n - 1) % 2 == 0 ? 1.0 : -1.0;
+  if (u <= centers[0]) return virtual_ramp(centers[0], first_gap, 1.0);
+  if (u >= centers[n - 1]) return virtual_ramp(centers[n - 1], last_gap, last_sign);
+  // centers[i] < u <= centers[i + 1]: the ramp of the nearer centre (the fold is midway).
+  const std::size_t i =
+      static_cast<std::size_t>(std::lower_bound(centers.begin(), centers.end(), u) - centers.begin()) - 1;
+  const std::size_t c = u - centers[i] <= centers[i + 1] - u ? i : i + 1;
+  return (c % 2 == 0 ? 1.0 : -1.0) * (u - centers[c]);
+}
+
+}  // namespace synth_detail
+
 namespace {
 
 void finish_image(GrayImage* image, double blur_sigma_px, const NoiseOptions& noise, double contrast,
-                  SampleDepth depth) {
+                  SampleDepth depth, const PhotometricOptions& photometric = {}) {
+  defocus_blur(image, photometric.defocus_radius_px);
   gaussian_blur(image, blur_sigma_px);
   add_gaussian_noise(image, noise_sigma(noise.snr_db, contrast), noise.seed);
+  const double gain = photometric.gain;
+  const double gamma = photometric.gamma;
+  if (gain != 1.0 || gamma != 1.0) {
+    for (float& v : image->pixels) {
+      double x = std::clamp(static_cast<double>(v) * gain, 0.0, 255.0);  // the sensor saturates
+      if (gamma != 1.0) x = 255.0 * std::pow(x / 255.0, gamma);
+      v = static_cast<float>(x);
+    }
+  }
   quantize(image, depth);
+  if (photometric.jpeg_quality > 0) synth_detail::jpeg_roundtrip(image, photometric.jpeg_quality);
 }
 
 }  // namespace
@@ -268,12 +373,132 @@ bool project_rectangle_outline(const CameraIntrinsics& camera, const Pose& cam_f
   return true;
 }
 
+bool board_coordinates(const CameraIntrinsics& camera, const Pose& cam_from_board, int step_px,
+                       std::vector<Eigen::Vector2d>* board_xy, std::vector<unsigned char>* valid) {
+  const int W = camera.width, H = camera.height;
+  const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  board_xy->assign(npix, Eigen::Vector2d::Zero());
+  valid->assign(npix, 0);
+  if (W <= 0 || H <= 0 || step_px < 1) return false;
+  const Eigen::Matrix3d R = rotation_matrix(cam_from_board.rotation_rad);
+  const Eigen::Vector3d& t = cam_from_board.translation_m;
+  const Eigen::Vector3d normal = R.col(2);
+  // Exact at the nodes (multiples of step_px, plus the last row and column), bilinear between.
+  const int nx = (W - 1 + step_px - 1) / step_px + 1;
+  const int ny = (H - 1 + step_px - 1) / step_px + 1;
+  auto node_x = [&](int i) { return std::min(i * step_px, W - 1); };
+  auto node_y = [&](int j) { return std::min(j * step_px, H - 1); };
+  std::vector<Eigen::Vector2d> node(static_cast<std::size_t>(nx) * ny);
+  std::vector<unsigned char> node_ok(node.size(), 0);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const auto ray = unproject(camera, Eigen::Vector2d(node_x(i), node_y(j)));
+      if (!ray) continue;
+      const double den = normal.dot(*ray);
+      if (std::abs(den) < 1e-12) continue;
+      const double lambda = normal.dot(t) / den;
+      if (!(lambda > 0.0)) continue;  // the plane is behind the camera along this ray
+      const Eigen::Vector3d p = R.transpose() * (lambda * *ray - t);
+      node[static_cast<std::size_t>(j) * nx + i] = p.head<2>();
+      node_ok[static_cast<std::size_t>(j) * nx + i] = 1;
+    }
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      const std::size_t a = static_cast<std::size_t>(j) * nx + i;
+      if (!(node_ok[a] && node_ok[a + 1] && node_ok[a + nx] && node_ok[a + nx + 1])) continue;
+      const int x0 = node_x(i), x1 = node_x(i + 1), y0 = node_y(j), y1 = node_y(j + 1);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+          const double fx = x1 > x0 ? static_cast<double>(x - x0) / (x1 - x0) : 0.0;
+          const double fy = y1 > y0 ? static_cast<double>(y - y0) / (y1 - y0) : 0.0;
+          const std::size_t k = static_cast<std::size_t>(y) * W + x;
+          (*board_xy)[k] = (1 - fy) * ((1 - fx) * node[a] + fx * node[a + 1]) +
+                           fy * ((1 - fx) * node[a + nx] + fx * node[a + nx + 1]);
+          (*valid)[k] = 1;
+        }
+    }
+  return true;
+}
+
+TextureField::TextureField(double radius_m, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  constexpr double kTwoPi = 6.283185307179586476925286766559;
+  for (int i = 0; i < kWaves; ++i) {
+    const double wavelength = radius_m * (1.0 + 3.0 * unit(rng));
+    const double dir = kTwoPi * unit(rng);
+    waves_[i] = {kTwoPi / wavelength * std::cos(dir), kTwoPi / wavelength * std::sin(dir), kTwoPi * unit(rng)};
+  }
+}
+
+double TextureField::operator()(const Eigen::Vector2d& board_xy) const {
+  double sum = 0.0;
+  for (const Wave& w : waves_) sum += std::cos(w.kx * board_xy.x() + w.ky * board_xy.y() + w.phase);
+  return std::sqrt(2.0 / kWaves) * sum;  // each wave has variance 1/2
+}
+
 double min_inside_distance(const std::vector<Eigen::Vector2d>& polygon, int width, int height) {
   double d = std::numeric_limits<double>::infinity();
   for (const auto& p : polygon) {
     d = std::min({d, p.x() + 0.5, (width - 0.5) - p.x(), p.y() + 0.5, (height - 0.5) - p.y()});
   }
   return d;
+}
+
+}  // namespace synth_detail
+
+// ---------------------------------------------------------------------------------------
+// Uneven light and print texture (PhotometricOptions, step 1).
+
+namespace synth_detail {
+
+std::vector<double> gradient_centers(const GridSpec& grid, double angle_deg) {
+  const double a = angle_deg * 3.14159265358979323846 / 180.0;
+  std::vector<double> u;
+  for (const Eigen::Vector3d& c : grid_object_points(grid)) u.push_back(c.x() * std::cos(a) + c.y() * std::sin(a));
+  std::sort(u.begin(), u.end());
+  std::vector<double> distinct;
+  const double tol = 1e-9 * grid.spacing_m;
+  for (double v : u)
+    if (distinct.empty() || v - distinct.back() > tol) distinct.push_back(v);
+  return distinct;
+}
+
+void illuminate(const CameraIntrinsics& camera, const Pose& cam_from_board, const GridSpec& grid,
+                const PhotometricOptions& photo, double background_grey, const std::vector<double>& board_coverage,
+                std::vector<double>* irradiance) {
+  const int W = camera.width, H = camera.height;
+  std::vector<Eigen::Vector2d> board_xy;
+  std::vector<unsigned char> on_plane;
+  const bool need_board = photo.gradient > 0.0 || photo.print_texture > 0.0;
+  if (need_board) board_coordinates(camera, cam_from_board, 4, &board_xy, &on_plane);
+  const std::vector<double> centers = gradient_centers(grid, photo.gradient_angle_deg);
+  const double a = photo.gradient_angle_deg * 3.14159265358979323846 / 180.0;
+  const double ca = std::cos(a), sa = std::sin(a);
+  const double slope = photo.gradient / (2.0 * grid.radius_m);  // relative light per board metre
+  const TextureField texture(grid.radius_m, photo.texture_seed);
+  const double cx = 0.5 * (W - 1), cy = 0.5 * (H - 1);
+  const double corner2 = cx * cx + cy * cy;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * W + x;
+      double& e = (*irradiance)[k];
+      if (photo.print_texture > 0.0 && on_plane[k]) {
+        // Only the board's share of the pixel (dots included) is printed paper.
+        const double outside = background_grey * (1.0 - board_coverage[k]);
+        e = outside + (e - outside) * std::max(0.0, 1.0 + photo.print_texture * texture(board_xy[k]));
+      }
+      double light = 1.0;
+      if (photo.vignetting > 0.0) {
+        const double r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (corner2 > 0.0 ? corner2 : 1.0);
+        light *= 1.0 - photo.vignetting * r2;
+      }
+      if (photo.gradient > 0.0 && on_plane[k]) {
+        const double u = board_xy[k].x() * ca + board_xy[k].y() * sa;
+        light *= std::max(0.0, 1.0 + slope * folded_ramp(centers, grid.spacing_m, u));
+      }
+      e *= light;
+    }
 }
 
 }  // namespace synth_detail
@@ -287,6 +512,7 @@ RenderedView render_grid_view(const CameraIntrinsics& camera, const Pose& cam_fr
   const int W = camera.width;
   const int H = camera.height;
   if (W <= 0 || H <= 0 || static_cast<int>(camera.params.size()) != num_params(camera.model)) return {};
+  if (!options.photometric.IsValid(nullptr)) return {};
   const std::vector<Eigen::Vector3d> centers = grid_object_points(grid);
   if (centers.empty() || !(grid.radius_m > 0.0)) return {};
 
@@ -314,6 +540,9 @@ RenderedView render_grid_view(const CameraIntrinsics& camera, const Pose& cam_fr
   const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
   std::vector<double> acc(npix, 0.0);
   coverage::accumulate_polygon_coverage(board, 0, 0, W, H, &acc);
+  const PhotometricOptions& photo = options.photometric;
+  std::vector<double> board_coverage;
+  if (photo.print_texture > 0.0) board_coverage = acc;
   const double bg = options.background_grey;
   const double k_board = options.board_grey - options.background_grey;
   const double k_dot = options.dot_grey - options.board_grey;
@@ -351,9 +580,12 @@ RenderedView render_grid_view(const CameraIntrinsics& camera, const Pose& cam_fr
     }
   }
 
+  if (photo.vignetting > 0.0 || photo.gradient > 0.0 || photo.print_texture > 0.0)
+    synth_detail::illuminate(camera, cam_from_board, grid, photo, bg, board_coverage, &acc);
+
   view.image = GrayImage(W, H);
   for (std::size_t i = 0; i < npix; ++i) view.image.pixels[i] = static_cast<float>(acc[i]);
-  finish_image(&view.image, options.blur_sigma_px, options.noise, std::abs(k_dot), options.depth);
+  finish_image(&view.image, options.blur_sigma_px, options.noise, std::abs(k_dot), options.depth, photo);
   return view;
 }
 
