@@ -18,3 +18,9 @@ target_link_libraries(bias_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 add_executable(calib_bench calib_bench.cpp)
 target_compile_options(calib_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(calib_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# Every locator and OpenCV under photometric stress, against the truth and the noise floor
+# (docs/stress_benchmark.md).
+add_executable(stress_bench stress_bench.cpp)
+target_compile_options(stress_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_link_libraries(stress_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})

@@ -5,9 +5,12 @@
 #include <circlecal/atomic_file.hpp>
 #include <circlecal/camera.hpp>
 #include <circlecal/error.hpp>
+#include <circlecal/grid.hpp>
 #include <circlecal/image.hpp>
 
 #include <opencv2/core.hpp>
+
+#include <Eigen/Core>
 
 #include <algorithm>
 #include <chrono>
@@ -48,6 +51,26 @@ inline CameraIntrinsics centred_camera(int w, int h, double f, std::vector<doubl
   c.params = {f, f, 0.5 * (w - 1), 0.5 * (h - 1)};
   c.params.insert(c.params.end(), dist.begin(), dist.end());
   return c;
+}
+
+// OpenCV's own object points for its symmetric or asymmetric grid (calcBoardCornerPositions
+// in its samples): the points cv::findCirclesGrid's centres go with.
+inline std::vector<cv::Point3f> opencv_object_points(const GridSpec& g) {
+  std::vector<cv::Point3f> pts;
+  for (int i = 0; i < g.rows; ++i)
+    for (int j = 0; j < g.cols; ++j) {
+      const double x = g.kind == GridKind::asymmetric ? (2 * j + i % 2) * g.spacing_m : j * g.spacing_m;
+      pts.emplace_back(static_cast<float>(x), static_cast<float>(i * g.spacing_m), 0.0f);
+    }
+  return pts;
+}
+
+// Squared distance from p to the nearest of `truth`: a located centre's error when the
+// detected order may start at another corner of a symmetric pattern than the board's.
+inline double nearest_squared_error(const Eigen::Vector2d& p, const std::vector<Eigen::Vector2d>& truth) {
+  double best = 1e300;
+  for (const Eigen::Vector2d& t : truth) best = std::min(best, (p - t).squaredNorm());
+  return best;
 }
 
 // Writes a benchmark's markdown report (atomically) unless `path` is empty; the exit code:

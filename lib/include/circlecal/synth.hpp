@@ -64,7 +64,8 @@ void defocus_blur(GrayImage* image, double radius_px);
 //     evaluated at each pixel centre (the reflectance is the exact area sample);
 //  2. optics: the pillbox defocus, then the Gaussian blur (ViewRenderOptions::blur_sigma_px);
 //  3. sensor: Gaussian noise (ViewRenderOptions::noise, sigma from the SNR and the nominal
-//     dot/board contrast), x gain, clipped to [0, 255], gamma, quantised (depth);
+//     dot/board contrast), x gain, clipped to [0, 255] (when gain or gamma is set), gamma,
+//     quantised (depth);
 //  4. JPEG encode + decode at jpeg_quality (8-bit: the image is rounded to u8 first).
 // The truth (RenderedDot) is geometric and does not depend on any of this.
 struct PhotometricOptions {
@@ -81,7 +82,8 @@ struct PhotometricOptions {
   // within 1 +- gradient * (half the centre gap along u) / (2 radius_m). For the board axes
   // (angle 0 or 90) every dot of every grid kind is centred on a ramp; a fold crosses a dot
   // only if the gap between its u and the next is less than the dot's diameter (other
-  // angles, hexagonal rows along y). [0, 1].
+  // angles, hexagonal rows along y). The light falls on the background beyond the board
+  // too (the board's plane). [0, 1].
   double gradient = 0.0;
   double gradient_angle_deg = 0.0;  // board frame, from the board's x axis
   // Gamma applied to the normalised intensity: out = 255 (in / 255)^gamma; 1 = off.
