@@ -1,5 +1,6 @@
 // Photometric stress in the renderer (synth.hpp, PhotometricOptions): each effect measured
 // on the rendered image against the same view rendered without it.
+#include <circlecal/error.hpp>
 #include <circlecal/synth.hpp>
 #include <circlecal/truth.hpp>
 
@@ -11,6 +12,8 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <numeric>
 
 namespace {
@@ -418,6 +421,36 @@ TEST(CliRenderStress, WritesTheSettingsIntoTruth) {
   EXPECT_EQ(t.photometric.texture_seed, 4u);
   EXPECT_EQ(t.photometric.defocus_radius_px, 1.5);
   EXPECT_EQ(t.photometric.jpeg_quality, 90);
+}
+
+TEST(TruthPhotometric, OldFilesReadAsNoStressAndBadValuesNameTheFile) {
+  test::TempDir dir;
+  RenderTruth t;
+  t.camera = CameraIntrinsics{CameraModel::pinhole, 64, 48, {50.0, 50.0, 31.5, 23.5}};
+  t.grid = GridSpec{GridKind::symmetric, 3, 3, 0.03, 0.008};
+  t.photometric.gamma = 0.45;
+  const std::string path = dir.file("truth.json");
+  write_truth(path, t);
+  auto rewrite = [&](const std::string& from, const std::string& to) {
+    std::ifstream in(path);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+    std::ofstream(path) << text;
+  };
+  EXPECT_EQ(read_truth(path).photometric.gamma, 0.45);
+  rewrite("\"gamma\": 0.45", "\"gamma\": -1.0");
+  try {
+    read_truth(path);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    EXPECT_NE(what.find("photometric: gamma"), std::string::npos) << what;
+  }
+  rewrite("\"photometric\"", "\"not_photometric\"");  // a file written before the stress existed
+  EXPECT_FALSE(read_truth(path).photometric.any());
 }
 
 TEST(CliRenderStress, RejectsAbsurdValuesWithExitTwoAndWritesNothing) {
