@@ -24,3 +24,9 @@ add_executable(real_bench real_bench.cpp)
 target_compile_options(real_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_compile_definitions(real_bench PRIVATE CIRCLECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(real_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# Every locator and OpenCV under photometric stress, against the truth and the noise floor
+# (docs/stress_benchmark.md).
+add_executable(stress_bench stress_bench.cpp)
+target_compile_options(stress_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_link_libraries(stress_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
