@@ -261,6 +261,8 @@ void add_render_command(CLI::App& app, Runner* run) {
   grid->add_option("--gradient", g->gradient,
                    "Light gradient FRACTION[,ANGLE_DEG]: fraction per dot diameter along a board direction, folded "
                    "between dots (synth.hpp)");
+  grid->add_flag("--gradient-linear", [&p](std::int64_t) { p.gradient_folded = false; },
+                 "The gradient as one straight ramp through the board's centre instead of folded between dots");
   grid->add_option("--gamma", p.gamma, "Gamma on normalised intensity, out = 255 (in/255)^G")
       ->check(CLI::Range(0.1, 10.0));
   grid->add_option("--gain", p.gain, "Gain before the sensor's clip at 255 (saturation)")->check(CLI::Range(0.01, 100.0));

@@ -177,7 +177,10 @@ Row run_scene(const Scene& s, int views, const std::string& locator) {
     std::normal_distribution<double> noise(0.0, r.m.locator_rms_px / std::sqrt(2.0));
     std::vector<ViewObservation> noisy = r.m.projected;
     for (auto& v : noisy)
-      for (auto& p : v.points_px) p += Eigen::Vector2d(noise(rng), noise(rng));
+      for (auto& p : v.points_px) {
+        const double nx = noise(rng), ny = noise(rng);  // in this order on every compiler
+        p += Eigen::Vector2d(nx, ny);
+      }
     const CalibrationResult floor = calibrate(noisy, s.grid, w, h, o);
     if (!floor.ok()) continue;
     const double e = truth_error(floor.intrinsics, s, r.m);

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <string>
@@ -91,7 +92,7 @@ std::string set_table(const RunConfig& cfg, const std::vector<std::string>& imag
   double best_rms = INFINITY;
   for (const Row& r : rows)
     if (r.all.ok()) best_rms = std::min(best_rms, r.all.rms_reprojection_error_px);
-  std::string t = "### " + cfg.source + "\n\n" + std::to_string(common.size()) + " common views of " +
+  std::string t = "### " + std::filesystem::path(cfg.source).filename().string() + "\n\n" + std::to_string(common.size()) + " common views of " +
                   std::to_string(images.size()) + " (halves: even and odd common views).\n\n";
   t += "| locator | grids found | RMS px | RMS / best | fx ± σ px | halves' projection diff px |\n|---|---|---|---|---|---|\n";
   for (const Row& r : rows) {

@@ -75,8 +75,9 @@ GridSpec grid(const char* size, double spacing_m, double radius_m) {
   return g;
 }
 
+// The scene's views; `noise_draw` changes the image noise (and texture) only, not the poses.
 RenderedSet render_set(const CameraIntrinsics& camera, const Target& t, const Effect& e, int views,
-                       std::uint64_t seed) {
+                       std::uint64_t seed, std::uint64_t noise_draw) {
   PoseSamplingOptions po;
   po.count = views;
   po.max_tilt_deg = 55.0;
@@ -92,7 +93,7 @@ RenderedSet render_set(const CameraIntrinsics& camera, const Target& t, const Ef
   RenderedSet set;
   std::uint64_t k = 0;
   for (const Pose& pose : sample_board_poses(camera, t.grid, po)) {
-    ro.noise.seed = seed * 7919 + k;
+    ro.noise.seed = seed * 7919 + k + noise_draw * 1000003;
     ro.photometric.texture_seed = seed * 104729 + k;
     ++k;
     RenderedView v = render_grid_view(camera, pose, t.grid, ro);
@@ -135,7 +136,10 @@ void floor_error(const CameraIntrinsics& camera, const GridSpec& g, const std::v
     std::vector<ViewObservation> noisy;
     for (const RenderedView* v : used) {
       ViewObservation o;
-      for (const RenderedDot& d : v->dots) o.points_px.push_back(d.region_centroid_px + Eigen::Vector2d(noise(rng), noise(rng)));
+      for (const RenderedDot& d : v->dots) {
+        const double nx = noise(rng), ny = noise(rng);  // in this order on every compiler
+        o.points_px.push_back(d.region_centroid_px + Eigen::Vector2d(nx, ny));
+      }
       noisy.push_back(std::move(o));
     }
     const CalibrationResult r = calibrate(noisy, g, camera.width, camera.height, calib_options());
@@ -238,24 +242,27 @@ int main(int argc, char** argv) {
   std::string out_path;
   int views = 8;
   int draws = 8;
+  int image_draws = 3;
   bool quick = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) out_path = argv[++i];
     else if (a == "--views" && i + 1 < argc) views = std::atoi(argv[++i]);
     else if (a == "--draws" && i + 1 < argc) draws = std::atoi(argv[++i]);
+    else if (a == "--image-draws" && i + 1 < argc) image_draws = std::atoi(argv[++i]);
     else if (a == "--quick") quick = true;
     else {
-      std::fprintf(stderr, "usage: stress_bench [--out FILE.md] [--views N] [--draws N] [--quick]\n");
+      std::fprintf(stderr, "usage: stress_bench [--out FILE.md] [--views N] [--draws N] [--image-draws N] [--quick]\n");
       return 2;
     }
   }
   if (quick) {
     views = 4;
     draws = 3;
+    image_draws = 1;
   }
-  if (views < 3 || draws < 1) {
-    std::fprintf(stderr, "error: --views must be >= 3 and --draws >= 1\n");
+  if (views < 3 || draws < 1 || image_draws < 1) {
+    std::fprintf(stderr, "error: --views must be >= 3, --draws and --image-draws >= 1\n");
     return 2;
   }
   const CameraIntrinsics camera = bench::centred_camera(1280, 960, 1000, {-0.12, 0.05, 0, 0, 0});
@@ -263,6 +270,9 @@ int main(int argc, char** argv) {
                       0.4, 0.75};
   const Target big{"symmetric 6x5, r ~ 30-60 px, light dots", grid("symmetric:6x5", 0.04, 0.016), Polarity::light, 0.5,
                    0.85};
+  // Like the large-dot photographs of issue 10: a 4x3 board of dots 60-130 px across.
+  const Target board4x3{"symmetric 4x3, r ~ 30-65 px, dark dots", grid("symmetric:4x3", 0.05, 0.015), Polarity::dark,
+                        0.45, 0.8};
 
   auto effect = [](const std::string& label, auto set) {
     Effect e{label, {}};
@@ -292,13 +302,39 @@ int main(int argc, char** argv) {
                p.defocus_radius_px = 1.0;
              }),
   };
-  // Medium dots under every effect; big dots under the uneven-light ones.
+  // A straight (unfolded) ramp: physical light, possible on a board only a few dots across.
+  const std::vector<Effect> linear_effects = {
+      effects[0],
+      effects[1],
+      effect("linear gradient 20% per dot diameter", [](PhotometricOptions& p) {
+        p.gradient = 0.2;
+        p.gradient_folded = false;
+      }),
+      effect("vignetting 25% + linear gradient 20%", [](PhotometricOptions& p) {
+        p.vignetting = 0.25;
+        p.gradient = 0.2;
+        p.gradient_folded = false;
+      }),
+      effect("real light, linear: vignetting 25% + gradient 20% + gamma 0.45 + JPEG 95 + defocus 1 px",
+             [](PhotometricOptions& p) {
+               p.vignetting = 0.25;
+               p.gradient = 0.2;
+               p.gradient_folded = false;
+               p.gamma = 0.45;
+               p.jpeg_quality = 95;
+               p.defocus_radius_px = 1.0;
+             }),
+  };
+  // Medium dots under every effect; big dots under the uneven-light ones; the 4x3 board
+  // under straight ramps.
   std::vector<Scene> scenes;
   for (const Effect& e : effects) scenes.push_back({&medium, &e});
-  if (!quick)
+  if (!quick) {
     for (const Effect& e : effects)
       if (e.label == "even light" || e.photometric.vignetting > 0.0 || e.photometric.gradient > 0.0)
         scenes.push_back({&big, &e});
+    for (const Effect& e : linear_effects) scenes.push_back({&board4x3, &e});
+  }
 
   const std::vector<std::string> locators = locator_names();
   const std::string def = default_locator_name();
@@ -312,7 +348,7 @@ int main(int argc, char** argv) {
        "Each scene: " + std::to_string(views) +
        " rendered views, 1280x960, 8-bit, 45 dB, Gaussian blur 0.6 px, tilt <= 55 deg, opencv5 lens "
        "(f 1000, k1 -0.12, k2 0.05), plus the scene's photometric stress (synth.hpp, PhotometricOptions; the gradient "
-       "is folded between dots, each dot sees the full slope). *centre err*: RMS distance of the located centres from "
+       "is folded between dots, each dot sees the full slope, unless marked linear: one straight ramp through the board centre). *centre err*: RMS distance of the located centres from "
        "the true area centroids, px. *proj err*: the calibration (bias model on) against the true camera over the "
        "observed region, px RMS (projection_diff.hpp). *floor*: the median over " + std::to_string(draws) +
        " noise draws of the same for a calibration on the true centroids plus the locator's own noise level. "
@@ -327,13 +363,39 @@ int main(int argc, char** argv) {
   const double t_start = bench::now_s();
   for (std::size_t s = 0; s < scenes.size(); ++s) {
     const Scene& sc = scenes[s];
-    const RenderedSet set = render_set(camera, *sc.target, *sc.effect, views, 11 + s);
+    // Each locator on image_draws renders of the same poses with other noise: the centre
+    // error is the RMS over all of them, the projection error the median, the floor that of
+    // the first draw (the same views, the same noise level).
+    std::vector<std::vector<Row>> per_draw;
+    for (int d = 0; d < image_draws; ++d) {
+      const RenderedSet set = render_set(camera, *sc.target, *sc.effect, views, 11 + s, static_cast<std::uint64_t>(d));
+      std::vector<Row> rows;
+      for (const std::string& name : locators) rows.push_back(run_locator(camera, *sc.target, set, name, d == 0 ? draws : 0));
+      rows.push_back(run_opencv(camera, *sc.target, set, d == 0 ? draws : 0));
+      per_draw.push_back(std::move(rows));
+    }
     both("## " + sc.target->label + ": " + sc.effect->label + "\n\n"
          "| locator | grids found | centre err | proj err | floor (range of the draws) | ratio |\n"
          "|---|---|---|---|---|---|\n");
-    std::vector<Row> rows;
-    for (const std::string& name : locators) rows.push_back(run_locator(camera, *sc.target, set, name, draws));
-    rows.push_back(run_opencv(camera, *sc.target, set, draws));
+    std::vector<Row> rows = per_draw[0];
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      double sq = 0.0;
+      int nd = 0;
+      std::vector<double> proj;
+      rows[i].found = rows[i].views = 0;
+      for (const auto& draw : per_draw) {
+        rows[i].found += draw[i].found;
+        rows[i].views += draw[i].views;
+        if (std::isfinite(draw[i].centre_rms_px)) {
+          sq += draw[i].centre_rms_px * draw[i].centre_rms_px;
+          ++nd;
+        }
+        proj.push_back(std::isfinite(draw[i].projection_px) ? draw[i].projection_px : INFINITY);
+      }
+      rows[i].centre_rms_px = nd > 0 ? std::sqrt(sq / nd) : std::nan("");
+      const double m = bench::median(proj);
+      rows[i].projection_px = std::isfinite(m) ? m : std::nan("");
+    }
     for (const Row& r : rows) {
       const std::string label = r.name == def ? "**" + r.name + "** (default)" : r.name;
       both("| " + label + " | " + std::to_string(r.found) + "/" + std::to_string(r.views) + " | " +
@@ -356,7 +418,9 @@ int main(int argc, char** argv) {
     const double rel = s.centre / even_centre[s.target];
     both("| " + s.target + " | " + s.effect + " | " + num(s.centre, "%.4f") + " | " + times(rel) + " | " + times(s.ratio) + " |\n");
     if (s.effect != "even light" && !(s.ratio <= 1.5)) floor_goal = false;
-    if (s.effect == "vignetting 25% + gradient 20%" && !(rel <= 1.3)) light_goal = false;
+    if ((s.effect == "vignetting 25% + gradient 20%" || s.effect == "vignetting 25% + linear gradient 20%") &&
+        !(rel <= 1.3))
+      light_goal = false;
   }
   both("\nGoals (issue 10): the default locator within 1.5x the floor on every stress scene: " +
        std::string(floor_goal ? "**met**" : "**not met**") +

@@ -1,4 +1,6 @@
 #include <circlecal/calibrate.hpp>
+#include <circlecal/grid_detect.hpp>
+#include <circlecal/image_io.hpp>
 #include <circlecal/synth.hpp>
 
 #include "calib/reprojection_cost.hpp"
@@ -9,6 +11,7 @@
 #include "test_util.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <opencv2/calib3d.hpp>
 #include <random>
 
@@ -318,5 +321,46 @@ TEST(Calibrate, FunctorJacobianMatchesCentralDifferences) {
   check_both_jacobians<Fisheye4Model>(CameraModel::fisheye4);
 }
 
+}  // namespace
+}  // namespace circlecal
+
+// Issue 15: on the clean rendered demo set, k = 4 rounds used to reject points of the small
+// dots at the periphery, whose locator noise is several times the big dots' (the rule's
+// RMS is that of all points). With outlier_min_px (0.05 px) no clean point is rejected,
+// and a point moved by 1 px still is.
+namespace circlecal {
+namespace {
+TEST(CalibrateOutliers, CleanDemoRejectsNothingAndAOnePixelErrorIsRejected) {
+  const std::string demo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo/";
+  const GridSpec grid{GridKind::symmetric, 10, 8, 0.025, 0.0075};
+  std::vector<ViewObservation> views;
+  int width = 0, height = 0;
+  for (int i = 0; i < 12; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%02d.png", i);
+    const GrayImage img = read_image(demo + name);
+    width = img.width;
+    height = img.height;
+    const GridObservation obs = detect_grid(img, grid, GridDetectOptions{});
+    ASSERT_TRUE(obs.found()) << name << ": " << obs.message;
+    views.push_back({obs.points_px});
+  }
+  CalibrationOptions options;  // the demo config's rounds
+  options.outlier_k_sigma = 4.0;
+  options.max_outlier_rounds = 5;
+  CalibrationResult clean = calibrate(views, grid, width, height, options);
+  ASSERT_TRUE(clean.ok()) << clean.message;
+  EXPECT_EQ(clean.outliers.size(), 0u);
+  // Without the floor the same rounds reject clean points (the old behaviour).
+  CalibrationOptions no_floor = options;
+  no_floor.outlier_min_px = 0.0;
+  EXPECT_GE(calibrate(views, grid, width, height, no_floor).outliers.size(), 1u);
+  views[3].points_px[20] += Eigen::Vector2d(0.8, -0.6);  // 1 px
+  const CalibrationResult corrupted = calibrate(views, grid, width, height, options);
+  ASSERT_TRUE(corrupted.ok()) << corrupted.message;
+  ASSERT_EQ(corrupted.outliers.size(), 1u);
+  EXPECT_EQ(corrupted.outliers[0].view, 3);
+  EXPECT_EQ(corrupted.outliers[0].point, 20);
+}
 }  // namespace
 }  // namespace circlecal

@@ -176,6 +176,24 @@ TEST(Photometric, VignettingIsQuadraticAndReachesItsValueAtTheCorners) {
   EXPECT_NEAR(dark.at(160, 120) / plain.at(160, 120), 1.0, 1e-7);  // the image centre
 }
 
+TEST(Photometric, LinearGradientIsOneRampThroughTheBoardCentre) {
+  const FrontoScene s;
+  PhotometricOptions p;
+  p.gradient = 0.2;
+  p.gradient_folded = false;
+  const RenderedView plain = s.render({}), lit = s.render(p);
+  const double d_px = 2.0 * s.radius_px();
+  // The light's slope is the same (20% per diameter, one sign) across every dot of row 0.
+  for (int col = 0; col < s.grid.cols; ++col) {
+    const Vector2d c = plain.dots[static_cast<std::size_t>(col)].projected_center_px;
+    const int y = static_cast<int>(std::lround(c.y()));
+    const int x0 = static_cast<int>(std::lround(c.x() - 0.4 * d_px)), x1 = static_cast<int>(std::lround(c.x() + 0.4 * d_px));
+    const double slope = (lit.image.at(x1, y) / plain.image.at(x1, y) - lit.image.at(x0, y) / plain.image.at(x0, y)) /
+                         (x1 - x0);
+    EXPECT_NEAR(slope * d_px, 0.2, 2e-3) << "column " << col;
+  }
+}
+
 TEST(Photometric, GradientIsTwentyPercentPerDotDiameterAcrossEveryDot) {
   const FrontoScene s;
   PhotometricOptions p;

@@ -37,6 +37,11 @@ struct CalibrationOptions {
   // problem is solved again, at most max_outlier_rounds times. 0 = off.
   double outlier_k_sigma = 0.0;
   int max_outlier_rounds = 3;
+  // ... and exceeds this many pixels. The noise of a located centre is not the same for
+  // every point (a small dot at the image's periphery has several times the noise of a big
+  // central one), so k * RMS alone rejects the tails of the small dots on clean images;
+  // below this size an error is a locator's noise, never the gross error the rounds are for.
+  double outlier_min_px = 0.05;
   int max_iterations = 100;
   bool compute_covariance = true;
   // The default: measured centres are modelled as measured (needs GridSpec::radius_m > 0).

@@ -84,8 +84,12 @@ struct PhotometricOptions {
   // only if the gap between its u and the next is less than the dot's diameter (other
   // angles, hexagonal rows along y). The light falls on the background beyond the board
   // too (the board's plane). [0, 1].
+  // With gradient_folded = false the ramp is one straight line through the board's centre
+  // (light 1 there, clamped at 0.05): the physical case, for boards a few dots across
+  // (a 4x3 board of big dots: 1 +- 0.65 at 20% per diameter).
   double gradient = 0.0;
   double gradient_angle_deg = 0.0;  // board frame, from the board's x axis
+  bool gradient_folded = true;
   // Gamma applied to the normalised intensity: out = 255 (in / 255)^gamma; 1 = off.
   // 0.45 is a camera's encoding curve, 2.2 its inverse. [0.1, 10].
   double gamma = 1.0;

@@ -48,6 +48,7 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   if (!(outlier_k_sigma >= 0.0) || !std::isfinite(outlier_k_sigma)) return fail("outlier_k_sigma must be >= 0");
   if (outlier_k_sigma > 0.0 && outlier_k_sigma < 1.0) return fail("outlier_k_sigma below 1 would reject most points");
   if (max_outlier_rounds < 0) return fail("max_outlier_rounds must be >= 0");
+  if (!(outlier_min_px >= 0.0) || !std::isfinite(outlier_min_px)) return fail("outlier_min_px must be >= 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   return true;
 }
@@ -400,10 +401,11 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
       for (size_t i = 0; i < object.size(); ++i)
         if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm(), count += 2;
     const double sigma = std::sqrt(sum_sq / std::max(count, 1));
+    const double limit = std::max(options.outlier_k_sigma * sigma, options.outlier_min_px);
     int rejected = 0;
     for (size_t v = 0; v < obs.size(); ++v)
       for (size_t i = 0; i < object.size(); ++i)
-        if (inlier[v][i] && r.per_point[v][i].cwiseAbs().maxCoeff() > options.outlier_k_sigma * sigma) {
+        if (inlier[v][i] && r.per_point[v][i].cwiseAbs().maxCoeff() > limit) {
           inlier[v][i] = false;
           result.outliers.push_back({used[v], static_cast<int>(i)});
           ++rejected;

@@ -229,11 +229,16 @@ class Parser {
 
     // outliers
     if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {
-      check_map(o, "outliers", {"k_sigma", "max_rounds"}, {"k_sigma"});
+      check_map(o, "outliers", {"k_sigma", "max_rounds", "min_px"}, {"k_sigma"});
       const double k = get_double(o["k_sigma"], "outliers.k_sigma", "a number >= 1");
       if (!(k >= 1.0)) fail(o["k_sigma"], "outliers.k_sigma", "expected a number >= 1, got " + o["k_sigma"].Scalar() + " (below 1 rejects most points)");
       c.calibration.outlier_k_sigma = k;
       if (o["max_rounds"]) c.calibration.max_outlier_rounds = get_int(o["max_rounds"], "outliers.max_rounds", 1);
+      if (o["min_px"]) {
+        const double m = get_double(o["min_px"], "outliers.min_px", "a number of pixels >= 0");
+        if (!(m >= 0.0)) fail(o["min_px"], "outliers.min_px", "expected a number of pixels >= 0, got " + o["min_px"].Scalar());
+        c.calibration.outlier_min_px = m;
+      }
     }
 
     // loss

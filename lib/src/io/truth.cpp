@@ -39,6 +39,7 @@ void write_truth(const std::string& path, const RenderTruth& truth) {
   j["photometric"] = {{"vignetting", p.vignetting},
                       {"gradient_per_dot_diameter", p.gradient},
                       {"gradient_angle_deg", p.gradient_angle_deg},
+                      {"gradient_folded", p.gradient_folded},
                       {"gamma", p.gamma},
                       {"gain", p.gain},
                       {"print_texture", p.print_texture},
@@ -99,6 +100,7 @@ RenderTruth read_truth(const std::string& path) {
       p.vignetting = jp.value("vignetting", 0.0);
       p.gradient = jp.value("gradient_per_dot_diameter", 0.0);
       p.gradient_angle_deg = jp.value("gradient_angle_deg", 0.0);
+      p.gradient_folded = jp.value("gradient_folded", true);
       p.gamma = jp.value("gamma", 1.0);
       p.gain = jp.value("gain", 1.0);
       p.print_texture = jp.value("print_texture", 0.0);

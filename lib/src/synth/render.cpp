@@ -495,7 +495,9 @@ void illuminate(const CameraIntrinsics& camera, const Pose& cam_from_board, cons
       }
       if (photo.gradient > 0.0 && on_plane[k]) {
         const double u = board_xy[k].x() * ca + board_xy[k].y() * sa;
-        light *= std::max(0.0, 1.0 + slope * folded_ramp(centers, grid.spacing_m, u));
+        light *= photo.gradient_folded
+                     ? std::max(0.0, 1.0 + slope * folded_ramp(centers, grid.spacing_m, u))
+                     : std::max(0.05, 1.0 + slope * (u - 0.5 * (centers.front() + centers.back())));
       }
       e *= light;
     }
