@@ -33,6 +33,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(JPEG REQUIRED)  # image_io.cpp checks JPEG data with libjpeg itself (truncation, corruption)
 find_library(MRCAL_LIBRARY mrcal REQUIRED)
 find_path(MRCAL_INCLUDE_DIR mrcal/mrcal.h REQUIRED)
 

@@ -22,6 +22,7 @@ struct CalibrateArgs {
   std::string config;
   std::string out;
   std::string bias;  // empty: the config's
+  bool allow_truncated = false;  // or the config's
 };
 
 void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
@@ -97,6 +98,7 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
 int run_calibrate(const CalibrateArgs& args) {
   install_interrupt_handler();
   RunConfig cfg = load_config(args.config);
+  if (args.allow_truncated) cfg.allow_truncated = true;
   if (!args.bias.empty()) cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
   const CalibrationRun run = run_calibration(cfg, std::string());
@@ -115,6 +117,8 @@ void add_calibrate_command(CLI::App& app, Runner* run) {
   sub->add_option("--out", args->out, "Output directory (default: the config's 'output')");
   sub->add_option("--bias", args->bias, "none | model: overrides the config's 'bias' (default model)")
       ->check(CLI::IsMember({"none", "model"}));
+  sub->add_flag("--allow-truncated", args->allow_truncated,
+                "Read truncated or corrupt images with a warning (or the config's 'allow_truncated')");
   sub->callback([run, args] { *run = [args] { return run_calibrate(*args); }; });
 }
 

@@ -24,6 +24,7 @@ struct DetectArgs {
   std::string format = "circlecal";
   std::string draw_dir;
   int threads = 0;
+  bool allow_truncated = false;
   std::vector<std::string> images;
 };
 
@@ -57,6 +58,7 @@ int run_detect(const DetectArgs& args) {
 
   BatchOptions batch;
   batch.threads = args.threads;
+  batch.image_read.allow_truncated = args.allow_truncated;
   batch.progress = progress_line_on_terminal("detect");
   std::mutex draw_errors_mutex;
   std::vector<std::string> draw_errors;
@@ -82,6 +84,7 @@ int run_detect(const DetectArgs& args) {
       exit_code = kExitInputError;
       continue;
     }
+    if (!d.warning.empty()) std::cerr << "warning: " << d.warning << "\n";
     const GridObservation& obs = d.observation;
     if (!obs.found()) {
       std::cerr << d.path << ": no grid: " << to_string(obs.status) << ": " << obs.message << "\n";
@@ -116,6 +119,7 @@ void add_detect_command(CLI::App& app, Runner* run) {
       ->check(CLI::IsMember({"circlecal", "mrcal"}));
   sub->add_option("--draw", args->draw_dir, "Write an overlay PNG per image into this directory");
   sub->add_option("--threads", args->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  sub->add_flag("--allow-truncated", args->allow_truncated, "Read truncated or corrupt images with a warning");
   sub->add_option("IMAGE", args->images, "Image files")->required();
   sub->callback([run, args] { *run = [args] { return run_detect(*args); }; });
 }

@@ -27,6 +27,7 @@ struct LocateArgs {
   double max_radius_px = 0.0;
   bool list_methods = false;
   std::string truth_path;
+  bool allow_truncated = false;
   std::vector<std::string> images;
 };
 
@@ -96,11 +97,15 @@ int run_locate(const LocateArgs& args) {
   TruthTally tally;
 
   int exit_code = kExitOk;
+  ImageReadOptions read_options;
+  read_options.allow_truncated = args.allow_truncated;
   std::printf("# image x y radius\n");
   for (const std::string& path : args.images) {
     GrayImage image;
     try {
-      image = read_image(path);
+      std::string warning;
+      image = read_image(path, read_options, &warning);
+      if (!warning.empty()) std::cerr << "warning: " << warning << "\n";
     } catch (const Error& e) {
       std::cerr << "error: " << e.what() << "\n";
       exit_code = kExitInputError;
@@ -159,6 +164,7 @@ void add_locate_command(CLI::App& app, Runner* run) {
   sub->add_flag("--list-methods", args->list_methods, "Print the registered method names, one per line");
   sub->add_option("--truth", args->truth_path,
                   "Renderer truth.json: also print (on stderr) the centre error against the truth");
+  sub->add_flag("--allow-truncated", args->allow_truncated, "Read truncated or corrupt images with a warning");
   sub->add_option("IMAGE", args->images, "Image files");
   sub->callback([run, args] { *run = [args] { return run_locate(*args); }; });
 }

@@ -10,6 +10,7 @@
 #include <circlecal/locate.hpp>
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -43,6 +44,7 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
   detect.locator = run.locator;
   BatchOptions batch;
   batch.threads = cfg.threads;
+  batch.image_read.allow_truncated = cfg.allow_truncated;
   batch.progress = progress_line_on_terminal("detect");
   batch.cancelled = [] { return interrupted(); };
   const auto t0 = std::chrono::steady_clock::now();
@@ -51,6 +53,8 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
   throw_if_interrupted();
   for (const ImageDetection& d : run.detections)
     if (!d.read_ok) throw Error(d.error + " (listed by " + cfg.source + ")");
+  for (const ImageDetection& d : run.detections)
+    if (!d.warning.empty()) std::fprintf(stderr, "warning: %s (listed by %s)\n", d.warning.c_str(), cfg.source.c_str());
 
   for (const ImageDetection& d : run.detections) {
     if (!d.observation.found()) {

@@ -15,6 +15,7 @@ camera:
 output: ../out/demo/   # directory for the results
 truth: ../data/demo/truth.json   # optional: renderer truth, for error against ground truth
 threads: 0             # optional: 0 = all cores
+allow_truncated: false # optional: true reads truncated/corrupt images with a warning (docs/errors.md)
 outliers: {k_sigma: 4, max_rounds: 5}   # optional: drop points beyond k * RMS, re-solve
 loss: {kind: huber, scale_px: 1.0}      # optional: none | huber | cauchy
 bias: model            # optional: model (default; docs/bias_model.md) | none

@@ -1,5 +1,5 @@
 # The circlecal library: one folder per pipeline stage under src/, public headers in
-# include/circlecal/. OpenCV, yaml-cpp, mrcal and Ceres stay PRIVATE: the public headers
+# include/circlecal/. OpenCV, yaml-cpp, libjpeg, mrcal and Ceres stay PRIVATE: the public headers
 # only need Eigen and the standard library.
 file(GLOB_RECURSE CIRCLECAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(circlecal ${CIRCLECAL_SOURCES})
@@ -16,7 +16,7 @@ target_include_directories(circlecal
     ${MRCAL_INCLUDE_DIR})
 target_link_libraries(circlecal
   PUBLIC Eigen3::Eigen
-  PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json ${MRCAL_LIBRARY})
+  PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json JPEG::JPEG ${MRCAL_LIBRARY})
 
 # Install: headers, the library and a CMake package, so that another project's
 # find_package(circlecal) + target_link_libraries(x circlecal::circlecal) works.

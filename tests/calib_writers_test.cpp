@@ -12,6 +12,7 @@ extern "C" {
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
@@ -86,39 +87,62 @@ class CalibWritersTest : public ::testing::Test {
   fs::path dir_;
 };
 
+// The keys of camera.yaml, in order (calib_io.hpp).
+const std::vector<std::string> kYamlKeys = {"model",          "image_width",          "image_height",
+                                            "camera_matrix",  "distortion_coefficients", "avg_reprojection_error",
+                                            "nframes",        "per_view_reprojection_errors", "extrinsic_parameters",
+                                            "view_used"};
+
+// The distortion coefficients camera.yaml must hold: OpenCV's order; pinhole: 5 zeros.
+std::vector<double> expected_distortion(const CalibrationResult& r) {
+  const auto& p = r.intrinsics.params;
+  return p.size() > 4 ? std::vector<double>(p.begin() + 4, p.end()) : std::vector<double>(5, 0.0);
+}
+// Per view: rotation_rad then translation_m.
+std::vector<double> expected_extrinsics(const CalibrationResult& r) {
+  std::vector<double> e;
+  for (const Pose& pose : r.cam_from_board)
+    for (const Eigen::Vector3d* v : {&pose.rotation_rad, &pose.translation_m}) e.insert(e.end(), {v->x(), v->y(), v->z()});
+  return e;
+}
+
+// A matrix node read with FileNode::mat() (which throws on a YAML sequence): its size, type
+// and values.
+void expect_mat(const cv::FileStorage& fs, const std::string& key, int rows, int cols, int type,
+                const std::vector<double>& values) {
+  SCOPED_TRACE(key);
+  ASSERT_TRUE(fs[key].isMap()) << "not an !!opencv-matrix";
+  cv::Mat m;
+  ASSERT_NO_THROW(m = fs[key].mat());
+  ASSERT_EQ(m.rows, rows);
+  ASSERT_EQ(m.cols, cols);
+  ASSERT_EQ(m.type(), type);
+  cv::Mat d;
+  m.convertTo(d, CV_64F);
+  ASSERT_EQ(values.size(), d.total());
+  for (std::size_t i = 0; i < values.size(); ++i)
+    expect_rel(values[i], d.at<double>(static_cast<int>(i / cols), static_cast<int>(i % cols)), key);
+}
+
 void check_yaml(const fs::path& path, const CalibrationResult& r) {
   cv::FileStorage fs(path.string(), cv::FileStorage::READ);
   ASSERT_TRUE(fs.isOpened());
+  EXPECT_EQ(fs.root().keys(), kYamlKeys);
   const auto& p = r.intrinsics.params;
+  ASSERT_TRUE(fs["model"].isString());
+  EXPECT_EQ(static_cast<std::string>(fs["model"]), to_string(r.intrinsics.model));
+  for (const char* k : {"image_width", "image_height", "nframes"}) EXPECT_TRUE(fs[k].isInt()) << k;
   EXPECT_EQ(static_cast<int>(fs["image_width"]), 1280);
   EXPECT_EQ(static_cast<int>(fs["image_height"]), 960);
-  EXPECT_EQ(static_cast<std::string>(fs["model"]), to_string(r.intrinsics.model));
-  cv::Mat K, D;
-  fs["camera_matrix"] >> K;
-  fs["distortion_coefficients"] >> D;
-  ASSERT_EQ(K.rows, 3);
-  ASSERT_EQ(K.cols, 3);
-  ASSERT_EQ(K.type(), CV_64F);
-  expect_rel(p[0], K.at<double>(0, 0), "fx");
-  expect_rel(p[1], K.at<double>(1, 1), "fy");
-  expect_rel(p[2], K.at<double>(0, 2), "cx");
-  expect_rel(p[3], K.at<double>(1, 2), "cy");
-  EXPECT_EQ(K.at<double>(0, 1), 0.0);
-  EXPECT_EQ(K.at<double>(2, 2), 1.0);
-  ASSERT_EQ(D.rows, 1);
-  const std::size_t nd = p.size() - 4;
-  if (nd == 0) {
-    ASSERT_EQ(D.cols, 5);
-    for (int i = 0; i < 5; ++i) EXPECT_EQ(D.at<double>(0, i), 0.0);
-  } else {
-    ASSERT_EQ(D.cols, static_cast<int>(nd));
-    for (std::size_t i = 0; i < nd; ++i) expect_rel(p[4 + i], D.at<double>(0, static_cast<int>(i)), "dist");
-  }
+  EXPECT_EQ(static_cast<int>(fs["nframes"]), 3);
+  ASSERT_TRUE(fs["avg_reprojection_error"].isReal());
   expect_rel(r.rms_reprojection_error_px, static_cast<double>(fs["avg_reprojection_error"]), "rms");
-  std::vector<double> per_view;
-  fs["per_view_reprojection_errors"] >> per_view;
-  ASSERT_EQ(per_view.size(), r.view_rms_px.size());
-  for (std::size_t i = 0; i < per_view.size(); ++i) expect_rel(r.view_rms_px[i], per_view[i], "view rms");
+  expect_mat(fs, "camera_matrix", 3, 3, CV_64F, {p[0], 0, p[2], 0, p[1], p[3], 0, 0, 1});
+  const std::vector<double> dist = expected_distortion(r);
+  expect_mat(fs, "distortion_coefficients", 1, static_cast<int>(dist.size()), CV_64F, dist);
+  expect_mat(fs, "per_view_reprojection_errors", 3, 1, CV_64F, r.view_rms_px);
+  expect_mat(fs, "extrinsic_parameters", 3, 6, CV_64F, expected_extrinsics(r));
+  expect_mat(fs, "view_used", 3, 1, CV_32S, {1, 1, 0});
 }
 
 TEST_F(CalibWritersTest, OpenCVYamlRoundTripsAllModels) {
@@ -134,6 +158,52 @@ TEST_F(CalibWritersTest, OpenCVYamlRoundTripsAllModels) {
   const std::string text = read_text(dir_ / "camera.yaml");
   EXPECT_NE(text.find("model: fisheye4"), std::string::npos) << text;
   EXPECT_NE(text.find("!!opencv-matrix"), std::string::npos);
+}
+
+// The same keys through OpenCV's Python binding (cv2.FileStorage), as a user of cv2 reads
+// them: tests/read_camera_yaml.py prints what it read as JSON.
+TEST_F(CalibWritersTest, PythonCv2ReadsEveryKey) {
+  std::string python;
+  for (const char* candidate : {"/usr/bin/python3", "python3"})
+    if (python.empty() && std::system((std::string(candidate) + " -c 'import cv2' >/dev/null 2>&1").c_str()) == 0)
+      python = candidate;
+  if (python.empty()) GTEST_SKIP() << "no python3 with cv2 (Debian: python3-opencv): skipping";
+  for (CameraModel m : {CameraModel::opencv5, CameraModel::pinhole, CameraModel::fisheye4}) {
+    SCOPED_TRACE(to_string(m));
+    const CalibrationResult r = make_result(m);
+    const fs::path yaml = dir_ / "camera.yaml", json_out = dir_ / "read.json";
+    write_opencv_yaml(yaml.string(), r);
+    const std::string cmd = python + " '" + CIRCLECAL_SOURCE_DIR + "/tests/read_camera_yaml.py' '" + yaml.string() +
+                            "' > '" + json_out.string() + "'";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const nlohmann::json j = nlohmann::json::parse(read_text(json_out));
+    std::vector<std::string> keys;
+    for (const auto& [k, v] : j.items()) keys.push_back(k);
+    std::vector<std::string> sorted_expected = kYamlKeys;
+    std::sort(sorted_expected.begin(), sorted_expected.end());
+    EXPECT_EQ(keys, sorted_expected);  // nlohmann's object is sorted
+    EXPECT_EQ(j["model"], to_string(m));
+    EXPECT_EQ(j["image_width"], 1280);
+    EXPECT_EQ(j["image_height"], 960);
+    EXPECT_EQ(j["nframes"], 3);
+    expect_rel(r.rms_reprojection_error_px, j["avg_reprojection_error"].get<double>(), "rms");
+    auto expect_matrix = [&](const char* key, int rows, int cols, const char* dtype, const std::vector<double>& v) {
+      SCOPED_TRACE(key);
+      EXPECT_EQ(j[key]["rows"], rows);
+      EXPECT_EQ(j[key]["cols"], cols);
+      EXPECT_EQ(j[key]["dtype"], dtype);
+      const std::vector<double> got = j[key]["data"].get<std::vector<double>>();
+      ASSERT_EQ(got.size(), v.size());
+      for (std::size_t i = 0; i < v.size(); ++i) expect_rel(v[i], got[i], key);
+    };
+    const auto& p = r.intrinsics.params;
+    expect_matrix("camera_matrix", 3, 3, "float64", {p[0], 0, p[2], 0, p[1], p[3], 0, 0, 1});
+    const std::vector<double> dist = expected_distortion(r);
+    expect_matrix("distortion_coefficients", 1, static_cast<int>(dist.size()), "float64", dist);
+    expect_matrix("per_view_reprojection_errors", 3, 1, "float64", r.view_rms_px);
+    expect_matrix("extrinsic_parameters", 3, 6, "float64", expected_extrinsics(r));
+    expect_matrix("view_used", 3, 1, "int32", {1, 1, 0});
+  }
 }
 
 TEST_F(CalibWritersTest, CameramodelReadByLibmrcal) {

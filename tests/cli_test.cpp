@@ -1,9 +1,10 @@
-// The calib_circles command-line contracts (locate, render), run as a user would.
+// The calib_circles command-line contracts (locate, detect, calibrate, render), run as a user would.
 #include <circlecal/locate.hpp>
 
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -183,4 +184,100 @@ TEST(CliCalibrate, BadConfigNamesFileAndLineAndWritesNothing) {
   EXPECT_NE(r.err.find("bad.yaml:2:"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("grid.cols"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.file("out")));
+}
+
+// ---- Truncated images (docs/errors.md): an error naming the file, unless --allow-truncated,
+// which reads them with a warning on stderr.
+namespace {
+const std::string kDemo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo";
+
+// A demo view as a JPEG cut to a third of its bytes, and the same view intact.
+void write_jpegs(const TempDir& dir, const std::string& view = "view_00") {
+  const cv::Mat m = cv::imread(kDemo + "/" + view + ".png", cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(m.empty());
+  std::vector<uchar> buf;
+  ASSERT_TRUE(cv::imencode(".jpg", m, buf, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  std::ofstream(dir.file("full.jpg"), std::ios::binary).write(reinterpret_cast<const char*>(buf.data()), buf.size());
+  std::ofstream(dir.file("cut.jpg"), std::ios::binary).write(reinterpret_cast<const char*>(buf.data()), buf.size() / 3);
+}
+int rows_for(const std::string& out, const std::string& image) {
+  int n = 0;
+  for (const std::string& l : lines(out)) n += l.rfind(image + " ", 0) == 0;
+  return n;
+}
+}  // namespace
+
+TEST(CliLocate, TruncatedJpegIsAnErrorUnlessAllowed) {
+  TempDir dir;
+  write_jpegs(dir);
+  const std::string cut = dir.file("cut.jpg"), full = dir.file("full.jpg");
+  const auto r = run_app("locate '" + full + "' '" + cut + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("error: cannot read image '" + cut + "': truncated or corrupt JPEG data (libjpeg: Premature end"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(rows_for(r.out, full), 80) << "the intact image is still located";
+  EXPECT_EQ(rows_for(r.out, cut), 0);
+  const auto allowed = run_app("locate --allow-truncated '" + cut + "'");
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.err;
+  EXPECT_NE(allowed.err.find("warning: image '" + cut + "': truncated or corrupt JPEG data"), std::string::npos)
+      << allowed.err;
+  // The top third survives: the dots there are located, the grey rest has none.
+  const int rows = rows_for(allowed.out, cut);
+  EXPECT_GT(rows, 0);
+  EXPECT_LT(rows, 80);
+}
+
+TEST(CliDetect, TruncatedJpegIsAnErrorUnlessAllowed) {
+  TempDir dir;
+  write_jpegs(dir);
+  const std::string cut = dir.file("cut.jpg"), full = dir.file("full.jpg");
+  const auto r = run_app("detect --grid symmetric:10x8 '" + full + "' '" + cut + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("error: cannot read image '" + cut + "': truncated or corrupt JPEG data"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(rows_for(r.out, full), 80) << r.err;
+  const auto allowed = run_app("detect --allow-truncated --grid symmetric:10x8 '" + full + "' '" + cut + "'");
+  EXPECT_EQ(allowed.exit_code, 0) << allowed.err;
+  EXPECT_NE(allowed.err.find("warning: image '" + cut + "': truncated or corrupt JPEG data"), std::string::npos)
+      << allowed.err;
+  EXPECT_NE(allowed.out.find(cut + " - - - -"), std::string::npos) << "a third of the board is no grid";
+  EXPECT_EQ(rows_for(allowed.out, full), 80);
+}
+
+TEST(CliCalibrate, TruncatedImageIsAnErrorUnlessAllowedByFlagOrConfig) {
+  TempDir dir;
+  write_jpegs(dir);
+  const std::string cut = dir.file("cut.jpg");
+  auto config = [&](const std::string& name, const std::string& extra) {
+    std::ofstream(dir.file(name)) << "images: ['" << kDemo << "/view_0[0-4].png', '" << cut << "']\n"
+                                  << "grid: {kind: symmetric, cols: 10, rows: 8, spacing_m: 0.025, radius_m: 0.0075}\n"
+                                  << "camera: {model: opencv5}\noutput: '" << dir.file("out_" + name) << "'\n"
+                                  << "threads: 1\n"
+                                  << extra;
+    return dir.file(name);
+  };
+  const std::string plain = config("plain.yaml", ""), allowing = config("allowing.yaml", "allow_truncated: true\n");
+  const auto r = run_app("calibrate --config '" + plain + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("error: cannot read image '" + cut + "': truncated or corrupt JPEG data"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("(listed by " + plain + ")"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out_plain.yaml"))) << "nothing written";
+  for (const auto& [args, out] : {std::pair<std::string, std::string>{"--config '" + plain + "' --allow-truncated",
+                                                                      "out_plain.yaml"},
+                                  {"--config '" + allowing + "'", "out_allowing.yaml"}}) {
+    const auto ok = run_app("calibrate " + args);
+    EXPECT_EQ(ok.exit_code, 0) << args << "\n" << ok.out << ok.err;
+    EXPECT_NE(ok.err.find("warning: image '" + cut + "': truncated or corrupt JPEG data"), std::string::npos) << ok.err;
+    EXPECT_NE(ok.out.find("from 5 of the 6 images"), std::string::npos) << ok.out;
+    EXPECT_TRUE(std::filesystem::exists(dir.file(out + "/camera.yaml"))) << args;
+  }
+  std::ofstream(dir.file("wrong.yaml")) << "images: ['" << cut << "']\ngrid: {kind: symmetric, cols: 10, rows: 8, "
+                                        << "spacing_m: 0.025, radius_m: 0.0075}\ncamera: {model: opencv5}\n"
+                                        << "output: out/\nallow_truncated: perhaps\n";
+  const auto wrong = run_app("calibrate --config '" + dir.file("wrong.yaml") + "'");
+  EXPECT_EQ(wrong.exit_code, 1);
+  EXPECT_NE(wrong.err.find("wrong.yaml:5:18: allow_truncated: expected true or false, got 'perhaps'"), std::string::npos)
+      << wrong.err;
 }

@@ -17,7 +17,7 @@ using namespace circlecal;
 
 namespace {
 
-const std::string kReal = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/";
+const std::string kReal = test::real_data_dir_or_empty();
 
 std::vector<std::string> files(const std::string& dir, const std::vector<std::string>& names) {
   std::vector<std::string> out;
@@ -60,6 +60,7 @@ void expect_all_found(const std::vector<ImageDetection>& dets) {
 }  // namespace
 
 TEST(DetectReal, BoofcvCircleRegularAllSixOrdered) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   const GridSpec grid{GridKind::symmetric, 10, 8, 0.025, 0.0075};
   const auto dets = detect_grids_in_files(
       files("boofcv-sony-hx5v/circle_regular",
@@ -73,6 +74,7 @@ TEST(DetectReal, BoofcvCircleRegularAllSixOrdered) {
 // BoofCV's numRows 24 x numCols 28 target is hexagonal:12x28 in our layout: the RMS below
 // tells the physical layout from the one turned by 90 degrees (docs/conventions.md).
 TEST(DetectReal, BoofcvHexagonalAllSevenOrdered) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   const GridSpec grid{GridKind::hexagonal, 12, 28, 0.012, 0.005};
   const auto dets = detect_grids_in_files(files("boofcv-sony-hx5v/circle_hexagonal",
                                                 {"image01.jpg", "image02.jpg", "image03.jpg", "image04.jpg",
@@ -85,6 +87,7 @@ TEST(DetectReal, BoofcvHexagonalAllSevenOrdered) {
 }
 
 TEST(DetectReal, KalibrCircleGrid) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   const GridSpec grid{GridKind::symmetric, 7, 5, 0.01, 0.003};
   const auto dets = detect_grids_in_files(files("kalibr-circlegrid", {"testImageCircleGrid.jpg"}), grid, {});
   expect_all_found(dets);

@@ -6,6 +6,8 @@
 #include <circlecal/image_io.hpp>
 #include <circlecal/synth.hpp>
 
+#include "test_util.hpp"
+
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
@@ -29,7 +31,7 @@ using Eigen::Vector3d;
 
 constexpr double kPi = 3.14159265358979323846;
 
-const std::string kReal = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/";
+const std::string kReal = test::real_data_dir_or_empty();
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -130,6 +132,7 @@ void check_real(const RealSet& set, const GrayImage& image, const std::string& f
 }
 
 TEST(DotCandidatesReal, EveryGridDotInEveryPhotograph) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   for (const RealSet& set : real_sets()) {
     for (const std::string& file : set.files) {
       const GrayImage image = read_image(file);
@@ -139,6 +142,7 @@ TEST(DotCandidatesReal, EveryGridDotInEveryPhotograph) {
 }
 
 TEST(DotCandidatesReal, InvertedPhotographsGiveLightDots) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   // The same photographs as negatives: automatic polarity must pick light dots, and the
   // explicit polarity must find them too.
   for (const RealSet& set : real_sets()) {
@@ -522,6 +526,7 @@ TEST(DotCandidates, HundredThousandSpecksInBoundedTime) {
 }
 
 TEST(DotCandidates, DeterministicAndIndependentOfThreadCount) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   // Results are compared exactly.
   const GrayImage image = read_image(kReal + "boofcv-sony-hx5v/circle_hexagonal/image03.jpg");
   // OpenCV's own parallel loops (box filter, resize) with its default threads, then with one.

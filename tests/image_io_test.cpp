@@ -2,15 +2,21 @@
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 
+#include "io/jpeg_check.hpp"
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <jpeglib.h>
+#include <random>
 
 using namespace circlecal;
 
@@ -208,7 +214,7 @@ TEST(ImageIO, TruncatedAfterTheHeaderNamesTheFile) {
   test::TempDir dir;
   write_png(dir.file("full.png"), ramp(64, 64), SampleDepth::u8);
   std::ofstream(dir.file("cut.png"), std::ios::binary) << slurp(dir.file("full.png")).substr(0, 60);
-  expect_error_naming(dir.file("cut.png"), "not a decodable image (corrupt, truncated or unsupported PNG variant)");
+  expect_error_naming(dir.file("cut.png"), "truncated PNG: chunk 'IDAT' at byte 33 needs");
 }
 
 TEST(ImageIO, NonFiniteFloatSamplesAreRefused) {
@@ -256,4 +262,337 @@ TEST(ImageIO, OpenExrNeedsOpenCvsSwitch) {
       EXPECT_NE(std::string(e.what()).find("'x.exr': OpenEXR decoding is disabled in OpenCV"), std::string::npos) << e.what();
     }
   }
+}
+
+// ---- Truncated and partly corrupt files (docs/errors.md). A rendered demo view (dots on a
+// smooth background) as the picture; JPEGs written by OpenCV in several encodings.
+namespace {
+const std::string kDemo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo";
+
+void put(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
+
+cv::Mat demo_view() { return cv::imread(kDemo + "/view_00.png", cv::IMREAD_UNCHANGED); }
+
+struct JpegVariant {
+  const char* name;
+  std::vector<int> params;
+};
+std::vector<JpegVariant> jpeg_variants() {
+  return {{"baseline", {cv::IMWRITE_JPEG_QUALITY, 95}},
+          {"low quality", {cv::IMWRITE_JPEG_QUALITY, 10}},
+          {"progressive", {cv::IMWRITE_JPEG_PROGRESSIVE, 1}},
+          {"optimized", {cv::IMWRITE_JPEG_OPTIMIZE, 1}},
+          {"restart markers", {cv::IMWRITE_JPEG_RST_INTERVAL, 4}}};
+}
+
+std::string encode(const cv::Mat& m, const std::string& ext, const std::vector<int>& params = {}) {
+  std::vector<uchar> buf;
+  EXPECT_TRUE(cv::imencode(ext, m, buf, params)) << ext;
+  return std::string(buf.begin(), buf.end());
+}
+
+// read_image's message, and the warning it gives with allow_truncated.
+struct Outcome {
+  std::string error, warning;
+  int width = 0;
+};
+Outcome read(const std::string& path, bool allow_truncated) {
+  ImageReadOptions o;
+  o.allow_truncated = allow_truncated;
+  Outcome r;
+  try {
+    r.width = read_image(path, o, &r.warning).width;
+  } catch (const Error& e) {
+    r.error = e.what();
+  }
+  return r;
+}
+}  // namespace
+
+TEST(ImageIO, TruncatedJpegIsAnErrorNamingTheFile) {
+  test::TempDir dir;
+  const cv::Mat view = demo_view();
+  ASSERT_FALSE(view.empty());
+  for (const JpegVariant& v : jpeg_variants()) {
+    SCOPED_TRACE(v.name);
+    const std::string full = encode(view, ".jpg", v.params);
+    // A third, most of it, and all but the EOI marker: libjpeg alone accepts every one.
+    for (const std::size_t keep : {full.size() / 3, full.size() * 9 / 10, full.size() - 2}) {
+      const std::string path = dir.file("cut.jpg");
+      put(path, full.substr(0, keep));
+      ASSERT_FALSE(cv::imread(path, cv::IMREAD_GRAYSCALE).empty()) << "OpenCV decodes it (grey-filled)";
+      const Outcome r = read(path, false);
+      EXPECT_NE(r.error.find("cannot read image '" + path + "': truncated or corrupt JPEG data (libjpeg: Premature "
+                             "end of JPEG file"),
+                std::string::npos)
+          << keep << " of " << full.size() << " bytes: " << r.error;
+    }
+    // Bytes after the EOI marker are not damage.
+    put(dir.file("trailing.jpg"), full + std::string(100, '\0'));
+    EXPECT_EQ(read(dir.file("trailing.jpg"), false).error, "");
+  }
+}
+
+TEST(ImageIO, CorruptMiddleOfAJpegIsAnError) {
+  test::TempDir dir;
+  const cv::Mat view = demo_view();
+  std::mt19937 rng(15);
+  int cases = 0;
+  for (const JpegVariant& v : jpeg_variants()) {
+    const std::string full = encode(view, ".jpg", v.params);
+    // Random bytes over 64 bytes somewhere in the middle half, 8 times per encoding.
+    for (int k = 0; k < 8; ++k, ++cases) {
+      std::string bad = full;
+      const std::size_t at = full.size() / 4 + rng() % (full.size() / 2);
+      for (std::size_t i = at; i < at + 64; ++i) bad[i] = static_cast<char>(rng() & 0xFF);
+      const std::string path = dir.file("bad.jpg");
+      put(path, bad);
+      const Outcome r = read(path, false);
+      EXPECT_NE(r.error.find("cannot read image '" + path + "': truncated or corrupt JPEG data ("),
+                std::string::npos)
+          << v.name << ", bytes " << at << "+64: " << r.error;
+    }
+  }
+  EXPECT_EQ(cases, 40);
+}
+
+TEST(ImageIO, AllowTruncatedReadsAJpegWithAWarning) {
+  test::TempDir dir;
+  const cv::Mat view = demo_view();
+  const std::string full = encode(view, ".jpg");
+  put(dir.file("cut.jpg"), full.substr(0, full.size() / 3));
+  put(dir.file("full.jpg"), full);
+  const Outcome cut = read(dir.file("cut.jpg"), true);
+  EXPECT_EQ(cut.error, "");
+  EXPECT_EQ(cut.width, view.cols);
+  EXPECT_EQ(cut.warning.rfind("image '" + dir.file("cut.jpg") + "': truncated or corrupt JPEG data (libjpeg: Premature "
+                              "end of JPEG file",
+                              0),
+            0u)
+      << cut.warning;
+  EXPECT_NE(cut.warning.find("decoded anyway (allow_truncated)"), std::string::npos) << cut.warning;
+  // An intact file gives no warning, and a stale one is cleared.
+  std::string warning = "stale";
+  ImageReadOptions o;
+  o.allow_truncated = true;
+  EXPECT_EQ(read_image(dir.file("full.jpg"), o, &warning).width, view.cols);
+  EXPECT_EQ(warning, "");
+  // What precedes the cut is decoded as in the intact file (the rows after it are not the picture).
+  const GrayImage img = read_image(dir.file("cut.jpg"), o), intact = read_image(dir.file("full.jpg"));
+  ASSERT_EQ(img.pixels.size(), intact.pixels.size());
+  const std::size_t top = static_cast<std::size_t>(img.width) * 64;
+  EXPECT_TRUE(std::equal(img.pixels.begin(), img.pixels.begin() + top, intact.pixels.begin()));
+}
+
+TEST(ImageIO, TruncatedOrCorruptPngIsAnError) {
+  test::TempDir dir;
+  const std::string full = encode(demo_view(), ".png");
+  const std::string cut = dir.file("cut.png"), crc = dir.file("crc.png"), no_iend = dir.file("no_iend.png");
+  put(cut, full.substr(0, full.size() / 3));
+  std::string bad = full;
+  bad[full.size() / 2] = static_cast<char>(bad[full.size() / 2] ^ 0x10);  // one bit in the middle of IDAT
+  put(crc, bad);
+  put(no_iend, full.substr(0, full.size() - 12));
+  for (const bool allow : {false, true}) {
+    SCOPED_TRACE(allow ? "allow_truncated" : "default");
+    // libpng refuses a cut PNG itself: allow_truncated cannot make an image of it.
+    const Outcome c = read(cut, allow);
+    EXPECT_NE(c.error.find("cannot read image '" + cut + "': "), std::string::npos) << c.error;
+    EXPECT_NE(c.error.find("truncated PNG: chunk 'IDAT' at byte "), std::string::npos) << c.error;
+    const Outcome n = read(no_iend, allow);
+    EXPECT_NE(n.error.find("truncated PNG: the file ends at byte " + std::to_string(full.size() - 12) +
+                           " before the IEND chunk"),
+              std::string::npos)
+        << n.error;
+  }
+  EXPECT_NE(read(crc, false).error.find("cannot read image '" + crc + "': corrupt PNG: CRC mismatch in chunk 'IDAT'"),
+            std::string::npos)
+      << read(crc, false).error;
+}
+
+namespace {
+// An uncompressed 8-bit grey TIFF with its directory first and the strips after it (as many
+// writers do; OpenCV's libtiff puts the directory last), rows_per_strip rows per strip.
+std::string tiff_directory_first(int w, int h, int rows_per_strip) {
+  const int strips = (h + rows_per_strip - 1) / rows_per_strip;
+  std::string b("II*\0", 4);
+  auto u16 = [&](unsigned v) { b += static_cast<char>(v & 0xFF), b += static_cast<char>(v >> 8); };
+  auto u32 = [&](std::uint32_t v) { u16(v & 0xFFFF), u16(v >> 16); };
+  u32(8);
+  const int entries = 9;
+  const std::uint32_t arrays = 8 + 2 + 12 * entries + 4, data = arrays + 8 * strips;
+  u16(entries);
+  auto entry = [&](unsigned tag, unsigned type, std::uint32_t count, std::uint32_t value) {
+    u16(tag), u16(type), u32(count), u32(value);
+  };
+  entry(256, 3, 1, w), entry(257, 3, 1, h), entry(258, 3, 1, 8), entry(259, 3, 1, 1), entry(262, 3, 1, 1);
+  entry(273, 4, strips, arrays), entry(277, 3, 1, 1), entry(278, 3, 1, rows_per_strip);
+  entry(279, 4, strips, arrays + 4 * strips);
+  u32(0);
+  for (int i = 0; i < strips; ++i) u32(data + i * rows_per_strip * w);
+  for (int i = 0; i < strips; ++i) u32(std::min(rows_per_strip, h - i * rows_per_strip) * w);
+  for (int i = 0; i < w * h; ++i) b += static_cast<char>((i * 7) % 251);
+  return b;
+}
+}  // namespace
+
+TEST(ImageIO, TruncatedTiffIsAnError) {
+  test::TempDir dir;
+  const std::string full = tiff_directory_first(64, 48, 8);
+  put(dir.file("full.tiff"), full);
+  const GrayImage img = read_image(dir.file("full.tiff"));
+  ASSERT_EQ(img.width, 64);
+  ASSERT_EQ(img.height, 48);
+  EXPECT_EQ(img.at(5, 3), static_cast<float>((3 * 64 + 5) * 7 % 251)) << "the hand-written TIFF decodes as written";
+  const std::string cut = dir.file("cut.tiff");
+  put(cut, full.substr(0, full.size() / 3));
+  for (const bool allow : {false, true}) {
+    const Outcome r = read(cut, allow);  // libtiff refuses it too: no image even when allowed
+    EXPECT_NE(r.error.find("cannot read image '" + cut + "': "), std::string::npos) << r.error;
+    EXPECT_NE(r.error.find("truncated TIFF: strip 2 of 6 (bytes "), std::string::npos) << r.error;
+  }
+  // OpenCV's TIFFs have their directory last: a cut one fails at the header.
+  const std::string ocv = encode(demo_view(), ".tiff");
+  put(dir.file("ocv.tiff"), ocv.substr(0, ocv.size() / 3));
+  expect_error_naming(dir.file("ocv.tiff"), "TIFF header: truncated");
+}
+
+TEST(ImageIO, EveryValidFileIsAccepted) {
+  // No false alarm on the demo set, nor on what OpenCV writes in each encoding and depth.
+  test::TempDir dir;
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(kDemo)) {
+    if (e.path().extension() != ".png") continue;
+    const Outcome r = read(e.path().string(), false);
+    EXPECT_EQ(r.error, "") << e.path();
+    ++files;
+  }
+  EXPECT_GE(files, 12);
+  const cv::Mat view = demo_view(), colour = [&] {
+    cv::Mat c;
+    cv::cvtColor(view, c, cv::COLOR_GRAY2BGR);
+    return c;
+  }();
+  cv::Mat v16, vf;
+  view.convertTo(v16, CV_16U, 257.0);
+  view.convertTo(vf, CV_32F);
+  std::vector<std::pair<std::string, std::string>> encoded;
+  for (const JpegVariant& v : jpeg_variants()) {
+    encoded.emplace_back(std::string("grey ") + v.name + ".jpg", encode(view, ".jpg", v.params));
+    encoded.emplace_back(std::string("colour ") + v.name + ".jpg", encode(colour, ".jpg", v.params));
+  }
+  for (int level : {0, 1, 9}) encoded.emplace_back("level" + std::to_string(level) + ".png",
+                                                   encode(view, ".png", {cv::IMWRITE_PNG_COMPRESSION, level}));
+  encoded.emplace_back("colour.png", encode(colour, ".png"));
+  encoded.emplace_back("16.png", encode(v16, ".png"));
+  encoded.emplace_back("8.tiff", encode(view, ".tiff"));
+  encoded.emplace_back("colour.tiff", encode(colour, ".tiff"));
+  encoded.emplace_back("16.tiff", encode(v16, ".tiff"));
+  encoded.emplace_back("float.tiff", encode(vf, ".tiff"));
+  encoded.emplace_back("raw.tiff", encode(view, ".tiff", {cv::IMWRITE_TIFF_COMPRESSION, 1}));
+  for (const auto& [name, bytes] : encoded) {
+    const std::string path = dir.file(name);
+    put(path, bytes);
+    const Outcome r = read(path, false);
+    EXPECT_EQ(r.error, "") << name;
+    EXPECT_EQ(r.width, view.cols) << name;
+  }
+}
+
+namespace {
+// A JPEG written by libjpeg itself, with what OpenCV's writer does not offer: the luma
+// sampling factors h x v (chroma 1x1), a restart marker every `restart_rows` MCU rows, and
+// optionally one scan per component (sequential, non-interleaved).
+std::string libjpeg_encode(const cv::Mat& rgb, int h, int v, int restart_rows, bool scan_per_component) {
+  jpeg_compress_struct c;
+  jpeg_error_mgr err;
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  unsigned char* out = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&c, &out, &size);
+  c.image_width = static_cast<JDIMENSION>(rgb.cols);
+  c.image_height = static_cast<JDIMENSION>(rgb.rows);
+  c.input_components = rgb.channels();
+  c.in_color_space = rgb.channels() == 3 ? JCS_RGB : JCS_GRAYSCALE;
+  jpeg_set_defaults(&c);
+  jpeg_set_quality(&c, 90, TRUE);
+  c.comp_info[0].h_samp_factor = h;
+  c.comp_info[0].v_samp_factor = v;
+  c.restart_in_rows = restart_rows;
+  jpeg_scan_info scans[3];
+  if (scan_per_component) {
+    for (int i = 0; i < c.num_components; ++i) scans[i] = jpeg_scan_info{1, {i, 0, 0, 0}, 0, 63, 0, 0};
+    c.scan_info = scans;
+    c.num_scans = c.num_components;
+  }
+  jpeg_start_compress(&c, TRUE);
+  while (c.next_scanline < c.image_height) {
+    JSAMPROW row = const_cast<JSAMPROW>(rgb.ptr<unsigned char>(static_cast<int>(c.next_scanline)));
+    jpeg_write_scanlines(&c, &row, 1);
+  }
+  jpeg_finish_compress(&c);
+  std::string bytes(reinterpret_cast<const char*>(out), size);
+  std::free(out);
+  jpeg_destroy_compress(&c);
+  return bytes;
+}
+}  // namespace
+
+TEST(ImageIO, JpegSamplingRestartsAndScanLayoutsAreAcceptedAndTheirCutsRefused) {
+  test::TempDir dir;
+  const cv::Mat view = demo_view();
+  int checked = 0;
+  for (const cv::Size size : {cv::Size(37, 23), cv::Size(201, 133), cv::Size(960, 720)}) {
+    const cv::Mat grey = view(cv::Rect(0, 0, size.width, size.height)).clone();
+    cv::Mat rgb;
+    cv::merge(std::vector<cv::Mat>{grey, 255 - grey, grey / 2 + 60}, rgb);
+    for (const cv::Mat* m : std::vector<const cv::Mat*>{&grey, &rgb})
+      for (const auto& [h, v] : std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {1, 2}, {2, 2}, {4, 1}})
+        for (const int restart : {0, 1})
+          for (const bool per_component : {false, true}) {
+            if (m == &grey && (h != 1 || v != 1)) continue;
+            const std::string name = std::to_string(size.width) + (m == &grey ? " grey" : " colour") + " " +
+                                     std::to_string(h) + "x" + std::to_string(v) + " restart " +
+                                     std::to_string(restart) + (per_component ? " scan per component" : "");
+            const std::string full = libjpeg_encode(*m, h, v, restart, per_component), path = dir.file("s.jpg");
+            put(path, full);
+            const Outcome r = read(path, false);
+            EXPECT_EQ(r.error, "") << name;
+            EXPECT_EQ(r.width, size.width) << name;
+            const JpegScanCheck intact = jpeg_scan_damage(full);
+            EXPECT_TRUE(intact.checked) << name << ": the block-by-block check ran";
+            EXPECT_EQ(intact.damage, "") << name;
+            put(path, full.substr(0, full.size() * 2 / 3));
+            EXPECT_NE(read(path, false).error.find("truncated or corrupt JPEG data ("), std::string::npos) << name;
+            // Three stray bytes where a scan or restart interval ends (before its marker):
+            // the block-by-block check sees them (libjpeg only when its bit buffer is full).
+            std::size_t marker = full.find("\xFF\xDA");  // the first scan's header, then its data
+            marker += 2 + (static_cast<unsigned char>(full[marker + 2]) << 8 | static_cast<unsigned char>(full[marker + 3]));
+            while (!(full[marker] == '\xFF' && full[marker + 1] != '\0')) ++marker;  // RST0, DHT, SOS or EOI
+            std::string stray = full;
+            stray.insert(marker, "\x12\x34\x56");
+            const JpegScanCheck bad = jpeg_scan_damage(stray);
+            EXPECT_TRUE(bad.checked) << name;
+            EXPECT_NE(bad.damage.find("3 bytes left over"), std::string::npos) << name << ": " << bad.damage;
+            put(path, stray);
+            EXPECT_NE(read(path, false).error.find("truncated or corrupt JPEG data ("), std::string::npos) << name;
+            ++checked;
+          }
+  }
+  EXPECT_EQ(checked, 3 * (4 + 20));
+}
+
+TEST(ImageIO, EveryRealPhotographIsAccepted) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
+  int files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(*test::real_data_dir())) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (ext != ".jpg" && ext != ".jpeg" && ext != ".png" && ext != ".tif" && ext != ".tiff") continue;
+    EXPECT_EQ(read(e.path().string(), false).error, "") << e.path();
+    if (ext == ".jpg") EXPECT_TRUE(jpeg_scan_damage(slurp(e.path().string())).checked) << e.path() << " is baseline";
+    ++files;
+  }
+  EXPECT_GE(files, 27);  // ../shared today: 6 regular, 7 hexagonal, 13 chessboards, 1 Kalibr
 }

@@ -4,6 +4,8 @@
 #include <circlecal/batch.hpp>
 #include <circlecal/calibrate.hpp>
 
+#include "test_util.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -44,7 +46,7 @@ void print_result(const char* name, const CalibrationResult& r) {
   std::printf("\n");
 }
 
-const std::string kSony = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/boofcv-sony-hx5v";
+const std::string kSony = test::real_data_dir_or_empty() + "boofcv-sony-hx5v";
 
 // circle_regular is NOT at the chessboard's zoom. All 6 views calibrate to fx = 457 +- 1.2,
 // stable to +-3 px when any one view is left out, and OpenCV on its own detections finds 461
@@ -58,7 +60,7 @@ const std::string kSony = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/boofcv
 // JPEG), and is asserted as achieved.
 TEST(RealCalib, BoofcvCircleRegularIsAtTheWideEndOfTheZoom) {
   const std::string dir = kSony + "/circle_regular";
-  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no shared data at " << dir;
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   // 8 rows x 10 columns, spacing 2.5 cm, dot diameter 1.5 cm (calibration_target.yaml there).
   const GridSpec grid{GridKind::symmetric, 10, 8, 0.025, 0.0075};
   const auto views = detect_all(dir,
@@ -85,7 +87,7 @@ TEST(RealCalib, BoofcvCircleRegularIsAtTheWideEndOfTheZoom) {
 // between the sessions (README). RMS 0.21 px measured.
 TEST(RealCalib, BoofcvCircleHexagonalAgreesWithTheChessboard) {
   const std::string dir = kSony + "/circle_hexagonal";
-  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no shared data at " << dir;
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   const GridSpec grid{GridKind::hexagonal, 12, 28, 0.012, 0.005};
   const auto views = detect_all(dir,
                                 {"image01.jpg", "image02.jpg", "image03.jpg", "image04.jpg", "image05.jpg",

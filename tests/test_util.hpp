@@ -1,17 +1,46 @@
 #pragma once
-// Small helpers shared by the tests: temporary directories and running the CLI.
+// Small helpers shared by the tests: temporary directories, running the CLI, and where the
+// real photographs are.
 
 #include <circlecal/calibrate.hpp>
 #include <circlecal/camera.hpp>
 #include <circlecal/grid.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <string>
 #include <sys/wait.h>
 
 namespace circlecal::test {
+
+// The folder that holds the real photographs (`real/`, i.e. ../shared/data/real): the
+// environment variable CIRCLECAL_DATA_DIR names its parent (what ../shared/data is) at run
+// time; unset or empty, the compile-time CIRCLECAL_SHARED_DIR/data. Returns DIR/real/ (with
+// the trailing slash), or nullopt when that is not a directory; CIRCLECAL_DATA_DIR set to a
+// missing folder does not fall back to the default.
+inline std::optional<std::string> real_data_dir() {
+  const char* env = std::getenv("CIRCLECAL_DATA_DIR");
+  const std::filesystem::path data =
+      env && *env ? std::filesystem::path(env) : std::filesystem::path(CIRCLECAL_SHARED_DIR) / "data";
+  std::error_code ec;
+  if (!std::filesystem::is_directory(data / "real", ec)) return std::nullopt;
+  return (data / "real").string() + "/";
+}
+
+// real_data_dir(), or "" when absent: for paths built before a test can skip.
+inline std::string real_data_dir_or_empty() { return real_data_dir().value_or(""); }
+
+inline constexpr const char* kNoRealData = "../shared/data/real not found (set CIRCLECAL_DATA_DIR): skipping";
+
+// First statement of a test that reads the real photographs: skips it with one clear
+// message when they are absent.
+#define CIRCLECAL_SKIP_WITHOUT_REAL_DATA()                                              \
+  do {                                                                                  \
+    if (!::circlecal::test::real_data_dir()) GTEST_SKIP() << ::circlecal::test::kNoRealData; \
+  } while (0)
 
 // The true projected centres of the board in each pose, plus N(0, noise_px^2) per
 // coordinate; empty when a point does not project.

@@ -4,6 +4,7 @@
 
 #include <circlecal/grid_detect.hpp>
 #include <circlecal/image.hpp>
+#include <circlecal/image_io.hpp>
 
 #include <functional>
 #include <string>
@@ -15,12 +16,14 @@ struct ImageDetection {
   std::string path;     // as given
   bool read_ok = false;
   std::string error;    // why the file could not be read (names the file)
+  std::string warning;  // read despite damage (ImageReadOptions::allow_truncated): what is damaged
   int width = 0, height = 0;
   GridObservation observation;
 };
 
 struct BatchOptions {
   int threads = 0;  // 0: the hardware concurrency
+  ImageReadOptions image_read;  // passed to read_image() for every file
   // Called after each image, with the number done and the total; serialised (never called
   // concurrently), from a worker thread.
   std::function<void(int done, int total)> progress;

@@ -45,11 +45,15 @@ struct ReportExtras {
   TruthFigures truth;
 };
 
-// OpenCV FileStorage YAML (readable by cv::FileStorage): image_width, image_height,
-// camera_matrix (3x3), distortion_coefficients (1xN, OpenCV order; fisheye4: the 4
-// cv::fisheye coefficients; pinhole: 1x5 zeros, i.e. no distortion), avg_reprojection_error,
-// per_view_reprojection_errors, model (to_string(CameraModel), e.g. "opencv5", "fisheye4").
-// Doubles are written at full (round-trip) precision.
+// OpenCV FileStorage YAML (readable by cv::FileStorage), laid out as OpenCV's
+// samples/cpp/calibration.cpp writes it, every array an !!opencv-matrix of doubles that
+// FileNode::mat() reads: model (to_string(CameraModel), e.g. "opencv5", "fisheye4"),
+// image_width, image_height, camera_matrix (3x3), distortion_coefficients (1xN, OpenCV
+// order; fisheye4: the 4 cv::fisheye coefficients; pinhole: 1x5 zeros, i.e. no
+// distortion), avg_reprojection_error, nframes (the number of views), and per view, in
+// view order: per_view_reprojection_errors (nframes x 1, px), extrinsic_parameters
+// (nframes x 6: cam_from_board rotation_rad then translation_m, zeros for an unusable view)
+// and view_used (nframes x 1, int 0/1). Doubles are written at full (round-trip) precision.
 void write_opencv_yaml(const std::string& path, const CalibrationResult& r);
 
 // mrcal .cameramodel text file ('lensmodel', 'intrinsics', 'extrinsics' = identity

@@ -28,6 +28,7 @@ struct RunConfig {
   std::string output_dir;             // absolute
   std::string truth_path;             // absolute; empty when the file names none
   int threads = 0;                    // 0: hardware concurrency
+  bool allow_truncated = false;       // images: ImageReadOptions::allow_truncated
 };
 
 // Reads and validates the config file at `path`. Throws circlecal::Error.

@@ -18,6 +18,14 @@ struct ImageReadOptions {
   std::int64_t max_pixels = 100'000'000;
   // Refuse files larger than this before reading them into memory (1 GiB).
   std::int64_t max_file_bytes = std::int64_t{1} << 30;
+  // A truncated or partly corrupt file is an error by default: JPEG when libjpeg reports
+  // lost or corrupt data (no EOI, a premature end of a data segment, extraneous bytes, a
+  // bad Huffman code), PNG when a chunk is cut off, a CRC does not match or IEND is
+  // missing, TIFF when a strip or tile lies beyond the end of the file. true: decode what
+  // the codec can (OpenCV returns a cut JPEG whole, the rows after the cut not the picture;
+  // libpng and libtiff still refuse a cut file) and report the damage through
+  // read_image()'s `warning` instead.
+  bool allow_truncated = false;
 };
 
 // The format and dimensions a file's header announces, read without decoding.
@@ -37,11 +45,14 @@ bool read_image_header(std::string_view bytes, ImageHeader* header, std::string*
 // into 8-bit grey units (image.hpp). Colour is converted with OpenCV's BGR->grey weights;
 // alpha is dropped. Formats whose header we cannot read (JPEG 2000, GDAL's) are refused, so
 // that no decoder is run on an image of unknown size. Float images are taken as grey values
-// in 8-bit units; a NaN or infinite value is an error.
-GrayImage read_image(const std::string& path, const ImageReadOptions& options = {});
+// in 8-bit units; a NaN or infinite value is an error. A truncated or corrupt body is an
+// error unless options.allow_truncated; then `*warning` (when given) says what is damaged,
+// naming the file, and is empty for an intact file. The library never prints it.
+GrayImage read_image(const std::string& path, const ImageReadOptions& options = {}, std::string* warning = nullptr);
 
 // The same on the file's bytes already in memory; `name` is used in messages.
-GrayImage decode_image(std::string_view bytes, const std::string& name, const ImageReadOptions& options = {});
+GrayImage decode_image(std::string_view bytes, const std::string& name, const ImageReadOptions& options = {},
+                       std::string* warning = nullptr);
 
 // Writes a PNG (u8 or u16; float32 is written as u16), atomically: a temporary file in the
 // same directory, then a rename.

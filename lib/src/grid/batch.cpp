@@ -26,7 +26,7 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
       ImageDetection& r = results[i];
       r.path = paths[i];
       try {
-        const GrayImage image = read_image(paths[i]);
+        const GrayImage image = read_image(paths[i], batch.image_read, &r.warning);
         r.read_ok = true;
         r.width = image.width;
         r.height = image.height;

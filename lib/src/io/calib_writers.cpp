@@ -67,9 +67,26 @@ void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
     cv::Mat D(1, static_cast<int>(dist.size()), CV_64F, dist.data());
     fs << "distortion_coefficients" << D;
     fs << "avg_reprojection_error" << r.rms_reprojection_error_px;
-    fs << "per_view_reprojection_errors" << "[";
-    for (double e : r.view_rms_px) fs << e;
-    fs << "]";
+    // As OpenCV's samples/cpp/calibration.cpp: every array is a matrix (!!opencv-matrix), so
+    // that FileNode::mat() (cv2's .mat()) reads it; a view's row in each is the same.
+    fs << "nframes" << static_cast<int>(r.cam_from_board.size());
+    if (!r.view_rms_px.empty())
+      fs << "per_view_reprojection_errors"
+         << cv::Mat(static_cast<int>(r.view_rms_px.size()), 1, CV_64F, const_cast<double*>(r.view_rms_px.data()));
+    if (!r.cam_from_board.empty()) {
+      cv::Mat extrinsics(static_cast<int>(r.cam_from_board.size()), 6, CV_64F);
+      cv::Mat used(static_cast<int>(r.cam_from_board.size()), 1, CV_32S);
+      for (int v = 0; v < extrinsics.rows; ++v) {
+        const Pose& pose = r.cam_from_board[static_cast<std::size_t>(v)];
+        for (int k = 0; k < 3; ++k) {
+          extrinsics.at<double>(v, k) = pose.rotation_rad[k];
+          extrinsics.at<double>(v, 3 + k) = pose.translation_m[k];
+        }
+        used.at<int>(v) = static_cast<std::size_t>(v) < r.view_used.size() && r.view_used[static_cast<std::size_t>(v)];
+      }
+      fs << "extrinsic_parameters" << extrinsics;
+      fs << "view_used" << used;
+    }
     text = fs.releaseAndGetString();
   } catch (const cv::Exception& e) {
     throw Error("cannot write '" + path + "': OpenCV: " + e.what());

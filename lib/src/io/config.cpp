@@ -146,7 +146,7 @@ class Parser {
     c.config_dir = fs::absolute(fs::path(file_)).parent_path().lexically_normal().string();
     if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
     check_map(root, "",
-              {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads",
+              {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads", "allow_truncated",
                "outliers", "loss", "bias"},
               {"images", "grid", "camera", "output"});
 
@@ -224,6 +224,10 @@ class Parser {
     c.output_dir = resolve(c.config_dir, get_string(root["output"], "output"));
     if (const YAML::Node t = root["truth"]; t && !t.IsNull()) c.truth_path = resolve(c.config_dir, get_string(t, "truth"));
     if (const YAML::Node t = root["threads"]; t && !t.IsNull()) c.threads = get_int(t, "threads", 0);
+    if (const YAML::Node t = root["allow_truncated"]; t && !t.IsNull()) {
+      if (!t.IsScalar() || !YAML::convert<bool>::decode(t, c.allow_truncated))
+        fail(t, "allow_truncated", "expected true or false, got " + describe(t));
+    }
     if (const YAML::Node b = root["bias"]; b && !b.IsNull())
       c.calibration.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
 

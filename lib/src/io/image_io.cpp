@@ -2,17 +2,24 @@
 // the file's size is checked before it is read, and its header is parsed here (PNG IHDR,
 // JPEG SOF, TIFF/BigTIFF IFD 0, BMP, PNM/PAM/PFM, WebP, OpenEXR dataWindow, Radiance HDR,
 // Sun raster) so that an image above the pixel limit is refused without allocating its
-// pixels. Formats whose header is not parsed here are refused. The post-decode checks
-// (size again, channels, depth, NaN/Inf) catch what a header can hide.
+// pixels. Formats whose header is not parsed here are refused. Then the file's body is
+// checked for truncation and corruption that the codec would hide (OpenCV returns a cut
+// JPEG as a whole image): JPEG through libjpeg with an error manager that counts its corrupt-data
+// warnings, PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile extents. The
+// post-decode checks (size again, channels, depth, NaN/Inf) catch what a header can hide.
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 
 #include <circlecal/atomic_file.hpp>
 
+#include "io/jpeg_check.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <climits>
 #include <cstdio>
@@ -230,6 +237,103 @@ bool exr_enabled() {
 
 std::string pixels_text(std::int64_t w, std::int64_t h) { return std::to_string(w) + "x" + std::to_string(h); }
 
+// ---- Damage checks: each returns "" for an intact body, else why it is truncated or corrupt.
+
+std::uint32_t crc32(Bytes b) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t n = 0; n < 256; ++n) {
+      std::uint32_t c = n;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[n] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (char ch : b) c = table[(c ^ static_cast<unsigned char>(ch)) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+std::string chunk_name(Bytes type) {
+  const bool letters = std::all_of(type.begin(), type.end(), [](char c) { return std::isalpha(static_cast<unsigned char>(c)); });
+  return letters ? "'" + std::string(type) + "'" : "of invalid type";
+}
+
+// PNG: every chunk from the signature to IEND, each complete with a matching CRC. A zlib
+// stream cut short inside intact chunks is left to libpng, which refuses it.
+std::string png_damage(Bytes b) {
+  std::size_t p = 8;
+  bool idat = false;
+  while (true) {
+    if (b.size() - p < 12)
+      return "truncated PNG: the file ends at byte " + std::to_string(b.size()) + " before the IEND chunk";
+    const std::uint64_t len = be(b, p, 4);
+    const Bytes type = b.substr(p + 4, 4);
+    const std::string at = " at byte " + std::to_string(p);
+    if (len > 0x7FFFFFFFu) return "corrupt PNG: chunk " + chunk_name(type) + at + " has an invalid length";
+    if (len > b.size() - p - 12)
+      return "truncated PNG: chunk " + chunk_name(type) + at + " needs " + std::to_string(len + 12) +
+             " bytes, the file ends after " + std::to_string(b.size() - p);
+    if (crc32(b.substr(p + 4, 4 + len)) != be(b, p + 8 + len, 4))
+      return "corrupt PNG: CRC mismatch in chunk " + chunk_name(type) + at;
+    if (type == "IDAT") idat = true;
+    if (type == "IEND") return idat ? "" : "corrupt PNG: no IDAT chunk before IEND";
+    p += 12 + len;
+  }
+}
+
+// TIFF: every strip or tile of the first directory (the image OpenCV decodes) lies inside
+// the file. Uncompressed data has no checksum: corruption that keeps the layout is not seen.
+std::string tiff_damage(Bytes b) {
+  const bool little = b[0] == 'I';
+  auto rd = [&](std::size_t at, int n) { return little ? le(b, at, n) : be(b, at, n); };
+  const bool big = rd(2, 2) == 43;
+  const std::uint64_t ifd = big ? rd(8, 8) : rd(4, 4);  // inside the file: checked by sniff_tiff
+  const std::size_t count_bytes = big ? 8 : 2, entry_bytes = big ? 20 : 12, value_at = big ? 12 : 8;
+  const std::size_t inline_bytes = big ? 8 : 4;
+  const std::uint64_t n = rd(ifd, static_cast<int>(count_bytes));
+  std::vector<std::uint64_t> offsets, counts;
+  std::string unit = "strip";
+  for (std::uint64_t i = 0; i < n; ++i) {
+    const std::uint64_t e = ifd + count_bytes + i * entry_bytes;
+    const std::uint64_t tag = rd(e, 2), type = rd(e + 2, 2), count = rd(e + 4, big ? 8 : 4);
+    if (tag != 273 && tag != 279 && tag != 324 && tag != 325) continue;
+    const int size = type == 3 ? 2 : type == 4 ? 4 : type == 16 ? 8 : 0;
+    if (size == 0) return "corrupt TIFF: the strip or tile tags have an unexpected type";
+    if (count > b.size() / static_cast<std::uint64_t>(size))
+      return "corrupt TIFF: more strips or tiles announced than the file has bytes";
+    std::uint64_t at = e + value_at;
+    if (count * size > inline_bytes) {
+      at = rd(e + value_at, big ? 8 : 4);
+      if (at > b.size() || count * size > b.size() - at)
+        return "truncated TIFF: the list of strip or tile offsets lies beyond the end of the file";
+    }
+    std::vector<std::uint64_t>& out = tag == 273 || tag == 324 ? offsets : counts;
+    if (tag == 324) unit = "tile";
+    out.clear();
+    for (std::uint64_t k = 0; k < count; ++k) out.push_back(rd(at + k * size, size));
+  }
+  if (counts.empty()) return "";  // no byte counts (libtiff estimates them): nothing to check
+  if (counts.size() != offsets.size())
+    return "corrupt TIFF: " + std::to_string(offsets.size()) + " " + unit + " offsets but " +
+           std::to_string(counts.size()) + " byte counts";
+  for (std::size_t k = 0; k < offsets.size(); ++k)
+    if (offsets[k] > b.size() || counts[k] > b.size() - offsets[k])
+      return "truncated TIFF: " + unit + " " + std::to_string(k + 1) + " of " + std::to_string(offsets.size()) +
+             " (bytes " + std::to_string(offsets[k]) + " to " + std::to_string(offsets[k] + counts[k]) +
+             ") lies beyond the end of the file (" + std::to_string(b.size()) + " bytes)";
+  return "";
+}
+
+// The other formats' decoders in OpenCV refuse a cut file themselves (BMP, PNM/PFM, Sun
+// raster: "Unexpected end of input stream"; WebP, Radiance HDR, OpenEXR: their libraries).
+std::string body_damage(Bytes b, const std::string& format) {
+  if (format == "JPEG") return jpeg_damage(b);
+  if (format == "PNG") return png_damage(b);
+  if (format == "TIFF") return tiff_damage(b);
+  return "";
+}
+
 }  // namespace
 
 bool read_image_header(std::string_view b, ImageHeader* header, std::string* why) {
@@ -261,7 +365,9 @@ bool read_image_header(std::string_view b, ImageHeader* header, std::string* why
   return false;
 }
 
-GrayImage decode_image(std::string_view bytes, const std::string& name, const ImageReadOptions& options) {
+GrayImage decode_image(std::string_view bytes, const std::string& name, const ImageReadOptions& options,
+                       std::string* warning) {
+  if (warning) warning->clear();
   const std::string what = "cannot read image '" + name + "': ";
   if (bytes.empty()) throw Error(what + "the file is empty");
   ImageHeader header;
@@ -276,6 +382,8 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
                 " pixels (ImageReadOptions::max_pixels)");
   if (header.format == "OpenEXR" && !exr_enabled())
     throw Error(what + "OpenEXR decoding is disabled in OpenCV; set OPENCV_IO_ENABLE_OPENEXR=1 to allow it");
+  const std::string damage = body_damage(bytes, header.format);
+  if (!damage.empty() && !options.allow_truncated) throw Error(what + damage);
   cv::Mat decoded;
   try {
     const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
@@ -284,10 +392,13 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
     throw Error(what + "the decoder failed (" + e.msg + ")");
   }
   if (decoded.empty())
-    throw Error(what + "not a decodable image (corrupt, truncated or unsupported " + header.format + " variant)");
+    throw Error(what + "not a decodable image (" +
+                (damage.empty() ? "corrupt, truncated or unsupported " + header.format + " variant" : damage) + ")");
   if (static_cast<std::int64_t>(decoded.rows) * decoded.cols > options.max_pixels)
     throw Error(what + pixels_text(decoded.cols, decoded.rows) + " pixels exceeds the limit of " +
                 std::to_string(options.max_pixels) + " pixels (ImageReadOptions::max_pixels)");
+  if (!damage.empty() && warning)
+    *warning = "image '" + name + "': " + damage + "; decoded anyway (allow_truncated)";
   cv::Mat gray;
   switch (decoded.channels()) {
     case 1: gray = decoded; break;
@@ -321,7 +432,8 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
   return image;
 }
 
-GrayImage read_image(const std::string& path, const ImageReadOptions& options) {
+GrayImage read_image(const std::string& path, const ImageReadOptions& options, std::string* warning) {
+  if (warning) warning->clear();
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error("cannot read image '" + path + "': no such file");
@@ -338,7 +450,7 @@ GrayImage read_image(const std::string& path, const ImageReadOptions& options) {
                 " bytes (ImageReadOptions::max_file_bytes)");
   std::string bytes(static_cast<std::size_t>(size), '\0');
   if (size > 0 && !in.read(bytes.data(), size)) throw Error("cannot read image '" + path + "': read error");
-  return decode_image(bytes, path, options);
+  return decode_image(bytes, path, options, warning);
 }
 
 void write_png(const std::string& path, const GrayImage& image, SampleDepth depth) {
