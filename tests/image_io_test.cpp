@@ -457,6 +457,26 @@ TEST(ImageIO, TruncatedTiffIsAnError) {
   expect_error_naming(dir.file("ocv.tiff"), "TIFF header: truncated");
 }
 
+TEST(ImageIO, OtherFormatsCutShortAreRefusedByTheirDecoders) {
+  test::TempDir dir;
+  const cv::Mat view = demo_view();
+  cv::Mat colour, f, fc;
+  cv::cvtColor(view, colour, cv::COLOR_GRAY2BGR);
+  view.convertTo(f, CV_32F);
+  colour.convertTo(fc, CV_32F, 1.0 / 255.0);
+  for (const auto& [ext, mat] : std::vector<std::pair<std::string, cv::Mat>>{
+           {".bmp", view}, {".pgm", view}, {".ppm", colour}, {".pfm", f}, {".webp", colour}, {".hdr", fc}, {".ras", view}}) {
+    const std::string full = encode(mat, ext), path = dir.file("cut" + ext);
+    for (const double keep : {1.0 / 3, 0.9, 0.99}) {
+      put(path, full.substr(0, static_cast<std::size_t>(keep * static_cast<double>(full.size()))));
+      for (const bool allow : {false, true}) {
+        const Outcome r = read(path, allow);
+        EXPECT_NE(r.error.find("cannot read image '" + path + "': "), std::string::npos) << ext << " " << keep << ": " << r.error;
+      }
+    }
+  }
+}
+
 TEST(ImageIO, EveryValidFileIsAccepted) {
   // No false alarm on the demo set, nor on what OpenCV writes in each encoding and depth.
   test::TempDir dir;
@@ -591,7 +611,9 @@ TEST(ImageIO, EveryRealPhotographIsAccepted) {
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
     if (ext != ".jpg" && ext != ".jpeg" && ext != ".png" && ext != ".tif" && ext != ".tiff") continue;
     EXPECT_EQ(read(e.path().string(), false).error, "") << e.path();
-    if (ext == ".jpg") EXPECT_TRUE(jpeg_scan_damage(slurp(e.path().string())).checked) << e.path() << " is baseline";
+    if (ext == ".jpg") {
+      EXPECT_TRUE(jpeg_scan_damage(slurp(e.path().string())).checked) << e.path() << " is baseline";
+    }
     ++files;
   }
   EXPECT_GE(files, 27);  // ../shared today: 6 regular, 7 hexagonal, 13 chessboards, 1 Kalibr
