@@ -4,9 +4,10 @@
 // Sun raster) so that an image above the pixel limit is refused without allocating its
 // pixels. Formats whose header is not parsed here are refused. Then the file's body is
 // checked for truncation and corruption that the codec would hide (OpenCV returns a cut
-// JPEG as a whole image): JPEG through libjpeg with an error manager that counts its corrupt-data
-// warnings, PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile extents. The
-// post-decode checks (size again, channels, depth, NaN/Inf) catch what a header can hide.
+// JPEG as a whole image): JPEG by libjpeg's warnings and a block-by-block scan check
+// (jpeg_check.cpp), PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile
+// extents. The post-decode checks (size again, channels, depth, NaN/Inf) catch what a
+// header can hide.
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 
@@ -16,7 +17,6 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
 
 #include <algorithm>
 #include <array>

@@ -110,7 +110,7 @@ class HuffmanScanCheck {
       if (len < 2 || p + 1 + len > b_.size()) return give_up;
       const Bytes data = b_.substr(seg, len - 2);
       if (m == 0xC0 || m == 0xC1) {
-        if (!frame(data)) return give_up;
+        if (width_ != 0 || !frame(data)) return give_up;  // one frame: the one whose size was checked
       } else if ((m >= 0xC2 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) || m == 0xDC) {
         return give_up;  // progressive, lossless, arithmetic; DNL
       } else if (m == 0xC4) {
