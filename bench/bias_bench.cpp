@@ -125,19 +125,8 @@ Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const 
   return m;
 }
 
-// OpenCV's own object points for its grid (calcBoardCornerPositions in its samples).
-std::vector<cv::Point3f> opencv_object_points(const GridSpec& g) {
-  std::vector<cv::Point3f> pts;
-  for (int i = 0; i < g.rows; ++i)
-    for (int j = 0; j < g.cols; ++j) {
-      const double x = g.kind == GridKind::asymmetric ? (2 * j + i % 2) * g.spacing_m : j * g.spacing_m;
-      pts.emplace_back(static_cast<float>(x), static_cast<float>(i * g.spacing_m), 0.0f);
-    }
-  return pts;
-}
-
 CameraIntrinsics opencv_calibrate(const Measured& m, const Scene& s, double* rms) {
-  std::vector<std::vector<cv::Point3f>> object(m.opencv.size(), opencv_object_points(s.grid));
+  std::vector<std::vector<cv::Point3f>> object(m.opencv.size(), bench::opencv_object_points(s.grid));
   cv::Mat k, d;
   std::vector<cv::Mat> rv, tv;
   *rms = cv::calibrateCamera(object, m.opencv, cv::Size(s.camera.width, s.camera.height), k, d, rv, tv, 0,

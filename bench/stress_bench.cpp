@@ -19,7 +19,8 @@
 //                 is noise-like; far above: it is systematic and the calibration absorbs it.
 // OpenCV's findCirclesGrid (blob detector sized for the dots) + calibrateCamera on the same
 // images is the peer (its floor as above, with the bias model: what its noise would cost us).
-// Usage: stress_bench [--out docs/stress_benchmark.md] [--views N] [--draws N] [--quick]
+// Usage: stress_bench [--out docs/stress_benchmark.md] [--views N] [--draws N] [--image-draws N] [--quick]
+//        [--only TEXT]   (only the scenes whose "target: stress" label contains TEXT)
 
 #include <circlecal/calibrate.hpp>
 #include <circlecal/grid_detect.hpp>
@@ -52,6 +53,9 @@ struct Target {
   GridSpec grid;
   Polarity polarity;
   double min_fill, max_fill;
+  // Greys before any stress (ViewRenderOptions' defaults unless set): a steep straight ramp
+  // needs headroom, or the bright end clips at 255 and that, not the ramp, is measured.
+  double dot_grey = ViewRenderOptions{}.dot_grey, board_grey = ViewRenderOptions{}.board_grey;
 };
 
 struct Effect {
@@ -89,6 +93,8 @@ RenderedSet render_set(const CameraIntrinsics& camera, const Target& t, const Ef
   ro.noise.snr_db = 45;
   ro.depth = SampleDepth::u8;
   ro.photometric = e.photometric;
+  ro.dot_grey = t.dot_grey;
+  ro.board_grey = t.board_grey;
   if (t.polarity == Polarity::light) std::swap(ro.dot_grey, ro.board_grey);
   RenderedSet set;
   std::uint64_t k = 0;
@@ -244,6 +250,7 @@ int main(int argc, char** argv) {
   int draws = 8;
   int image_draws = 3;
   bool quick = false;
+  std::string only;  // run only the scenes whose "target: stress" label contains this
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) out_path = argv[++i];
@@ -251,8 +258,9 @@ int main(int argc, char** argv) {
     else if (a == "--draws" && i + 1 < argc) draws = std::atoi(argv[++i]);
     else if (a == "--image-draws" && i + 1 < argc) image_draws = std::atoi(argv[++i]);
     else if (a == "--quick") quick = true;
+    else if (a == "--only" && i + 1 < argc) only = argv[++i];
     else {
-      std::fprintf(stderr, "usage: stress_bench [--out FILE.md] [--views N] [--draws N] [--image-draws N] [--quick]\n");
+      std::fprintf(stderr, "usage: stress_bench [--out FILE.md] [--views N] [--draws N] [--image-draws N] [--quick] [--only TEXT]\n");
       return 2;
     }
   }
@@ -271,8 +279,9 @@ int main(int argc, char** argv) {
   const Target big{"symmetric 6x5, r ~ 30-60 px, light dots", grid("symmetric:6x5", 0.04, 0.016), Polarity::light, 0.5,
                    0.85};
   // Like the large-dot photographs of issue 10: a 4x3 board of dots 60-130 px across.
+  // Greys 25 / 140: the ramp (1 +- 0.65 over the board) stays below 255.
   const Target board4x3{"symmetric 4x3, r ~ 30-65 px, dark dots", grid("symmetric:4x3", 0.05, 0.015), Polarity::dark,
-                        0.45, 0.8};
+                        0.45, 0.8, 25.0, 140.0};
 
   auto effect = [](const std::string& label, auto set) {
     Effect e{label, {}};
@@ -335,6 +344,12 @@ int main(int argc, char** argv) {
         scenes.push_back({&big, &e});
     for (const Effect& e : linear_effects) scenes.push_back({&board4x3, &e});
   }
+  if (!only.empty())
+    scenes.erase(std::remove_if(scenes.begin(), scenes.end(),
+                                [&](const Scene& sc) {
+                                  return (sc.target->label + ": " + sc.effect->label).find(only) == std::string::npos;
+                                }),
+                 scenes.end());
 
   const std::vector<std::string> locators = locator_names();
   const std::string def = default_locator_name();
