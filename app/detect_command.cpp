@@ -23,6 +23,7 @@ struct DetectArgs {
   std::string method;
   std::string format = "circlecal";
   std::string draw_dir;
+  std::string partial = "on";
   int threads = 0;
   std::vector<std::string> images;
 };
@@ -41,8 +42,9 @@ int run_detect(const DetectArgs& args) {
   }
   GridDetectOptions options;
   options.candidates.polarity = polarity_from(args.polarity);
-  options.locator = args.method;
-  if (!options.IsValid(&why)) {
+  options.order.allow_partial = args.partial == "on";
+  const GridLocators locators = make_grid_locators(args.method, kDefaultFallbackLocator, {}, &why);
+  if (!locators.locator) {
     std::cerr << "error: --method: " << why << "\n";
     return kExitUsage;
   }
@@ -71,7 +73,8 @@ int run_detect(const DetectArgs& args) {
         draw_errors.push_back(e.what());
       }
     };
-  const std::vector<ImageDetection> results = detect_grids_in_files(args.images, *grid, options, batch);
+  const std::vector<ImageDetection> results =
+      detect_grids_in_files(args.images, *grid, options, *locators.locator, locators.fallback.get(), batch);
 
   int exit_code = kExitOk;
   const bool mrcal = args.format == "mrcal";
@@ -83,14 +86,15 @@ int run_detect(const DetectArgs& args) {
       continue;
     }
     const GridObservation& obs = d.observation;
-    if (!obs.found()) {
+    if (!obs.usable()) {
       std::cerr << d.path << ": no grid: " << to_string(obs.status) << ": " << obs.message << "\n";
       continue;
     }
     ++found;
+    if (!obs.found()) std::cerr << d.path << ": " << obs.message << "\n";  // "partial: 112 of 140 dots"
     if (obs.fallback_dots > 0)
       std::cerr << d.path << ": " << obs.fallback_dots << " dot(s) located by the fallback locator "
-                << options.fallback_locator << "\n";
+                << locators.fallback->name() << "\n";
   }
   std::fputs(format_detections(results, *grid, mrcal ? DetectionsFormat::mrcal : DetectionsFormat::circlecal).c_str(),
              stdout);
@@ -115,6 +119,10 @@ void add_detect_command(CLI::App& app, Runner* run) {
   sub->add_option("--format", args->format, "circlecal: # image row col x y; mrcal: corners cache")
       ->check(CLI::IsMember({"circlecal", "mrcal"}));
   sub->add_option("--draw", args->draw_dir, "Write an overlay PNG per image into this directory");
+  sub->add_option("--partial", args->partial,
+                  "on: also report grids with dots missing where every found dot's index is unambiguous "
+                  "(only the found points are printed); off: complete grids only")
+      ->check(CLI::IsMember({"on", "off"}));
   sub->add_option("--threads", args->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
   sub->add_option("IMAGE", args->images, "Image files")->required();
   sub->callback([run, args] { *run = [args] { return run_detect(*args); }; });

@@ -35,25 +35,27 @@ const char* bias_name(BiasCorrection bias) { return bias == BiasCorrection::mode
 DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
   DetectionRun run;
   run.locator = !locator.empty() ? locator : !cfg.locators.empty() ? cfg.locators.front() : default_locator_name();
-  if (!make_locator(run.locator)) throw Error("unknown locator '" + run.locator + "'");
+  std::string why;
+  const GridLocators locators = make_grid_locators(run.locator, kDefaultFallbackLocator, {}, &why);
+  if (!locators.locator) throw Error(why);
   const std::vector<std::string> images = expand_image_globs(cfg);
 
   GridDetectOptions detect;
   detect.candidates.polarity = cfg.polarity;
-  detect.locator = run.locator;
+  detect.order.allow_partial = cfg.partial;
   BatchOptions batch;
   batch.threads = cfg.threads;
   batch.progress = progress_line_on_terminal("detect");
   batch.cancelled = [] { return interrupted(); };
   const auto t0 = std::chrono::steady_clock::now();
-  run.detections = detect_grids_in_files(images, cfg.grid, detect, batch);
+  run.detections = detect_grids_in_files(images, cfg.grid, detect, *locators.locator, locators.fallback.get(), batch);
   run.detect_s = seconds_since(t0);
   throw_if_interrupted();
   for (const ImageDetection& d : run.detections)
     if (!d.read_ok) throw Error(d.error + " (listed by " + cfg.source + ")");
 
   for (const ImageDetection& d : run.detections) {
-    if (!d.observation.found()) {
+    if (!d.observation.usable()) {
       run.rejected.push_back({d.path, std::string(to_string(d.observation.status)) + ": " + d.observation.message});
       continue;
     }
@@ -65,11 +67,11 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
                   ", the others " + std::to_string(run.width) + "x" + std::to_string(run.height) +
                   ": one camera, one image size");
     }
-    run.views.push_back({d.observation.points_px});
+    run.views.push_back({d.observation.points_px, d.observation.found() ? std::vector<bool>{} : d.observation.present});
     run.used_paths.push_back(d.path);
   }
   if (run.views.empty()) {
-    std::string why;
+    why.clear();
     for (std::size_t i = 0; i < run.rejected.size() && i < 5; ++i)
       why += "\n  " + run.rejected[i].path + ": " + run.rejected[i].reason;
     if (run.rejected.size() > 5) why += "\n  ... and " + std::to_string(run.rejected.size() - 5) + " more";
@@ -110,7 +112,8 @@ std::vector<Eigen::Vector2d> observed_region(const CalibrationRun& run) {
   const auto& views = run.detection.views;
   for (std::size_t v = 0; v < views.size(); ++v) {
     if (v < run.result.view_used.size() && !run.result.view_used[v]) continue;
-    points.insert(points.end(), views[v].points_px.begin(), views[v].points_px.end());
+    for (std::size_t i = 0; i < views[v].points_px.size(); ++i)
+      if (views[v].observed(i)) points.push_back(views[v].points_px[i]);
   }
   return points;
 }
@@ -138,7 +141,9 @@ TruthFigures compare_with_truth(const CalibrationRun& run, const RenderTruth& tr
     const auto it = by_name.find(fs::path(run.detection.used_paths[v]).filename().string());
     if (it == by_name.end()) continue;
     const std::vector<RenderedDot>& dots = it->second->dots;
-    for (const Eigen::Vector2d& p : views[v].points_px) {
+    for (std::size_t i = 0; i < views[v].points_px.size(); ++i) {
+      if (!views[v].observed(i)) continue;
+      const Eigen::Vector2d& p = views[v].points_px[i];
       double best = std::numeric_limits<double>::infinity(), second = best;
       const RenderedDot* match = nullptr;
       for (const RenderedDot& dot : dots) {

@@ -21,7 +21,7 @@ namespace circlecal::app {
 struct DetectionRun {
   std::string locator;                      // resolved name (never empty)
   std::vector<ImageDetection> detections;   // every listed image, in order
-  std::vector<ViewObservation> views;       // the images showing the complete grid
+  std::vector<ViewObservation> views;       // the images showing the grid (complete, or partial: ViewObservation::present)
   std::vector<std::string> used_paths;      // per view
   std::vector<RejectedImage> rejected;      // the other images, with the reason
   int width = 0, height = 0;

@@ -78,7 +78,12 @@ Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const 
   if (s.polarity == Polarity::light) std::swap(ro.dot_grey, ro.board_grey);
   GridDetectOptions det;
   det.candidates.polarity = Polarity::automatic;
-  det.locator = locator;
+  std::string why;
+  const GridLocators locators = make_grid_locators(locator, kDefaultFallbackLocator, {}, &why);
+  if (!locators.locator) {
+    std::fprintf(stderr, "bias_bench: %s\n", why.c_str());
+    std::exit(2);
+  }
   // OpenCV's blob detector, sized for these dots (its default maxArea of 5000 px^2 would
   // miss the big ones): a fair peer.
   cv::SimpleBlobDetector::Params bp;
@@ -97,7 +102,7 @@ Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const 
     const RenderedView v = render_grid_view(s.camera, pose, s.grid, ro);
     if (v.dots.empty()) continue;
     ++m.views;
-    const GridObservation obs = detect_grid(v.image, s.grid, det);
+    const GridObservation obs = detect_grid(v.image, s.grid, det, *locators.locator, locators.fallback.get());
     std::vector<cv::Point2f> centers;
     if (cv::findCirclesGrid(bench::to_cv(v.image), cv::Size(s.grid.cols, s.grid.rows), centers, cv_flags, blob)) {
       m.opencv.push_back(centers);
@@ -177,7 +182,11 @@ Row run_scene(const Scene& s, int views, const std::string& locator) {
     std::normal_distribution<double> noise(0.0, r.m.locator_rms_px / std::sqrt(2.0));
     std::vector<ViewObservation> noisy = r.m.projected;
     for (auto& v : noisy)
-      for (auto& p : v.points_px) p += Eigen::Vector2d(noise(rng), noise(rng));
+      for (auto& p : v.points_px) {
+        const double nx = noise(rng);
+        const double ny = noise(rng);
+        p += Eigen::Vector2d(nx, ny);
+      }
     const CalibrationResult floor = calibrate(noisy, s.grid, w, h, o);
     if (!floor.ok()) continue;
     const double e = truth_error(floor.intrinsics, s, r.m);

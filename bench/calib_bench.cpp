@@ -68,7 +68,9 @@ Data make_data(int num_views) {
     ViewObservation v;
     std::vector<cv::Point2f> img;
     for (const auto& p : object) {
-      const Eigen::Vector2d uv = *project(d.truth, transform(pose, p)) + Eigen::Vector2d(noise(rng), noise(rng));
+      const double nx = noise(rng);
+      const double ny = noise(rng);
+      const Eigen::Vector2d uv = *project(d.truth, transform(pose, p)) + Eigen::Vector2d(nx, ny);
       img.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()));
       v.points_px.emplace_back(img.back().x, img.back().y);
     }

@@ -151,11 +151,11 @@ int main(int argc, char** argv) {
       }
     for (const std::string& name : locator_names()) {
       GridDetectOptions opt;
-      opt.locator = name;
+      const GridLocators locators = make_grid_locators(name);
       double sq_c = 0.0, sq_p = 0.0;
       int n = 0, found = 0;
       for (const RenderedView& v : set.views) {
-        const GridObservation obs = detect_grid(v.image, s.grid, opt);
+        const GridObservation obs = detect_grid(v.image, s.grid, opt, *locators.locator, locators.fallback.get());
         if (!obs.found()) continue;
         ++found;
         // The order is canonical up to the pattern's symmetry: match each point to its truth

@@ -18,3 +18,4 @@ threads: 0             # optional: 0 = all cores
 outliers: {k_sigma: 4, max_rounds: 5}   # optional: drop points beyond k * RMS, re-solve
 loss: {kind: huber, scale_px: 1.0}      # optional: none | huber | cauchy
 bias: model            # optional: model (default; docs/bias_model.md) | none
+detection: {partial: true}  # optional: also use views with dots missing where every found dot's index is unambiguous (default true)

@@ -188,8 +188,11 @@ TEST(Calibrate, FrontoParallelViewsAreDegenerate) {
   std::normal_distribution<double> noise(0.0, kNoisePx);
   std::vector<ViewObservation> views(5);
   for (auto& v : views)
-    for (const auto& p : grid_object_points(grid))
-      v.points_px.push_back(*project(camera, transform(pose, p)) + Eigen::Vector2d(noise(rng), noise(rng)));
+    for (const auto& p : grid_object_points(grid)) {
+      const double nx = noise(rng);
+      const double ny = noise(rng);
+      v.points_px.push_back(*project(camera, transform(pose, p)) + Eigen::Vector2d(nx, ny));
+    }
   const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, CalibrationOptions{});
   EXPECT_EQ(r.status, CalibrationStatus::degenerate_views) << r.message;
   EXPECT_NE(r.message.find("focal length"), std::string::npos) << r.message;

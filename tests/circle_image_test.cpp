@@ -126,9 +126,8 @@ double worst_located_minus_predicted(const CameraIntrinsics& cam, double radius_
   const RenderedView view = render_grid_view(cam, pose, grid, ro);
   EXPECT_FALSE(view.dots.empty());
   if (view.dots.empty()) return 1e9;
-  GridDetectOptions det;
-  det.locator = locator;
-  const GridObservation obs = detect_grid(view.image, grid, det);
+  const GridLocators locators = make_grid_locators(locator);
+  const GridObservation obs = detect_grid(view.image, grid, GridDetectOptions{}, *locators.locator, locators.fallback.get());
   EXPECT_TRUE(obs.found()) << obs.message;
   if (!obs.found()) return 1e9;
   const auto object = grid_object_points(grid);
@@ -190,7 +189,9 @@ TruthErrors calibrate_three_ways(const CameraIntrinsics& cam, const GridSpec& gr
   for (const Pose& pose : poses) {
     ViewObservation m, p;
     for (const auto& x : object) {
-      const Eigen::Vector2d n(noise(rng), noise(rng));
+      const double nx = noise(rng);
+      const double ny = noise(rng);
+      const Eigen::Vector2d n(nx, ny);
       m.points_px.push_back(dense_centroid(cam, pose, x.head<2>(), grid.radius_m, 2000) + n);
       p.points_px.push_back(*project(cam, transform(pose, x)) + n);
     }
@@ -310,7 +311,11 @@ TEST(BiasModelCalibration, RenderedTiltedBigDotsEndToEnd) {
   std::mt19937_64 rng(5);
   std::normal_distribution<double> noise(0.0, locator_rms / std::sqrt(2.0));
   for (auto& v : projected)
-    for (auto& p : v.points_px) p += Eigen::Vector2d(noise(rng), noise(rng));
+    for (auto& p : v.points_px) {
+      const double nx = noise(rng);
+      const double ny = noise(rng);
+      p += Eigen::Vector2d(nx, ny);
+    }
   CalibrationOptions o;
   o.bias = BiasCorrection::none;  // the floor and the model-off run
   o.compute_covariance = false;

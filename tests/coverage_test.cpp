@@ -80,7 +80,9 @@ TEST(DiskRectangleArea, MatchesBruteForceIntegration) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int trial = 0; trial < 300; ++trial) {
     const double r = std::exp(std::log(0.05) + u(rng) * (std::log(60.0) - std::log(0.05)));
-    const Vector2d c(u(rng) * 4.0 - 2.0, u(rng) * 4.0 - 2.0);
+    const double cx = u(rng) * 4.0 - 2.0;
+    const double cy = u(rng) * 4.0 - 2.0;
+    const Vector2d c(cx, cy);
     // Rectangles around the disk's boundary (pixel-sized and larger).
     const double size = (trial % 3 == 0) ? 1.0 : u(rng) * 2.0 * r + 0.1;
     const double ang = u(rng) * 2.0 * kPi;
@@ -152,9 +154,13 @@ TEST(PolygonCoverage, SumEqualsAreaBothOrientations) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int trial = 0; trial < 100; ++trial) {
-    const Vector2d c(20.0 + u(rng) * 10.0, 18.0 + u(rng) * 10.0);
+    const double cx = 20.0 + u(rng) * 10.0;
+    const double cy = 18.0 + u(rng) * 10.0;
+    const Vector2d c(cx, cy);
     const int n = 3 + static_cast<int>(u(rng) * 200);
-    std::vector<Vector2d> poly = star_polygon(rng, c, 0.2 + u(rng) * 3.0, 4.0 + u(rng) * 12.0, n);
+    const double r_inner = 0.2 + u(rng) * 3.0;
+    const double r_outer = 4.0 + u(rng) * 12.0;
+    std::vector<Vector2d> poly = star_polygon(rng, c, r_inner, r_outer, n);
     if (trial % 2) std::reverse(poly.begin(), poly.end());
     const int x0 = 2, y0 = 1, w = 50, h = 47;
     std::vector<double> cov(static_cast<std::size_t>(w) * h, 0.0);

@@ -348,7 +348,9 @@ TEST(DetectRendered, ClutterOfOtherRoundThingsIsIgnored) {
   std::uniform_real_distribution<double> ux(30, cam.width - 30), uy(30, cam.height - 30), ur(6, 16);
   int placed = 0;
   for (int tries = 0; placed < 40 && tries < 5000; ++tries) {
-    const Eigen::Vector2d c(ux(rng), uy(rng));
+    const double cx = ux(rng);
+    const double cy = uy(rng);
+    const Eigen::Vector2d c(cx, cy);
     const double r = ur(rng);
     bool near_board = false;
     for (const auto& d : view.dots) near_board |= (d.region_centroid_px - c).norm() < 160.0;

@@ -79,11 +79,10 @@ TEST(Determinism, DetectionIsBitIdenticalAcrossRunsAndThreadCounts) {
   EXPECT_TRUE(fingerprint(b) == fingerprint(c)) << "two runs with 2 threads";
   // Every locator, not only the default one.
   for (const char* locator : {"spatial_moment", "centroid", "blob"}) {
-    GridDetectOptions o;
-    o.locator = locator;
+    const GridLocators loc = make_grid_locators(locator);
     const std::vector<std::string> some(files.begin(), files.begin() + 3);
-    EXPECT_TRUE(fingerprint(detect_grids_in_files(some, demo_grid(), o, one)) ==
-                fingerprint(detect_grids_in_files(some, demo_grid(), o, two)))
+    EXPECT_TRUE(fingerprint(detect_grids_in_files(some, demo_grid(), options, *loc.locator, loc.fallback.get(), one)) ==
+                fingerprint(detect_grids_in_files(some, demo_grid(), options, *loc.locator, loc.fallback.get(), two)))
         << locator;
   }
 }

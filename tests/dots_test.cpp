@@ -376,7 +376,9 @@ TEST(DotCandidates, ClutterDoesNotWinThePolarity) {
     std::uniform_real_distribution<double> ux(0.0, cam.width - 1.0), uy(0.0, cam.height - 1.0), ur(3.0, 20.0);
     int painted = 0;
     while (painted < 300) {
-      const Vector2d c(ux(rng), uy(rng));
+      const double cx = ux(rng);
+      const double cy = uy(rng);
+      const Vector2d c(cx, cy);
       const double rad = ur(rng);
       bool clear = c.x() > rad + 3 && c.y() > rad + 3 && c.x() < cam.width - rad - 3 && c.y() < cam.height - rad - 3;
       for (const RenderedDot& d : view.dots) clear = clear && (d.region_centroid_px - c).norm() > rad + 40.0;

@@ -148,7 +148,9 @@ TEST(EllipseCoverage, CircleMatchesAnalyticDiskSquare) {
     // ~4e-16 r² in plain double.
     const double tol = kExtendedReference ? 2e-15 * std::max(1.0, r) : 4e-15 * std::max(1.0, r * r);
     for (int trial = 0; trial < 3; ++trial) {
-      const Vector2d c(300.0 + u(rng), 200.0 + u(rng));
+      const double cx = 300.0 + u(rng);
+      const double cy = 200.0 + u(rng);
+      const Vector2d c(cx, cy);
       const Matrix2d A = r * Matrix2d::Identity();
       double max_err = 0.0;
       const int lo_x = static_cast<int>(std::floor(c.x() - r - 1)), hi_x = static_cast<int>(std::ceil(c.x() + r + 1));
@@ -344,7 +346,9 @@ TEST(DiskConvexPolygon, RandomConvexPolygonsMatchRowIntegration) {
     const Matrix2d R = rotation(rot);
     std::vector<Vector2d> poly;
     for (double v : t) poly.push_back(R * Vector2d(ea * std::cos(v), eb * std::sin(v)) + Vector2d(0.2, -0.1));
-    const Vector2d c(rad(rng) - 1.7, rad(rng) - 1.7);
+    const double cx = rad(rng) - 1.7;
+    const double cy = rad(rng) - 1.7;
+    const Vector2d c(cx, cy);
     const double r = rad(rng);
     const double got = disk_convex_polygon_area(c, r, poly);
     const int rows = 200000;

@@ -93,7 +93,9 @@ Set make_set(const CameraIntrinsics& camera, std::uint64_t seed, int count = 12,
     for (const auto& p : grid_object_points(grid)) {
       const auto uv = project(camera, transform(pose, p));
       EXPECT_TRUE(uv.has_value());
-      v.points_px.push_back(*uv + Eigen::Vector2d(noise(rng), noise(rng)));
+      const double nx = noise(rng);
+      const double ny = noise(rng);
+      v.points_px.push_back(*uv + Eigen::Vector2d(nx, ny));
     }
     s.points.push_back(v.points_px);
     s.views.push_back(v);

@@ -20,7 +20,9 @@ std::vector<Eigen::Vector2d> ellipse_points(Eigen::Vector2d c, double a, double 
     const Eigen::Vector2d local(a * std::cos(t), b * std::sin(t));
     const Eigen::Vector2d rot(std::cos(angle) * local.x() - std::sin(angle) * local.y(),
                               std::sin(angle) * local.x() + std::cos(angle) * local.y());
-    pts.push_back(c + rot + Eigen::Vector2d(g(rng), g(rng)));
+    const double nx = g(rng);
+    const double ny = g(rng);
+    pts.push_back(c + rot + Eigen::Vector2d(nx, ny));
   }
   return pts;
 }

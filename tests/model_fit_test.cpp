@@ -239,7 +239,9 @@ TEST(ModelFit, NoisyCircleReachesCramerRaoBound) {
   double crb_x_first = 0.0;
   const int trials = 30;
   for (int t = 0; t < trials; ++t) {
-    const Vector2d c(40.0 + offset(rng), 40.0 + offset(rng));
+    const double cx = 40.0 + offset(rng);
+    const double cy = 40.0 + offset(rng);
+    const Vector2d c(cx, cy);
     const Matrix2d A = r * Matrix2d::Identity();
     GrayImage img = render_exact(w, h, c, A, dot, bg);
     for (float& v : img.pixels) v = static_cast<float>(v + noise(rng));
@@ -271,7 +273,9 @@ TEST(ModelFit, NoisyEllipseNearCramerRaoBound) {
   std::normal_distribution<double> noise(0.0, sigma);
   double sum_err2 = 0.0, sum_crb = 0.0;
   for (int t = 0; t < 30; ++t) {
-    const Vector2d c(44.0 + offset(rng), 45.0 + offset(rng));
+    const double cx = 44.0 + offset(rng);
+    const double cy = 45.0 + offset(rng);
+    const Vector2d c(cx, cy);
     GrayImage img = render_exact(w, h, c, A, dot, bg);
     for (float& v : img.pixels) v = static_cast<float>(v + noise(rng));
     const LocateResult res = loc->locate(img, rough_hint(c, 18.5, Polarity::light));
@@ -460,7 +464,9 @@ TEST(ModelFit, NoisyBlurredDisksReachTheirCramerRaoBound) {
     double sum_err2 = 0.0, sum_crb = 0.0, crb_x_first = 0.0, sum_sigma = 0.0;
     const int trials = 30;
     for (int t = 0; t < trials; ++t) {
-      const Vector2d c(74.0 + offset(rng), 74.0 + offset(rng));
+      const double cx = 74.0 + offset(rng);
+      const double cy = 74.0 + offset(rng);
+      const Vector2d c(cx, cy);
       circlecal::DiskRenderOptions o = disk_options(c, cfg.r, cfg.blur, circlecal::SampleDepth::float32);
       o.noise.snr_db = 40.0;  // sigma = 1 grey for the contrast of 100
       o.noise.seed = 1000 + t;

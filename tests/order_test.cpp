@@ -10,6 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -189,7 +190,9 @@ void add_clutter(Scene* s, const CameraIntrinsics& cam, int count, bool away_fro
   count = std::min(count, static_cast<int>(0.08 * cam.width * cam.height / (kPi * r0 * r0)));
   const std::size_t grid_n = s->center.size();
   for (int added = 0, tries = 0; added < count && tries < 50 * count; ++tries) {
-    const Vector2d p(ux(rng), uy(rng));
+    const double px = ux(rng);
+    const double py = uy(rng);
+    const Vector2d p(px, py);
     const double r = r0 * ur(rng);
     bool ok = true;
     for (std::size_t k = 0; k < grid_n && ok; ++k) ok = (p - s->center[k]).norm() > r + s->radius[k];
@@ -214,7 +217,9 @@ void add_clutter(Scene* s, const CameraIntrinsics& cam, int count, bool away_fro
 void add_jitter(Scene* s, double sigma_px, std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, sigma_px), nr(1.0, 0.05);
   for (auto& d : s->dots) {
-    d.hint.center_px += Vector2d(n(rng), n(rng));
+    const double dx = n(rng);
+    const double dy = n(rng);
+    d.hint.center_px += Vector2d(dx, dy);
     d.ellipse.center_px = d.hint.center_px;
     d.hint.radius_px *= std::max(0.5, nr(rng));
   }
@@ -270,6 +275,45 @@ std::vector<std::vector<int>> symmetry_permutations(const GridSpec& g) {
   return out;
 }
 
+// A partial order is right when every found point is the truth's up to one and the same
+// symmetry of the pattern, and that symmetry is the canonical one: no alternative puts point
+// 0 at a smaller image x + y (its candidate's centre where it was found, else its exact
+// centre; the ordering predicts a missing point 0 and then decides only with a margin).
+bool partial_order_is_right(const GridOrderResult& r, const Scene& s, const std::vector<std::vector<int>>& syms,
+                            std::string* why) {
+  const std::size_t N = s.center.size();
+  if (r.dot_index.size() != N) {
+    *why = "dot_index has " + std::to_string(r.dot_index.size()) + " entries";
+    return false;
+  }
+  auto point0_sum = [&](int truth_point) {
+    for (std::size_t c = 0; c < s.truth.size(); ++c)
+      if (s.truth[c] == truth_point) return s.dots[c].hint.center_px.x() + s.dots[c].hint.center_px.y();
+    const Vector2d& p = s.center[static_cast<std::size_t>(truth_point)];
+    return p.x() + p.y();
+  };
+  for (const auto& sym : syms) {
+    bool all = true;
+    for (std::size_t k = 0; k < N && all; ++k) {
+      const int c = r.dot_index[k];
+      if (c < 0) continue;
+      all = c < static_cast<int>(s.truth.size()) && s.truth[static_cast<std::size_t>(c)] == sym[k];
+    }
+    if (!all) continue;
+    const double chosen = point0_sum(sym[0]);
+    for (const auto& other : syms) {
+      // The alternative order k -> sym(other(k)) has truth point sym(other(0)) at point 0.
+      if (point0_sum(sym[static_cast<std::size_t>(other[0])]) < chosen - 1e-9) {
+        *why = "a symmetric alternative has point 0 at a smaller x + y";
+        return false;
+      }
+    }
+    return true;
+  }
+  *why = "the found points are not the truth's up to one symmetry of the pattern";
+  return false;
+}
+
 // A found order is right when it is the truth up to one of the pattern's symmetries and point
 // 0 is, among the symmetric alternatives, the one with the smallest image x + y.
 bool order_is_right(const GridOrderResult& r, const Scene& s, const std::vector<std::vector<int>>& syms,
@@ -309,7 +353,7 @@ bool order_is_right(const GridOrderResult& r, const Scene& s, const std::vector<
 }
 
 struct Tally {
-  int trials = 0, found_right = 0, wrong = 0;
+  int trials = 0, found_right = 0, partial_right = 0, wrong = 0;
   std::map<GridStatus, int> status;
   std::string first_wrong, first_miss;
   double max_ratio_found = 0.0;
@@ -320,7 +364,15 @@ struct Tally {
     if (r.found()) max_ratio_found = std::max(max_ratio_found, s.spacing_ratio);
     if (!r.found() && s.spacing_ratio <= 3.0) ++missed_moderate;
     ++status[r.status];
-    if (r.found()) {
+    if (r.status == GridStatus::partial) {
+      std::string why;
+      if (partial_order_is_right(r, s, syms, &why)) {
+        ++partial_right;
+      } else {
+        ++wrong;
+        if (first_wrong.empty()) first_wrong = tag + ": " + why;
+      }
+    } else if (r.found()) {
       std::string why;
       if (order_is_right(r, s, syms, &why)) {
         ++found_right;
@@ -502,9 +554,24 @@ Scene complete_scene(const CameraIntrinsics& cam, const Pose& pose, const GridSp
   return s;
 }
 
+// ORDER_SEED (environment, default 0) shifts every random trial's seed, to run the random
+// trials on other data: ORDER_SEED=7 build/tests/circlecal_tests --gtest_filter='OrderGrid.*'.
+std::uint64_t seed_offset() {
+  static const std::uint64_t offset = std::getenv("ORDER_SEED") ? std::strtoull(std::getenv("ORDER_SEED"), nullptr, 10) : 0;
+  return offset;
+}
+
 std::uint64_t salt_of(const Case& c, CameraModel model) {
   return static_cast<std::uint64_t>(c.cols * 131 + c.rows * 7 + static_cast<int>(c.kind) * 10007 +
-                                    static_cast<int>(model) * 1000003);
+                                    static_cast<int>(model) * 1000003) +
+         seed_offset() * 7919;
+}
+
+// Complete grids only (GridOrderOptions::allow_partial off).
+GridOrderOptions strict_options() {
+  GridOrderOptions o;
+  o.allow_partial = false;
+  return o;
 }
 
 }  // namespace
@@ -737,7 +804,7 @@ TEST(OrderGrid, MissingDotsGiveIncomplete) {
           if (std::find(gone.begin(), gone.end(), k) == gone.end()) gone.push_back(k);
         }
         remove_dots(&s, gone);
-        const auto r = order_grid(s.dots, g);
+        const auto r = order_grid(s.dots, g, strict_options());
         tally.add(r, s, symmetry_permutations(g), "view " + std::to_string(v));
         // Without clutter: "found n of N dots"; clutter can extend the lattice (views 2, 3 mod 4).
         const bool clutter = v % 4 >= 2;
@@ -779,16 +846,135 @@ TEST(OrderGrid, GridCutByTheImageBorderGivesIncomplete) {
         for (std::size_t k = 0; k < s.center.size(); ++k)
           if (n.dot(s.center[k]) > cut) gone.push_back(static_cast<int>(k));
         remove_dots(&s, gone);
-        const auto r = order_grid(s.dots, g);
+        const auto r = order_grid(s.dots, g, strict_options());
         tally.add(r, s, symmetry_permutations(g), "view " + std::to_string(v));
         // Without clutter the largest lattice is a part of the grid; clutter can extend it.
         const bool clutter = v % 4 >= 2;
-        incomplete += r.status == GridStatus::incomplete || (clutter && r.status == GridStatus::size_mismatch) ? 1 : 0;
+        // (or leave it inconsistent: ambiguous, a refusal as well).
+        incomplete += r.status == GridStatus::incomplete ||
+                              (clutter && (r.status == GridStatus::size_mismatch || r.status == GridStatus::ambiguous))
+                          ? 1
+                          : 0;
       }
     }
     EXPECT_EQ(tally.found_right + tally.wrong, 0) << case_name(c) << ": " << tally.summary();
     EXPECT_EQ(incomplete, tally.trials) << case_name(c) << ": " << tally.summary();
   }
+}
+
+// Partial grids (allow_partial, the default) on 10,000+ trials: every kind, three lenses,
+// tilts to 60 deg, dots removed at random, by a border of the image, in a corner, and the
+// smallest ones (the periphery of a wide lens), with jitter and clutter. A partial result
+// must have every found dot at its true index (up to the pattern's symmetry, resolved by
+// the canonical rule): zero misorders. Prints the acceptance rate per way of removing dots.
+TEST(OrderGrid, PartialGridsAreNeverMisordered) {
+  const int kPoses = 30, kVariants = 20;
+  const char* kWays[] = {"one dot", "5% at random", "20% at random", "half at random", "border cut",
+                         "corner", "smallest 10%", "border cut + 5%"};
+  constexpr int kNumWays = 8;
+  int trials = 0, wrong = 0, accepted = 0;
+  std::array<int, kNumWays> way_trials{}, way_accepted{};
+  std::string first_wrong;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const Case& c : all_cases()) {
+    const GridSpec g = make_grid(c.kind, c.cols, c.rows, c.radius_frac);
+    const auto syms = symmetry_permutations(g);
+    for (CameraModel model : kModels) {
+      const CameraIntrinsics cam = make_camera(model);
+      const auto poses = trial_poses(model, g, kPoses, salt_of(c, model) + 5);
+      for (std::size_t v = 0; v < poses.size(); ++v) {
+        Scene base;
+        make_scene(cam, poses[v], g, &base);
+        for (int variant = 0; variant < kVariants; ++variant) {
+          std::mt19937_64 rng(salt_of(c, model) * 31 + v * 1009 + static_cast<std::uint64_t>(variant));
+          std::uniform_real_distribution<double> unit(0.0, 1.0);
+          Scene s = base;
+          const int way = variant % kNumWays;
+          const std::size_t N = s.center.size();
+          std::vector<int> gone;
+          auto random_fraction = [&](double f) {
+            for (std::size_t k = 0; k < N; ++k)
+              if (unit(rng) < f) gone.push_back(static_cast<int>(k));
+          };
+          auto border_cut = [&] {
+            const double a = unit(rng) * 2.0 * kPi;
+            const Vector2d n(std::cos(a), std::sin(a));
+            std::vector<double> proj;
+            for (const auto& p : s.center) proj.push_back(n.dot(p));
+            std::sort(proj.begin(), proj.end());
+            const double cut = proj[N / 2 + static_cast<std::size_t>(unit(rng) * 0.45 * N)];  // keep 50-95%
+            for (std::size_t k = 0; k < N; ++k)
+              if (n.dot(s.center[k]) > cut) gone.push_back(static_cast<int>(k));
+          };
+          if (way == 0) gone.push_back(static_cast<int>(rng() % N));
+          if (way == 1) random_fraction(0.05);
+          if (way == 2) random_fraction(0.2);
+          if (way == 3) random_fraction(0.5);
+          if (way == 4) border_cut();
+          if (way == 5) {  // the dots nearest one of the grid's corners (in the image)
+            const int corners[4] = {0, g.cols - 1, g.num_points() - g.cols, g.num_points() - 1};
+            const Vector2d corner = s.center[static_cast<std::size_t>(corners[rng() % 4])];
+            std::vector<double> d;
+            for (const auto& p : s.center) d.push_back((p - corner).norm());
+            std::vector<double> sorted = d;
+            std::sort(sorted.begin(), sorted.end());
+            const double r = sorted[1 + static_cast<std::size_t>(unit(rng) * 0.15 * N)];
+            for (std::size_t k = 0; k < N; ++k)
+              if (d[k] <= r) gone.push_back(static_cast<int>(k));
+          }
+          if (way == 6) {
+            std::vector<double> sorted = s.radius;
+            std::sort(sorted.begin(), sorted.end());
+            const double r = sorted[N / 10];
+            for (std::size_t k = 0; k < N; ++k)
+              if (s.radius[k] <= r) gone.push_back(static_cast<int>(k));
+          }
+          if (way == 7) {
+            border_cut();
+            random_fraction(0.05);
+          }
+          std::sort(gone.begin(), gone.end());
+          gone.erase(std::unique(gone.begin(), gone.end()), gone.end());
+          if (gone.empty()) gone.push_back(static_cast<int>(rng() % N));
+          remove_dots(&s, gone);
+          if (variant % 2 == 1) add_jitter(&s, 0.3, rng);
+          if (variant % 5 == 4) add_clutter(&s, cam, 40, /*away_from_lattice=*/false, rng);
+          shuffle(&s, rng);
+          const GridOrderResult r = order_grid(s.dots, g);
+          ++trials;
+          ++way_trials[static_cast<std::size_t>(way)];
+          EXPECT_NE(r.status, GridStatus::found) << "dots were removed";
+          if (r.status != GridStatus::partial) continue;
+          ++accepted;
+          ++way_accepted[static_cast<std::size_t>(way)];
+          std::string why;
+          if (!partial_order_is_right(r, s, syms, &why)) {
+            ++wrong;
+            if (std::getenv("ORDER_VERBOSE"))
+              std::cout << "  wrong: " << case_name(c) << " " << to_string(model) << " v" << v << " variant " << variant
+                        << ": " << why << " (" << r.message << ")\n";
+            if (first_wrong.empty())
+              first_wrong = case_name(c) + " " + to_string(model) + " view " + std::to_string(v) + " variant " +
+                            std::to_string(variant) + ": " + why;
+          }
+          int present = 0;
+          for (int k : r.dot_index) present += k >= 0 ? 1 : 0;
+          EXPECT_LE(present, static_cast<int>(N - gone.size())) << "a partial grid holds at most the dots left";
+          EXPECT_EQ(present, r.lattice_dots);
+        }
+      }
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "partial grids: " << trials << " trials, " << accepted << " accepted ("
+            << 100.0 * accepted / std::max(trials, 1) << "%), " << wrong << " misordered, " << seconds << " s\n";
+  for (int w = 0; w < kNumWays; ++w)
+    std::cout << "  " << kWays[w] << ": " << way_accepted[static_cast<std::size_t>(w)] << " of "
+              << way_trials[static_cast<std::size_t>(w)] << " accepted\n";
+  EXPECT_GE(trials, 10000);
+  EXPECT_EQ(wrong, 0) << first_wrong;
+  // The partial path is worth having: most grids missing one dot are used.
+  EXPECT_GE(way_accepted[0], way_trials[0] * 8 / 10);
 }
 
 TEST(OrderGrid, DuplicatedDotsAreNeverPickedSilently) {
@@ -930,7 +1116,9 @@ TEST(OrderGrid, ClutterAloneIsNeverAGrid) {
       std::vector<DotCandidate> dots;
       for (int tries = 0; static_cast<int>(dots.size()) < count && tries < 100 * count; ++tries) {
         DotCandidate d;
-        d.hint.center_px = Vector2d(ux(rng), uy(rng));
+        const double px = ux(rng);
+        const double py = uy(rng);
+        d.hint.center_px = Vector2d(px, py);
         d.hint.radius_px = r0 * ur(rng);
         bool ok = true;
         for (const auto& o : dots)
@@ -1018,7 +1206,9 @@ TEST(OrderGrid, Timing) {
     const double r0 = median_radius(s);
     for (int tries = 0; static_cast<int>(s.dots.size()) < t.total && tries < 100000; ++tries) {
       DotCandidate d;
-      d.hint.center_px = Vector2d(ux(rng), uy(rng));
+      const double px = ux(rng);
+      const double py = uy(rng);
+      d.hint.center_px = Vector2d(px, py);
       d.hint.radius_px = r0 * 0.8;
       bool ok = true;
       for (std::size_t k = 0; k < s.sites.size() && ok; ++k) ok = (d.hint.center_px - s.sites[k]).norm() > 0.6 * s.site_spacing[k];

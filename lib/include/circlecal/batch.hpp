@@ -33,6 +33,12 @@ struct BatchOptions {
   std::function<bool()> cancelled;
 };
 
+// Every image with the same locators (shared by the threads; grid_detect.hpp).
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+                                                  const GridDetectOptions& options, const Locator& locator,
+                                                  const Locator* fallback, const BatchOptions& batch = {});
+
+// With the default locators (make_grid_locators("")), built once for the batch.
 std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
                                                   const GridDetectOptions& options, const BatchOptions& batch = {});
 

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace circlecal {
@@ -44,9 +45,15 @@ struct CalibrationOptions {
   bool IsValid(std::string* error) const;
 };
 
-// One view of the grid: image points in canonical order (grid.hpp), pixels.
+// One view of the grid: image points in canonical order (grid.hpp), pixels. A partial view
+// (GridStatus::partial) marks the points it did not observe in `present`; their values are
+// ignored (detect_grid sets them to NaN).
 struct ViewObservation {
+  ViewObservation(std::vector<Eigen::Vector2d> points = {}, std::vector<bool> observed_points = {})
+      : points_px(std::move(points)), present(std::move(observed_points)) {}
   std::vector<Eigen::Vector2d> points_px;
+  std::vector<bool> present;  // per point: observed; empty: all points observed
+  bool observed(std::size_t i) const { return present.empty() || present[i]; }
 };
 
 enum class CalibrationStatus {
@@ -81,7 +88,7 @@ struct CalibrationResult {
   std::vector<bool> view_used;
   double rms_reprojection_error_px = 0.0;    // sqrt(mean |r|^2) over inlier points (OpenCV's RMS)
   std::vector<double> view_rms_px;
-  std::vector<std::vector<Eigen::Vector2d>> residuals_px;  // projected - observed, per view, per point
+  std::vector<std::vector<Eigen::Vector2d>> residuals_px;  // projected - observed, per view, per point; NaN where not observed
   // Per view, per point: the bias model's predicted measured centre minus the projected
   // 3-D centre, px, at the solution (computed whatever options.bias is; empty for unused views).
   std::vector<std::vector<Eigen::Vector2d>> bias_px;

@@ -28,6 +28,7 @@ struct RunConfig {
   std::string output_dir;             // absolute
   std::string truth_path;             // absolute; empty when the file names none
   int threads = 0;                    // 0: hardware concurrency
+  bool partial = true;                // detection.partial: use views with dots missing (GridOrderOptions::allow_partial)
 };
 
 // Reads and validates the config file at `path`. Throws circlecal::Error.

@@ -278,18 +278,36 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.cam_from_board.assign(views.size(), Pose{});
   result.view_used.assign(views.size(), false);
 
-  // Usable views: right size, finite, not on a line.
+  // Usable views: right size, finite, not on a line. A partial view counts by its observed
+  // points (ViewObservation::present): the subsets below.
   std::vector<int> used;
   int collinear_views = 0;
+  auto observed_object = [&](int v) {
+    std::vector<Eigen::Vector3d> o;
+    for (size_t i = 0; i < object.size(); ++i)
+      if (views[v].observed(i)) o.push_back(object[i]);
+    return o;
+  };
+  auto observed_image = [&](int v) {
+    std::vector<Eigen::Vector2d> o;
+    for (size_t i = 0; i < object.size(); ++i)
+      if (views[v].observed(i)) o.push_back(views[v].points_px[i]);
+    return o;
+  };
   for (size_t v = 0; v < views.size(); ++v) {
     const auto& pts = views[v].points_px;
     if (static_cast<int>(pts.size()) != grid.num_points())
       return fail(CalibrationStatus::invalid_input, "view " + std::to_string(v) + " has " + std::to_string(pts.size()) +
                                                         " points, the grid " + std::to_string(grid.num_points()));
+    if (!views[v].present.empty() && views[v].present.size() != pts.size())
+      return fail(CalibrationStatus::invalid_input, "view " + std::to_string(v) + " has " +
+                                                        std::to_string(views[v].present.size()) + " presence flags for " +
+                                                        std::to_string(pts.size()) + " points");
     bool finite = true;
-    for (const auto& p : pts) finite = finite && p.allFinite();
+    for (size_t i = 0; i < pts.size(); ++i) finite = finite && (!views[v].observed(i) || pts[i].allFinite());
     if (!finite) return fail(CalibrationStatus::invalid_input, "view " + std::to_string(v) + " has non-finite points");
-    if (calib::collinearity(pts) < kMinCollinearity) {
+    const std::vector<Eigen::Vector2d> seen = observed_image(static_cast<int>(v));
+    if (seen.size() < 6 || calib::collinearity(seen) < kMinCollinearity) {
       ++collinear_views;
       continue;
     }
@@ -309,7 +327,7 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   std::vector<Eigen::Matrix3d> homographies;
   for (int v : used) {
     Eigen::Matrix3d h;
-    if (!calib::board_homography(object, views[v].points_px, &h))
+    if (!calib::board_homography(observed_object(v), observed_image(v), &h))
       return fail(CalibrationStatus::solver_failed, "no homography for view " + std::to_string(v));
     homographies.push_back(h);
   }
@@ -321,12 +339,39 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   calib::FocalInit focal;
   std::vector<Pose> start_poses;
   if (options.model == CameraModel::fisheye4) {
-    const calib::StartValues start = calib::fisheye_start(object, obs, cx0, cy0, width, height);
+    // The start's search scores whole views: it runs on the complete ones; a partial view's
+    // pose is PnP on its points undistorted through the equidistant lens found.
+    std::vector<std::vector<Eigen::Vector2d>> complete;
+    for (size_t k = 0; k < used.size(); ++k)
+      if (observed_image(used[k]).size() == object.size()) complete.push_back(obs[k]);
+    if (static_cast<int>(complete.size()) < kMinViews)
+      return fail(CalibrationStatus::too_few_views,
+                  "the fisheye4 start needs " + std::to_string(kMinViews) + " complete views, got " +
+                      std::to_string(complete.size()) + " (and " + std::to_string(used.size() - complete.size()) +
+                      " partial ones)");
+    const calib::StartValues start = calib::fisheye_start(object, complete, cx0, cy0, width, height);
     if (!start.ok) return fail(CalibrationStatus::degenerate_views, start.message);
     focal.ok = true;
     focal.fx = start.fx;
     focal.fy = start.fy;
-    start_poses = start.cam_from_board;
+    std::size_t next_complete = 0;
+    for (size_t k = 0; k < used.size(); ++k) {
+      if (observed_image(used[k]).size() == object.size()) {
+        start_poses.push_back(start.cam_from_board[next_complete++]);
+        continue;
+      }
+      std::vector<Eigen::Vector2d> normalised;
+      for (const Eigen::Vector2d& p : observed_image(used[k])) {
+        const Eigen::Vector2d d((p.x() - cx0) / start.fx, (p.y() - cy0) / start.fy);
+        const double theta = d.norm();
+        if (!(theta < 1.5)) return fail(CalibrationStatus::solver_failed, "no start pose for view " + std::to_string(used[k]));
+        normalised.push_back(theta > 0.0 ? Eigen::Vector2d(d * std::tan(theta) / theta) : d);
+      }
+      Pose pose;
+      if (!calib::pnp_pose(observed_object(used[k]), normalised, 1.0, 1.0, 0.0, 0.0, &pose))
+        return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(used[k]));
+      start_poses.push_back(pose);
+    }
   } else {
     focal = calib::zhang_focal(homographies, cx0, cy0, std::max(width, height));
     if (!focal.ok) return fail(CalibrationStatus::degenerate_views, focal.message);
@@ -344,7 +389,8 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     Pose pose;
     if (!start_poses.empty()) {
       pose = start_poses[k];
-    } else if (!calib::pnp_pose(object, obs[k], p.intrinsics[0], p.intrinsics[1], cx0, cy0, &pose)) {
+    } else if (!calib::pnp_pose(observed_object(used[k]), observed_image(used[k]), p.intrinsics[0], p.intrinsics[1],
+                                cx0, cy0, &pose)) {
       return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(used[k]));
     }
     p.poses.push_back({pose.rotation_rad.x(), pose.rotation_rad.y(), pose.rotation_rad.z(), pose.translation_m.x(),
@@ -364,7 +410,10 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   // expensive model only the last few iterations.
   const CostSpec plain{options.model, aspect, false, grid.radius_m};
   const CostSpec spec{options.model, aspect, options.bias == BiasCorrection::model, grid.radius_m};
+  // Points a partial view did not observe are never inliers.
   std::vector<std::vector<bool>> inlier(obs.size(), std::vector<bool>(object.size(), true));
+  for (size_t k = 0; k < used.size(); ++k)
+    for (size_t i = 0; i < object.size(); ++i) inlier[k][i] = views[used[k]].observed(i);
   if (n > 4) {
     std::set<int> stage1 = fixed;
     for (int i = 4; i < n; ++i) stage1.insert(i);
@@ -433,6 +482,8 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     result.view_used[v] = true;
     result.cam_from_board[v] = pose_of(p.poses[k]);
     result.residuals_px[v] = r.per_point[k];
+    for (size_t i = 0; i < object.size(); ++i)
+      if (!views[v].observed(i)) result.residuals_px[v][i].setConstant(std::numeric_limits<double>::quiet_NaN());
     result.bias_px[v] = predicted_bias(result.intrinsics, result.cam_from_board[v], object, grid.radius_m);
     double sq = 0.0;
     int cnt = 0;

@@ -11,6 +11,13 @@ namespace circlecal {
 
 std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
                                                   const GridDetectOptions& options, const BatchOptions& batch) {
+  const GridLocators locators = make_grid_locators("");
+  return detect_grids_in_files(paths, grid, options, *locators.locator, locators.fallback.get(), batch);
+}
+
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+                                                  const GridDetectOptions& options, const Locator& locator,
+                                                  const Locator* fallback, const BatchOptions& batch) {
   std::vector<ImageDetection> results(paths.size());
   std::vector<char> started(paths.size(), 0);  // written by the one worker that takes image i
   std::atomic<std::size_t> next{0};
@@ -30,7 +37,7 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
         r.read_ok = true;
         r.width = image.width;
         r.height = image.height;
-        r.observation = detect_grid(image, grid, options);
+        r.observation = detect_grid(image, grid, options, locator, fallback);
         if (batch.on_image) batch.on_image(r, image);
       } catch (const Error& e) {
         r.error = e.what();

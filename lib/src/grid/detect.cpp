@@ -1,20 +1,40 @@
 // detect_grid: candidate dots -> ordered grid -> sub-pixel centres, with timings.
 #include <circlecal/grid_detect.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <map>
 
 namespace circlecal {
 
 bool GridDetectOptions::IsValid(std::string* error) const {
-  if (!candidates.IsValid(error) || !order.IsValid(error) || !locator_options.IsValid(error)) return false;
-  for (const std::string* name : {&locator, &fallback_locator}) {
-    if (!name->empty() && !make_locator(*name, locator_options)) {
-      if (error) *error = "unknown locator '" + *name + "'";
-      return false;
-    }
+  return candidates.IsValid(error) && order.IsValid(error);
+}
+
+GridLocators make_grid_locators(std::string_view name, std::string_view fallback, const LocatorOptions& options,
+                                std::string* error) {
+  GridLocators out;
+  std::string why;
+  if (!options.IsValid(&why)) {
+    if (error) *error = why;
+    return out;
   }
-  return true;
+  const std::string main_name = name.empty() ? default_locator_name() : std::string(name);
+  out.locator = make_locator(main_name, options);
+  if (!out.locator) {
+    if (error) *error = "unknown locator '" + main_name + "'";
+    return out;
+  }
+  if (!fallback.empty() && fallback != main_name) {
+    out.fallback = make_locator(fallback, options);
+    if (!out.fallback && error) *error = "unknown locator '" + std::string(fallback) + "'";
+  }
+  return out;
+}
+
+int GridObservation::num_present() const {
+  return static_cast<int>(std::count(present.begin(), present.end(), true));
 }
 
 namespace {
@@ -24,6 +44,12 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const GridDetectOptions& options) {
+  const GridLocators locators = make_grid_locators("");
+  return detect_grid(image, grid, options, *locators.locator, locators.fallback.get());
+}
+
+GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const GridDetectOptions& options,
+                            const Locator& locator, const Locator* fallback) {
   GridObservation obs;
   std::string why;
   if (!options.IsValid(&why)) {
@@ -58,8 +84,11 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
     t0 = std::chrono::steady_clock::now();
     GridOrderResult this_order = order_grid(these.dots, grid, options.order);
     obs.timings.order_s += seconds_since(t0);
-    // Keep the found one, else the one that got furthest (for the message).
-    const bool better = this_order.found() || candidates.dots.empty() || this_order.lattice_dots > order.lattice_dots;
+    // Keep the found one, else a partial one (the more dots the better), else the one that
+    // got furthest (for the message).
+    auto rank = [](const GridOrderResult& o) { return o.found() ? 2 : o.usable() ? 1 : 0; };
+    const bool better = candidates.dots.empty() || rank(this_order) > rank(order) ||
+                        (rank(this_order) == rank(order) && this_order.lattice_dots > order.lattice_dots);
     if (better) {
       candidates = std::move(these);
       order = std::move(this_order);
@@ -70,22 +99,25 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
   obs.lattice_dots = order.lattice_dots;
   obs.status = order.status;
   obs.message = order.message;
-  if (!order.found()) {
+  if (!order.usable()) {
     obs.dots = candidates.dots;  // for overlays and diagnostics
     return obs;
   }
 
   t0 = std::chrono::steady_clock::now();
-  const auto locator = make_locator(options.locator.empty() ? default_locator_name() : options.locator,
-                                    options.locator_options);
-  const std::string main_name = options.locator.empty() ? default_locator_name() : options.locator;
-  const auto fallback = options.fallback_locator.empty() || options.fallback_locator == main_name
-                            ? nullptr
-                            : make_locator(options.fallback_locator, options.locator_options);
   std::map<LocateStatus, int> failures;
+  int present = 0;
   for (int index : order.dot_index) {
+    if (index < 0) {  // partial: this point was not found
+      obs.points_px.emplace_back(std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN());
+      obs.present.push_back(false);
+      obs.located.emplace_back();
+      obs.dots.emplace_back();
+      continue;
+    }
+    ++present;
     const DotCandidate& dot = candidates.dots[static_cast<std::size_t>(index)];
-    LocateResult r = locator->locate(image, dot.hint);
+    LocateResult r = locator.locate(image, dot.hint);
     if (!r.ok() && fallback) {
       LocateResult second = fallback->locate(image, dot.hint);
       if (second.ok()) {
@@ -95,6 +127,7 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
     }
     if (!r.ok()) ++failures[r.status];
     obs.points_px.push_back(r.ok() ? r.center_px : dot.hint.center_px);
+    obs.present.push_back(true);
     obs.located.push_back(std::move(r));
     obs.dots.push_back(dot);
   }
@@ -106,9 +139,24 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
       failed += count;
       detail += (detail.empty() ? "" : ", ") + std::to_string(count) + " " + to_string(status);
     }
+    if (options.order.allow_partial && 2 * failed <= present) {
+      // The ordering fixed every dot's index; a dot the locators cannot measure (e.g. below
+      // their smallest radius at the periphery of a wide lens) is left out, and the others
+      // keep their indices: a partial grid. (When they fail on most dots, something else is
+      // wrong: locate_failed.)
+      for (std::size_t k = 0; k < obs.located.size(); ++k) {
+        if (!obs.present[k] || obs.located[k].ok()) continue;
+        obs.present[k] = false;
+        obs.points_px[k].setConstant(std::numeric_limits<double>::quiet_NaN());
+      }
+      obs.status = GridStatus::partial;
+      obs.message = "partial: " + std::to_string(present - failed) + " of " + std::to_string(grid.num_points()) +
+                    " dots (" + std::to_string(failed) + " not located: " + detail + ")";
+      return obs;
+    }
     obs.status = GridStatus::locate_failed;
     obs.message = "grid ordered, but the locator failed on " + std::to_string(failed) + " of " +
-                  std::to_string(grid.num_points()) + " dots (" + detail + ")";
+                  std::to_string(present) + " dots (" + detail + ")";
   }
   return obs;
 }

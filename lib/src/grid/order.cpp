@@ -44,8 +44,24 @@
 //     WITH THE SMALLEST IMAGE x + y (on a tie within 1e-9 px, the smaller y). So in every
 //     view point 0 is the symmetric alternative nearest the image's top-left corner, and the
 //     rest of the order follows from it by the grid's layout.
+//  8. Partial grids (GridOrderOptions::allow_partial), when no component is complete: the
+//     largest component is accepted with the dots it has when (a) it is consistent (no
+//     conflicts, no duplicate sites), and every other self-consistent component of 4 or more
+//     dots labels the dots it shares with it the same way and, when it shares none, fits the
+//     pattern nowhere itself; (b) the placements of its labels in the pattern's lattice
+//     (match_partial_lattice: A L + t inside the pattern, every row and every column of the
+//     grid holding a found dot, which fixes t for a given A) all differ by a rotational
+//     symmetry of the whole pattern, so that the image fixes every index up to that symmetry
+//     exactly as for a complete grid, and a subset that fits two ways the pattern cannot
+//     itself tell apart is refused; (c) step 7 picks among those placements: by the found point
+//     0 of each, or, where a placement's point 0 is missing, by its position predicted by a
+//     homography of the 12 nearest found dots, and then only with a margin of 2 local
+//     spacings in x + y over every other placement. Labels are sound for the same reasons as
+//     for a complete grid (steps 3-4: no skipped dot, every site checked against its
+//     neighbours); what a partial grid lacks is the exact fit of the whole set, and (b) is
+//     what replaces it.
 //
-// Statuses: found for exactly one complete, consistent component matching the grid, when no
+// Statuses: partial as in step 8. found for exactly one complete, consistent component matching the grid, when no
 // other self-consistent component from a seed as strong (or a strong seed and half the grid's
 // size) labels some of its dots differently; two complete ones (two boards): ambiguous.
 // Otherwise the largest component decides: fewer dots than the grid: incomplete ("found 37 of
@@ -72,6 +88,7 @@ namespace circlecal {
 const char* to_string(GridStatus status) {
   switch (status) {
     case GridStatus::found: return "found";
+    case GridStatus::partial: return "partial";
     case GridStatus::no_dots: return "no_dots";
     case GridStatus::incomplete: return "incomplete";
     case GridStatus::size_mismatch: return "size_mismatch";
@@ -163,6 +180,8 @@ PatternLattice make_pattern_lattice(GridKind kind, int cols, int rows) {
   }
   P.e1 = e1;
   P.e2 = e2;
+  P.cols = cols;
+  P.rows = rows;
   P.amin = P.bmin = std::numeric_limits<int>::max();
   P.amax = P.bmax = std::numeric_limits<int>::min();
   for (const auto& co : P.coords) {
@@ -221,6 +240,52 @@ std::vector<LatticeMatch> match_lattice(const std::vector<Eigen::Vector2i>& labe
       m.A << ra.x, ra.y, rb.x, rb.y;
       m.t = Eigen::Vector2i(ta, tb);
       out.push_back(m);
+    }
+  }
+  return out;
+}
+
+std::vector<LatticeMatch> match_partial_lattice(const std::vector<Eigen::Vector2i>& labelled,
+                                                const PatternLattice& pattern, int max_entry) {
+  std::vector<LatticeMatch> out;
+  if (labelled.empty() || labelled.size() > pattern.coords.size() || pattern.cols < 1 || pattern.rows < 1) return out;
+  const int span_a = pattern.amax - pattern.amin, span_b = pattern.bmax - pattern.bmin;
+  struct Row {
+    int x, y, lo, hi;
+  };
+  std::vector<Row> rows_a, rows_b;
+  for (int x = -max_entry; x <= max_entry; ++x) {
+    for (int y = -max_entry; y <= max_entry; ++y) {
+      if (std::gcd(std::abs(x), std::abs(y)) != 1) continue;
+      int lo = std::numeric_limits<int>::max(), hi = std::numeric_limits<int>::min();
+      for (const auto& l : labelled) {
+        const int v = x * l.x() + y * l.y();
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+      if (hi - lo <= span_a) rows_a.push_back({x, y, lo, hi});
+      if (hi - lo <= span_b) rows_b.push_back({x, y, lo, hi});
+    }
+  }
+  for (const Row& ra : rows_a) {
+    for (const Row& rb : rows_b) {
+      if (ra.x * rb.y - ra.y * rb.x != 1) continue;
+      for (int ta = pattern.amin - ra.lo; ta <= pattern.amax - ra.hi; ++ta) {
+        for (int tb = pattern.bmin - rb.lo; tb <= pattern.bmax - rb.hi; ++tb) {
+          bool inside = true;
+          for (const auto& l : labelled) {
+            if (pattern.at(ra.x * l.x() + ra.y * l.y() + ta, rb.x * l.x() + rb.y * l.y() + tb) < 0) {
+              inside = false;
+              break;
+            }
+          }
+          if (!inside) continue;
+          LatticeMatch m;
+          m.A << ra.x, ra.y, rb.x, rb.y;
+          m.t = Eigen::Vector2i(ta, tb);
+          out.push_back(m);
+        }
+      }
     }
   }
   return out;
@@ -807,6 +872,211 @@ std::string lattice_shape(const std::vector<Eigen::Vector2i>& sites, const GridS
   return best;
 }
 
+// Homography from `from` to `to` (DLT on Hartley-normalised points); false when the points
+// do not determine one (fewer than 4, or nearly collinear).
+bool fit_homography(const std::vector<Vec2>& from, const std::vector<Vec2>& to, Eigen::Matrix3d* H) {
+  const std::size_t n = from.size();
+  if (n < 4 || to.size() != n) return false;
+  auto normaliser = [](const std::vector<Vec2>& p, double* spread) {
+    Vec2 c = Vec2::Zero();
+    for (const Vec2& q : p) c += q / static_cast<double>(p.size());
+    Mat2 cov = Mat2::Zero();
+    double d = 0.0;
+    for (const Vec2& q : p) {
+      d += (q - c).norm() / static_cast<double>(p.size());
+      cov += (q - c) * (q - c).transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Mat2> es(cov);
+    *spread = es.eigenvalues()(1) > 0.0 ? std::sqrt(std::max(0.0, es.eigenvalues()(0)) / es.eigenvalues()(1)) : 0.0;
+    Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+    const double s = d > 0.0 ? std::sqrt(2.0) / d : 1.0;
+    T(0, 0) = T(1, 1) = s;
+    T(0, 2) = -s * c.x();
+    T(1, 2) = -s * c.y();
+    return T;
+  };
+  double spread_from = 0.0, spread_to = 0.0;
+  const Eigen::Matrix3d Tf = normaliser(from, &spread_from), Tt = normaliser(to, &spread_to);
+  if (spread_from < 0.2 || spread_to < 0.05) return false;  // the points lie nearly on a line
+  Eigen::MatrixXd M(2 * n, 9);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d a = Tf * from[i].homogeneous(), b = Tt * to[i].homogeneous();
+    M.row(static_cast<Eigen::Index>(2 * i)) << 0, 0, 0, -a.x(), -a.y(), -1, b.y() * a.x(), b.y() * a.y(), b.y();
+    M.row(static_cast<Eigen::Index>(2 * i + 1)) << a.x(), a.y(), 1, 0, 0, 0, -b.x() * a.x(), -b.x() * a.y(), -b.x();
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(M, Eigen::ComputeFullV);
+  const Eigen::VectorXd h = svd.matrixV().col(8);
+  Eigen::Matrix3d Hn;
+  Hn << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
+  *H = Tt.inverse() * Hn * Tf;
+  return H->allFinite() && std::abs(H->determinant()) > 0.0;
+}
+
+// The image position of the pattern site `target` (lattice coordinates) predicted from the
+// found dots nearest to it on the board (a homography of the 12 nearest: locally a perspective
+// view, as the lens's distortion varies slowly over a few dots), and the local spacing there.
+bool predict_site(const PatternLattice& pattern, const std::vector<Eigen::Vector2i>& sites,
+                  const std::vector<Vec2>& image, const Eigen::Vector2i& target, Vec2* at, double* spacing) {
+  auto board = [&](const Eigen::Vector2i& l) { return Vec2(l.x() * pattern.e1 + l.y() * pattern.e2); };
+  const Vec2 b0 = board(target);
+  std::vector<std::size_t> order(sites.size());
+  std::iota(order.begin(), order.end(), 0);
+  const std::size_t k = std::min<std::size_t>(12, order.size());
+  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
+                    [&](std::size_t a, std::size_t b) {
+                      const double da = (board(sites[a]) - b0).squaredNorm(), db = (board(sites[b]) - b0).squaredNorm();
+                      return da != db ? da < db : a < b;
+                    });
+  std::vector<Vec2> from, to;
+  for (std::size_t i = 0; i < k; ++i) {
+    from.push_back(board(sites[order[i]]));
+    to.push_back(image[order[i]]);
+  }
+  Eigen::Matrix3d H;
+  if (!fit_homography(from, to, &H)) return false;
+  auto map = [&](const Vec2& b) {
+    const Eigen::Vector3d q = H * b.homogeneous();
+    return Vec2(q.head<2>() / q.z());
+  };
+  *at = map(b0);
+  *spacing = std::max((map(b0 + pattern.e1) - *at).norm(), (map(b0 + pattern.e2) - *at).norm());
+  return at->allFinite() && std::isfinite(*spacing) && *spacing > 0.0;
+}
+
+// The partial order of component L = comps[li], the largest (method: order_grid's header
+// comment, step 8): an empty string with *res filled when the index of every dot of L is
+// unambiguous, else why not.
+std::string order_partial(const Component& L, std::size_t li, const std::vector<Component>& comps,
+                          const std::vector<Point>& pts, const PatternLattice& pattern, GridOrderResult* res) {
+  const std::size_t N = pattern.coords.size();
+  // Whether the sites placed by m hold a dot in every row and every column of the grid, and
+  // more than half the dots of its first and last row and column: a stray blob on the
+  // lattice's extension beyond a cut edge (a row of one) must not pass for the grid's edge.
+  auto covers = [&](const std::vector<Eigen::Vector2i>& sites, const LatticeMatch& m) {
+    std::vector<int> in_row(static_cast<std::size_t>(pattern.rows), 0), in_col(static_cast<std::size_t>(pattern.cols), 0);
+    for (const auto& l : sites) {
+      const Eigen::Vector2i q = m.A * l + m.t;
+      const int k = pattern.at(q.x(), q.y());
+      if (k < 0) return false;
+      ++in_row[static_cast<std::size_t>(k / pattern.cols)];
+      ++in_col[static_cast<std::size_t>(k % pattern.cols)];
+    }
+    if (std::count(in_row.begin(), in_row.end(), 0) > 0 || std::count(in_col.begin(), in_col.end(), 0) > 0) return false;
+    return 2 * in_row.front() > pattern.cols && 2 * in_row.back() > pattern.cols && 2 * in_col.front() > pattern.rows &&
+           2 * in_col.back() > pattern.rows;
+  };
+  if (L.conflicts > 0) return "its lattice labels are inconsistent";
+  if (L.duplicate_sites > 0) return "a lattice site holds two candidates";
+  // Every other lattice over some of the same dots must label them the same way, and a lattice
+  // elsewhere that could itself be a partial grid (a second board) leaves the choice open.
+  std::vector<int> site_of(pts.size(), -1);
+  for (std::size_t k = 0; k < L.cand.size(); ++k) site_of[static_cast<std::size_t>(L.cand[k])] = static_cast<int>(k);
+  for (std::size_t o = 0; o < comps.size(); ++o) {
+    const Component& other = comps[o];
+    if (o == li || other.conflicts > 0 || other.sites.size() < kMinCoverSize) continue;
+    std::vector<std::pair<Eigen::Vector2i, Eigen::Vector2i>> shared;  // (other's site, L's site)
+    for (std::size_t k = 0; k < other.cand.size(); ++k) {
+      const int q = site_of[static_cast<std::size_t>(other.cand[k])];
+      if (q >= 0) shared.emplace_back(other.sites[k], L.sites[static_cast<std::size_t>(q)]);
+    }
+    if (shared.empty()) {
+      if (static_cast<int>(other.sites.size()) >= std::max(pattern.cols, pattern.rows))
+        for (const LatticeMatch& m : order_detail::match_partial_lattice(other.sites, pattern, kMatchMaxEntry))
+          if (covers(other.sites, m)) return "another lattice of dots could be the grid as well";
+      continue;
+    }
+    if (!labellings_agree(shared, other.sites.size() - shared.size()))
+      return "two lattices label the same dots differently";
+  }
+  if (static_cast<int>(L.sites.size()) < std::max(pattern.cols, pattern.rows))
+    return "some row or column of the grid holds none of the found dots";
+  const std::vector<LatticeMatch> matches = order_detail::match_partial_lattice(L.sites, pattern, kMatchMaxEntry);
+  if (matches.empty()) return "the found dots fit the grid nowhere";
+  if (matches.size() > 64) return "the found dots fit the grid in more than one way";
+  // Any two placements must differ by a rotational symmetry of the whole pattern (then the
+  // orders are equally valid, as for a complete grid); otherwise the dots that would tell
+  // them apart are missing.
+  const Eigen::Matrix2i ref_inv = inverse_det1(matches[0].A);
+  auto all_symmetric = [&](const std::vector<LatticeMatch>& placements) {
+    for (const LatticeMatch& m : placements) {
+      const Eigen::Matrix2i S = m.A * ref_inv;
+      bool symmetry = std::find(pattern.rotations.begin(), pattern.rotations.end(), S) != pattern.rotations.end();
+      for (std::size_t k = 0; k < N && symmetry; ++k) {
+        const Eigen::Vector2i q = S * (pattern.coords[k] - matches[0].t) + m.t;
+        symmetry = pattern.at(q.x(), q.y()) >= 0;
+      }
+      if (!symmetry) return false;
+    }
+    return true;
+  };
+  if (!all_symmetric(matches)) return "the found dots fit the grid in more than one way";
+  // Every row and column of the grid holds a found dot, its edges mostly (the same for every
+  // placement).
+  if (!covers(L.sites, matches[0])) return "some row or column of the grid, or most of an edge, is missing";
+  // One stray blob on the lattice's extension (beyond an edge the image cut) can be what
+  // rules the true placement out: the placement must stay unique without any one of the dots
+  // on the grid's outer rows and columns (only those can: the pattern's point set is convex).
+  for (std::size_t d = 0; d < L.sites.size(); ++d) {
+    const Eigen::Vector2i q = matches[0].A * L.sites[d] + matches[0].t;
+    const int k = pattern.at(q.x(), q.y());
+    const int row = k / pattern.cols, col = k % pattern.cols;
+    if (row != 0 && row != pattern.rows - 1 && col != 0 && col != pattern.cols - 1) continue;
+    std::vector<Eigen::Vector2i> rest = L.sites;
+    rest.erase(rest.begin() + static_cast<std::ptrdiff_t>(d));
+    if (!all_symmetric(order_detail::match_partial_lattice(rest, pattern, kMatchMaxEntry)))
+      return "without one of its edge dots the found dots fit the grid in more than one way";
+  }
+  std::unordered_map<std::int64_t, int> cand_at;
+  for (std::size_t k = 0; k < L.sites.size(); ++k) cand_at.emplace(site_key(L.sites[k].x(), L.sites[k].y()), L.cand[k]);
+  auto candidate_of = [&](const LatticeMatch& m, std::size_t k) {
+    const Eigen::Vector2i l = inverse_det1(m.A) * (pattern.coords[k] - m.t);
+    const auto it = cand_at.find(site_key(l.x(), l.y()));
+    return it == cand_at.end() ? -1 : it->second;
+  };
+  // The canonical choice of the complete grid: point 0 at the smallest image x + y (ties: the
+  // smaller y). Where point 0 was not found, its position is predicted from the dots around
+  // it, and then the choice must win by 2 local spacings (far beyond the prediction's error),
+  // so that it is the one the complete grid would have made.
+  std::size_t best = 0;
+  if (matches.size() > 1) {
+    std::vector<Vec2> image;
+    for (int c : L.cand) image.push_back(pts[static_cast<std::size_t>(c)].p);
+    std::vector<Vec2> p0(matches.size());
+    bool predicted = false;
+    double spacing = 0.0;
+    for (std::size_t mi = 0; mi < matches.size(); ++mi) {
+      const int c0 = candidate_of(matches[mi], 0);
+      if (c0 >= 0) {
+        p0[mi] = pts[static_cast<std::size_t>(c0)].p;
+        continue;
+      }
+      std::vector<Eigen::Vector2i> in_pattern;
+      for (const auto& l : L.sites) in_pattern.push_back(matches[mi].A * l + matches[mi].t);
+      double sp = 0.0;
+      if (!predict_site(pattern, in_pattern, image, pattern.coords[0], &p0[mi], &sp))
+        return "point 0 is missing and cannot be predicted from its neighbours";
+      predicted = true;
+      spacing = std::max(spacing, sp);
+    }
+    for (std::size_t mi = 1; mi < matches.size(); ++mi) {
+      const double sum = p0[mi].x() + p0[mi].y(), best_sum = p0[best].x() + p0[best].y();
+      if (sum < best_sum - 1e-9 || (std::abs(sum - best_sum) <= 1e-9 && p0[mi].y() < p0[best].y())) best = mi;
+    }
+    if (predicted) {
+      const double best_sum = p0[best].x() + p0[best].y();
+      for (std::size_t mi = 0; mi < matches.size(); ++mi)
+        if (mi != best && p0[mi].x() + p0[mi].y() - best_sum < 2.0 * spacing)
+          return "point 0 is missing and the grid's orientation is too close to call without it";
+    }
+  }
+  res->dot_index.assign(N, -1);
+  for (std::size_t k = 0; k < N; ++k) res->dot_index[k] = candidate_of(matches[best], k);
+  res->status = GridStatus::partial;
+  res->lattice_dots = static_cast<int>(L.sites.size());
+  res->message = "partial: " + std::to_string(L.sites.size()) + " of " + std::to_string(N) + " dots";
+  return "";
+}
+
 std::vector<Point> usable_points(const std::vector<DotCandidate>& dots, int* usable) {
   std::vector<Point> pts(dots.size());
   *usable = 0;
@@ -977,6 +1247,15 @@ GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridSpec
     return res;
   }
 
+  // Partial grids (GridOrderOptions::allow_partial): the largest component, when the grid
+  // index of each of its dots is provably unambiguous; otherwise incomplete, with the reason.
+  std::string partial_refused;
+  if (options.allow_partial && !comps.empty() && comps[largest].sites.size() < N) {
+    const Component& L = comps[largest];
+    partial_refused = order_partial(L, largest, comps, pts, pattern, &res);
+    if (partial_refused.empty()) return res;
+  }
+
   if (comps.empty()) {
     res.status = GridStatus::incomplete;
     res.message = "found no lattice of dots among " + std::to_string(usable) + " candidates, expected " + name;
@@ -992,6 +1271,7 @@ GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridSpec
   if (n < N) {
     res.status = GridStatus::incomplete;
     res.message = "found " + std::to_string(n) + " of " + std::to_string(N) + " dots" + extra;
+    if (!partial_refused.empty()) res.message += "; not used as a partial grid: " + partial_refused;
     return res;
   }
   if (L.conflicts > 0) {

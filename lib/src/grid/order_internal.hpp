@@ -19,6 +19,7 @@ struct PatternLattice {
   Eigen::Vector2d e1{0, 0}, e2{0, 0};   // the basis, board units of spacing_m = 1
   std::vector<Eigen::Matrix2i> rotations;  // the lattice's rotations (4 or 6, identity first)
   std::vector<Eigen::Vector2i> coords;  // per canonical point k = i*cols + j
+  int cols = 0, rows = 0;               // the grid's size (point k is row k / cols, dot k % cols)
   int amin = 0, amax = 0, bmin = 0, bmax = 0;
   std::vector<int> index;  // (a - amin) + (b - bmin)*(amax - amin + 1) -> k, or -1
   int at(int a, int b) const {
@@ -39,6 +40,13 @@ struct LatticeMatch {
 // to the pattern's point set exactly. Empty when the sizes differ.
 std::vector<LatticeMatch> match_lattice(const std::vector<Eigen::Vector2i>& labelled, const PatternLattice& pattern,
                                         int max_entry = 5);
+
+// Every map A (entries within +-max_entry, det +1) and t that takes the labelled sites into
+// the pattern's point set (a subset, not necessarily all of it). For the partial grids of
+// order_grid: the true placement is always among them, so when they all differ by a symmetry
+// of the pattern, the labels fix every index.
+std::vector<LatticeMatch> match_partial_lattice(const std::vector<Eigen::Vector2i>& labelled,
+                                                const PatternLattice& pattern, int max_entry = 5);
 
 // The lattice components order_grid builds, in creation order (seed quality order): integer
 // sites in each seed's basis and the candidate at each.

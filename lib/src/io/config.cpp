@@ -147,7 +147,7 @@ class Parser {
     if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
     check_map(root, "",
               {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads",
-               "outliers", "loss", "bias"},
+               "outliers", "loss", "bias", "detection"},
               {"images", "grid", "camera", "output"});
 
     // images
@@ -226,6 +226,13 @@ class Parser {
     if (const YAML::Node t = root["threads"]; t && !t.IsNull()) c.threads = get_int(t, "threads", 0);
     if (const YAML::Node b = root["bias"]; b && !b.IsNull())
       c.calibration.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
+
+    // detection
+    if (const YAML::Node d = root["detection"]; d && !d.IsNull()) {
+      check_map(d, "detection", {"partial"}, {});
+      if (const YAML::Node p = d["partial"]; p && !p.IsNull())
+        c.partial = get_choice(p, "detection.partial", {"true", "false"}) == "true";
+    }
 
     // outliers
     if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {

@@ -11,12 +11,18 @@ std::string format_detections(const std::vector<ImageDetection>& detections, con
   char line[64];
   for (const ImageDetection& d : detections) {
     if (!d.read_ok) continue;
-    if (!d.observation.found()) {
+    if (!d.observation.usable()) {
       out += d.path + (mrcal ? " - - -\n" : " - - - -\n");
       continue;
     }
     for (int k = 0; k < grid.num_points(); ++k) {
       const Eigen::Vector2d& p = d.observation.points_px[static_cast<std::size_t>(k)];
+      // A point a partial grid did not find: mrcal's corners cache keeps every corner of the
+      // board, with level '-' (ignored by mrcal); the circlecal format lists found points only.
+      if (!d.observation.present[static_cast<std::size_t>(k)]) {
+        if (mrcal) out += d.path + " -1 -1 -\n";
+        continue;
+      }
       if (mrcal)
         std::snprintf(line, sizeof line, " %.6f %.6f 0\n", p.x(), p.y());
       else

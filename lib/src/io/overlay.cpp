@@ -37,15 +37,16 @@ void write_detection_overlay(const std::string& path, const GrayImage& image, co
   const double scale = std::max(0.35, std::min(image.width, image.height) / 1500.0);
   const int thick = std::max(1, static_cast<int>(std::lround(2 * scale)));
   const auto font = cv::FONT_HERSHEY_SIMPLEX;
-  const bool ordered = obs.found() || obs.status == GridStatus::locate_failed;
+  const bool ordered = obs.usable() || obs.status == GridStatus::locate_failed;
   if (ordered && static_cast<int>(obs.points_px.size()) == grid.num_points()) {
     // Rows joined in order, coloured by row (as OpenCV's drawChessboardCorners does).
     for (int i = 0; i < grid.rows; ++i) {
       const cv::Scalar colour = cv::Scalar(255 * ((i + 1) % 3 == 0), 200 * (i % 3 == 0) + 55, 255 * (i % 2));
       for (int j = 0; j < grid.cols; ++j) {
         const int k = i * grid.cols + j;
+        if (!obs.present[static_cast<std::size_t>(k)]) continue;  // partial: not found
         const cv::Point2f p = pt(obs.points_px[static_cast<std::size_t>(k)]);
-        if (j > 0) cv::line(img, pt(obs.points_px[static_cast<std::size_t>(k - 1)]), p, colour, thick, cv::LINE_AA);
+        if (j > 0 && obs.present[static_cast<std::size_t>(k - 1)]) cv::line(img, pt(obs.points_px[static_cast<std::size_t>(k - 1)]), p, colour, thick, cv::LINE_AA);
         const LocateResult& r = obs.located[static_cast<std::size_t>(k)];
         draw_ellipse(img, r.ok() ? r.ellipse : obs.dots[static_cast<std::size_t>(k)].ellipse,
                      r.ok() ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 255), thick);
@@ -54,11 +55,13 @@ void write_detection_overlay(const std::string& path, const GrayImage& image, co
                     cv::Scalar(255, 0, 0), 1, cv::LINE_AA);
       }
     }
-    const cv::Point2f first = pt(obs.points_px.front());
-    const double r0 = std::max(8.0, 1.6 * obs.dots.front().hint.radius_px);
-    cv::circle(img, first, static_cast<int>(r0), cv::Scalar(0, 0, 255), 2 * thick, cv::LINE_AA);
-    cv::putText(img, "0", first + cv::Point2f(static_cast<float>(r0), static_cast<float>(-r0)), font, 0.8 * scale,
-                cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
+    if (obs.present.front()) {
+      const cv::Point2f first = pt(obs.points_px.front());
+      const double r0 = std::max(8.0, 1.6 * obs.dots.front().hint.radius_px);
+      cv::circle(img, first, static_cast<int>(r0), cv::Scalar(0, 0, 255), 2 * thick, cv::LINE_AA);
+      cv::putText(img, "0", first + cv::Point2f(static_cast<float>(r0), static_cast<float>(-r0)), font, 0.8 * scale,
+                  cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
+    }
   } else {
     for (const DotCandidate& d : obs.dots) draw_ellipse(img, d.ellipse, cv::Scalar(0, 200, 255), thick);
   }

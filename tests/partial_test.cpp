@@ -1,0 +1,192 @@
+// Partial grids end to end: boards toward the periphery of a strong barrel lens, where the
+// outer dots shrink to a few pixels and some are not found. detect_grid must use such a view
+// with the dots it found, every one at its true index, or refuse it.
+#include <circlecal/calibrate.hpp>
+#include <circlecal/grid_detect.hpp>
+#include <circlecal/synth.hpp>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <random>
+
+using namespace circlecal;
+
+namespace {
+
+// opencv5, 1280x1024, k1 = -0.40: the radial magnification falls to ~0.3 at 450-550 px from
+// the centre (k2 keeps the mapping monotonic over the image).
+CameraIntrinsics barrel_camera() {
+  return CameraIntrinsics{CameraModel::opencv5, 1280, 1024, {650.0, 650.0, 639.5, 511.5, -0.40, 0.10, 0.0, 0.0, 0.0}};
+}
+
+// 14x10 dots, radius an eighth of the spacing: ~7 px across at the centre of the image,
+// 2-4 px at the periphery (below 3 px across the locators refuse a dot).
+const GridSpec kGrid{GridKind::symmetric, 14, 10, 0.02, 0.0025};
+
+// Of 300 poses sampled with the whole board in frame, sorted by how far the board's centre
+// lies from the principal point: the first 12 are boards toward the periphery (in every
+// direction), the last ones boards near the centre.
+std::vector<Pose> poses_by_distance_from_centre(const CameraIntrinsics& cam) {
+  PoseSamplingOptions po;
+  po.count = 300;
+  po.max_tilt_deg = 40;
+  po.min_fill = 0.30;
+  po.max_fill = 0.45;
+  po.border_margin_px = 4;
+  po.seed = 11;
+  std::vector<Pose> poses = sample_board_poses(cam, kGrid, po);
+  const auto obj = grid_object_points(kGrid);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : obj) centre += p / static_cast<double>(obj.size());
+  auto off_axis = [&](const Pose& pose) {
+    const auto c = project(cam, transform(pose, centre));
+    return c ? (*c - Eigen::Vector2d(cam.params[2], cam.params[3])).norm() : 0.0;
+  };
+  std::stable_sort(poses.begin(), poses.end(), [&](const Pose& a, const Pose& b) { return off_axis(a) > off_axis(b); });
+  return poses;
+}
+
+// The pattern's rotational symmetries as permutations of the canonical points.
+std::vector<std::vector<int>> symmetries(const GridSpec& grid) {
+  const auto obj = grid_object_points(grid);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : obj) mean += p / static_cast<double>(obj.size());
+  std::vector<std::vector<int>> out;
+  for (int step = 0; step < 4; ++step) {
+    const double a = step * M_PI / 2.0;
+    std::vector<int> perm;
+    for (const auto& p : obj) {
+      const Eigen::Vector3d d = p - mean;
+      const Eigen::Vector3d q = mean + Eigen::Vector3d(std::cos(a) * d.x() - std::sin(a) * d.y(),
+                                                       std::sin(a) * d.x() + std::cos(a) * d.y(), 0.0);
+      int hit = -1;
+      for (std::size_t k = 0; k < obj.size(); ++k)
+        if ((obj[k] - q).norm() < 1e-6 * grid.spacing_m) hit = static_cast<int>(k);
+      if (hit < 0) break;
+      perm.push_back(hit);
+    }
+    if (perm.size() == obj.size()) out.push_back(perm);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(PartialRendered, PeripheryViewsOfAStrongBarrelLensAreUsedWithEveryDotAtItsIndex) {
+  const CameraIntrinsics cam = barrel_camera();
+  const std::vector<Pose> sorted = poses_by_distance_from_centre(cam);
+  ASSERT_GE(sorted.size(), 200u);
+  const std::vector<Pose> poses(sorted.begin(), sorted.begin() + 12);
+  const auto syms = symmetries(kGrid);
+  ASSERT_EQ(syms.size(), 2u);
+  constexpr double kMaxCentreErrorPx = 0.25;  // far below the 20+ px between neighbours
+  int used = 0, complete = 0, partial = 0, strict_used = 0, misordered = 0, found_dots = 0;
+  double worst = 0.0;
+  GridDetectOptions strict;
+  strict.order.allow_partial = false;
+  const GridLocators locators = make_grid_locators("");
+  for (std::size_t v = 0; v < poses.size(); ++v) {
+    ViewRenderOptions ro;
+    ro.blur_sigma_px = 0.6;
+    ro.noise.snr_db = 40;
+    ro.noise.seed = 100 + v;
+    const RenderedView view = render_grid_view(cam, poses[v], kGrid, ro);
+    ASSERT_EQ(view.dots.size(), static_cast<std::size_t>(kGrid.num_points()));
+    const GridObservation obs = detect_grid(view.image, kGrid, GridDetectOptions{}, *locators.locator,
+                                            locators.fallback.get());
+    strict_used += detect_grid(view.image, kGrid, strict, *locators.locator, locators.fallback.get()).found();
+    std::cout << "view " << v << ": " << to_string(obs.status) << ": " << obs.message << "\n";
+    if (!obs.usable()) continue;
+    ++used;
+    (obs.found() ? complete : partial) += 1;
+    ASSERT_EQ(obs.points_px.size(), static_cast<std::size_t>(kGrid.num_points()));
+    ASSERT_EQ(obs.present.size(), obs.points_px.size());
+    EXPECT_EQ(obs.status == GridStatus::partial, obs.num_present() < kGrid.num_points());
+    // Every found point at its true index, up to the board's 180-degree symmetry (the same
+    // symmetry for all of them), and near its true centre.
+    bool any_symmetry = false;
+    for (const auto& sym : syms) {
+      double view_worst = 0.0;
+      for (int k = 0; k < kGrid.num_points(); ++k) {
+        if (!obs.present[static_cast<std::size_t>(k)]) continue;
+        const Eigen::Vector2d truth = view.dots[static_cast<std::size_t>(sym[static_cast<std::size_t>(k)])].region_centroid_px;
+        view_worst = std::max(view_worst, (obs.points_px[static_cast<std::size_t>(k)] - truth).norm());
+      }
+      if (view_worst < kMaxCentreErrorPx) {
+        any_symmetry = true;
+        worst = std::max(worst, view_worst);
+      }
+    }
+    if (!any_symmetry) ++misordered;
+    found_dots += obs.num_present();
+  }
+  std::cout << "periphery views: " << used << " of " << poses.size() << " used (" << complete << " complete, "
+            << partial << " partial, " << found_dots << " dots; strict mode: " << strict_used
+            << "), worst centre error " << worst << " px\n";
+  EXPECT_GE(used, 11);
+  EXPECT_GT(partial, 0) << "the set should hold views that only the partial path can use";
+  EXPECT_EQ(misordered, 0);
+  EXPECT_LT(worst, kMaxCentreErrorPx);
+}
+
+// calibrate() on views with points missing: the missing ones are ignored whatever they hold,
+// never become residuals or outliers, and the parameters match the truth as with whole views.
+TEST(PartialCalibration, ViewsWithMissingPointsCalibrateToTheTruth) {
+  const CameraIntrinsics truth{CameraModel::opencv5, 1280, 1024, {1000.0, 1002.0, 641.0, 509.0, -0.2, 0.05, 0.0, 0.0, 0.0}};
+  const GridSpec grid{GridKind::symmetric, 10, 8, 0.025, 0.0075};
+  PoseSamplingOptions po;
+  po.count = 10;
+  po.max_tilt_deg = 45;
+  po.seed = 3;
+  const std::vector<Pose> poses = sample_board_poses(truth, grid, po);
+  ASSERT_EQ(poses.size(), 10u);
+  const auto obj = grid_object_points(grid);
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<ViewObservation> views;
+  int missing = 0;
+  for (std::size_t v = 0; v < poses.size(); ++v) {
+    ViewObservation view;
+    const bool partial = v % 2 == 1;
+    for (std::size_t i = 0; i < obj.size(); ++i) {
+      const auto p = project(truth, transform(poses[v], obj[i]));
+      ASSERT_TRUE(p.has_value());
+      const double nx = noise(rng);
+      const double ny = noise(rng);
+      const int row = static_cast<int>(i) / grid.cols, col = static_cast<int>(i) % grid.cols;
+      // Partial views lose a corner of the board and a fifth of the other points.
+      const double u = unit(rng);
+      const bool gone = partial && (row + col < 4 || u < 0.2);
+      view.present.push_back(!gone);
+      // A missing point holds garbage: it must be ignored.
+      view.points_px.push_back(gone ? Eigen::Vector2d(1e9, -1e9) : Eigen::Vector2d(*p + Eigen::Vector2d(nx, ny)));
+      missing += gone ? 1 : 0;
+    }
+    if (!partial) view.present.clear();
+    views.push_back(view);
+  }
+  ASSERT_GT(missing, 60);
+  CalibrationOptions co;
+  co.bias = BiasCorrection::none;  // the points are projected centres
+  co.outlier_k_sigma = 3.0;
+  const CalibrationResult r = calibrate(views, grid, truth.width, truth.height, co);
+  ASSERT_TRUE(r.ok()) << r.message;
+  // 0.02 px noise on ~600 points: the focal length to a few hundredths of a pixel.
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_NEAR(r.intrinsics.params[i], truth.params[i], 0.2) << i;
+  EXPECT_NEAR(r.intrinsics.params[4], truth.params[4], 1e-3);
+  EXPECT_LT(r.rms_reprojection_error_px, 0.03);
+  for (std::size_t v = 0; v < views.size(); ++v)
+    for (std::size_t i = 0; i < obj.size(); ++i)
+      EXPECT_EQ(std::isfinite(r.residuals_px[v][i].x()), views[v].observed(i)) << v << " " << i;
+  for (const PointIndex& o : r.outliers) EXPECT_TRUE(views[o.view].observed(o.point)) << o.view << " " << o.point;
+
+  // A presence mask of the wrong size is bad input.
+  std::vector<ViewObservation> bad = views;
+  bad[1].present.pop_back();
+  EXPECT_EQ(calibrate(bad, grid, truth.width, truth.height, co).status, CalibrationStatus::invalid_input);
+}
