@@ -1,9 +1,16 @@
 // Partial grids end to end: boards toward the periphery of a strong barrel lens, where the
 // outer dots shrink to a few pixels and some are not found. detect_grid must use such a view
 // with the dots it found, every one at its true index, or refuse it.
+#include <circlecal/batch.hpp>
 #include <circlecal/calibrate.hpp>
+#include <circlecal/config.hpp>
+#include <circlecal/detections_io.hpp>
+#include <circlecal/error.hpp>
+#include <circlecal/image_io.hpp>
 #include <circlecal/grid_detect.hpp>
 #include <circlecal/synth.hpp>
+
+#include "test_util.hpp"
 
 #include <gtest/gtest.h>
 
@@ -12,8 +19,11 @@
 #include <cstdlib>
 #include <iostream>
 #include <random>
+#include <sstream>
 
 using namespace circlecal;
+using circlecal::test::run_app;
+using circlecal::test::TempDir;
 
 namespace {
 
@@ -189,4 +199,93 @@ TEST(PartialCalibration, ViewsWithMissingPointsCalibrateToTheTruth) {
   std::vector<ViewObservation> bad = views;
   bad[1].present.pop_back();
   EXPECT_EQ(calibrate(bad, grid, truth.width, truth.height, co).status, CalibrationStatus::invalid_input);
+}
+
+// The writers list a partial grid's found points only (circlecal), or every point with the
+// missing ones at level '-' (mrcal's corners cache).
+TEST(PartialOutputs, DetectionsListTheFoundPointsOnly) {
+  const GridSpec grid{GridKind::symmetric, 3, 2, 0.02, 0.005};
+  ImageDetection d;
+  d.path = "a.png";
+  d.read_ok = true;
+  d.observation.status = GridStatus::partial;
+  for (int k = 0; k < grid.num_points(); ++k) {
+    const bool found = k != 1 && k != 5;
+    d.observation.points_px.emplace_back(found ? 10.0 * k : std::nan(""), found ? 1.0 + k : std::nan(""));
+    d.observation.present.push_back(found);
+  }
+  const std::string ours = format_detections({d}, grid, DetectionsFormat::circlecal);
+  EXPECT_EQ(ours, "# image row col x y\na.png 0 0 0.000000 1.000000\na.png 0 2 20.000000 3.000000\n"
+                  "a.png 1 0 30.000000 4.000000\na.png 1 1 40.000000 5.000000\n");
+  const std::string mrcal = format_detections({d}, grid, DetectionsFormat::mrcal);
+  EXPECT_EQ(mrcal, "# filename x y level\na.png 0.000000 1.000000 0\na.png -1 -1 -\na.png 20.000000 3.000000 0\n"
+                   "a.png 30.000000 4.000000 0\na.png 40.000000 5.000000 0\na.png -1 -1 -\n");
+  EXPECT_EQ(mrcal.find("nan"), std::string::npos);
+}
+
+TEST(PartialConfig, DetectionPartialKey) {
+  const std::string base =
+      "images: [a.png]\ngrid: {kind: symmetric, cols: 4, rows: 3, spacing_m: 0.02, radius_m: 0.005}\n"
+      "camera: {model: opencv5}\noutput: out\n";
+  EXPECT_TRUE(parse_config(base, "c.yaml").partial);  // the default
+  EXPECT_FALSE(parse_config(base + "detection: {partial: false}\n", "c.yaml").partial);
+  EXPECT_TRUE(parse_config(base + "detection: {partial: true}\n", "c.yaml").partial);
+  try {
+    parse_config(base + "detection: {partial: maybe}\n", "c.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("c.yaml:5"), std::string::npos) << m;
+    EXPECT_NE(m.find("detection.partial"), std::string::npos) << m;
+  }
+  EXPECT_THROW(parse_config(base + "detection: {partal: true}\n", "c.yaml"), Error);
+}
+
+// calib_circles detect: a grid with one dot painted out is printed without it ("partial" on
+// stderr); --partial off refuses it.
+TEST(PartialCli, DetectPrintsTheFoundPointsOrRefusesWithPartialOff) {
+  const GridSpec grid{GridKind::symmetric, 5, 4, 0.03, 0.009};
+  const CameraIntrinsics cam{CameraModel::pinhole, 800, 600, {700.0, 700.0, 399.5, 299.5}};
+  Pose pose;
+  pose.rotation_rad = {0.15, -0.1, 0.05};
+  pose.translation_m = {-0.06, -0.045, 0.5};
+  RenderedView view = render_grid_view(cam, pose, grid, ViewRenderOptions{});
+  ASSERT_EQ(view.dots.size(), 20u);
+  const int gone = 1 * grid.cols + 2;  // row 1, dot 2: inside the grid
+  const Eigen::Vector2d c = view.dots[gone].region_centroid_px;
+  for (int y = 0; y < view.image.height; ++y)
+    for (int x = 0; x < view.image.width; ++x)
+      if ((Eigen::Vector2d(x, y) - c).norm() < 20.0) view.image.at(x, y) = 210.0f;  // the board's grey
+  TempDir dir;
+  const std::string png = dir.file("view.png");
+  write_png(png, view.image, SampleDepth::u8);
+  auto data_rows = [](const std::string& out) {
+    std::vector<std::string> rows;
+    std::istringstream in(out);
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty() && line[0] != '#') rows.push_back(line);
+    return rows;
+  };
+  const auto on = run_app("detect --grid symmetric:5x4 '" + png + "'");
+  ASSERT_EQ(on.exit_code, 0) << on.err;
+  const auto rows = data_rows(on.out);
+  ASSERT_EQ(rows.size(), 19u) << on.out;
+  EXPECT_NE(on.err.find("partial: 19 of 20 dots"), std::string::npos) << on.err;
+  // Every printed point is the truth's at its (row, col), up to the board's 180-degree turn.
+  int direct = 0, turned = 0;
+  for (const std::string& line : rows) {
+    std::istringstream in(line);
+    std::string name;
+    int row = -1, col = -1;
+    double x = 0, y = 0;
+    in >> name >> row >> col >> x >> y;
+    const int k = row * grid.cols + col;
+    direct += (Eigen::Vector2d(x, y) - view.dots[k].region_centroid_px).norm() < 0.1 ? 1 : 0;
+    turned += (Eigen::Vector2d(x, y) - view.dots[grid.num_points() - 1 - k].region_centroid_px).norm() < 0.1 ? 1 : 0;
+  }
+  EXPECT_EQ(std::max(direct, turned), 19);
+  const auto off = run_app("detect --grid symmetric:5x4 --partial off '" + png + "'");
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  EXPECT_EQ(data_rows(off.out), std::vector<std::string>{png + " - - - -"});
+  EXPECT_NE(off.err.find("found 19 of 20 dots"), std::string::npos) << off.err;
 }

@@ -11,8 +11,9 @@
 namespace circlecal {
 
 enum class DetectionsFormat {
-  circlecal,  // "# image row col x y", then one row per grid point; "IMAGE - - - -" if not found
-  mrcal,      // mrcal's corners cache: "# filename x y level"; "filename - - -" if not found
+  circlecal,  // "# image row col x y", then one row per found grid point; "IMAGE - - - -" if not found
+  mrcal,      // mrcal's corners cache: "# filename x y level", every grid point, "filename -1 -1 -"
+              // for one a partial grid did not find (level '-': ignored); "filename - - -" if not found
 };
 
 // Images that could not be read are left out (they are errors, reported by the caller).
