@@ -130,7 +130,8 @@ TEST_F(Compare, UnknownLocatorIsNamedAndNothingIsWritten) {
 
 TEST(CompareDemo, ALocatorThatCannotCalibrateGetsARowAndTheOthersStillWork) {
   // In demo views 00 and 02 one dot is too near the border for the centroid's window
-  // (model_fit locates it): with views 00, 02, 03 the centroid has one view, too few.
+  // (model_fit locates it): with views 00, 02, 03 the centroid has one view, too few
+  // (complete grids only: partial grids would use those views without that dot).
   TempDir dir;
   const std::string demo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo";
   const std::string cfg = dir.file("three.yaml");
@@ -138,6 +139,7 @@ TEST(CompareDemo, ALocatorThatCannotCalibrateGetsARowAndTheOthersStillWork) {
                         "grid: {kind: symmetric, cols: 10, rows: 8, spacing_m: 0.025, radius_m: 0.0075}\n"
                         "camera: {model: opencv5}\n"
                         "output: out\n"
+                        "detection: {partial: false}\n"
                         "truth: '" << demo << "/truth.json'\n";
   const auto r = run_app("compare --config '" + cfg + "' --locators model_fit,centroid");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
