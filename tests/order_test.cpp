@@ -60,12 +60,12 @@ GridSpec make_grid(GridKind kind, int cols, int rows, double radius_frac) {
 }
 
 // Board-frame centre of row i, dot j, also outside the grid (the grid's lattice extended),
-// from grid_object_points() of a grid two rows and dots larger on every side (the row
+// from grid_object_points() of a grid four rows and two dots larger on every side (the row
 // parity is kept), so whatever the layout.
 Vector3d lattice_point(const GridSpec& g, int i, int j) {
   GridSpec big = g;
   big.cols = g.cols + 4;
-  big.rows = g.rows + 4;
+  big.rows = g.rows + 8;  // 4 rows on each side (an even number keeps the rows' parity)
   static thread_local GridSpec cached_for;
   static thread_local std::vector<Vector3d> cached;
   if (cached.empty() || cached_for.kind != big.kind || cached_for.cols != big.cols || cached_for.rows != big.rows ||
@@ -74,7 +74,7 @@ Vector3d lattice_point(const GridSpec& g, int i, int j) {
     cached_for = big;
   }
   const auto at = [&](int r, int c) { return cached[static_cast<std::size_t>(r * big.cols + c)]; };
-  return at(i + 2, j + 2) - at(2, 2);
+  return at(i + 4, j + 2) - at(4, 2);
 }
 
 // The board offsets to a dot's nearest neighbours (4 or 6).
@@ -155,7 +155,9 @@ bool make_scene(const CameraIntrinsics& cam, const Pose& pose, const GridSpec& g
     }
   }
   s->spacing_ratio = hi / lo;
-  for (int i = -2; i <= g.rows + 1; ++i) {
+  // Two rings of neighbours: hexagonal rows are half a spacing apart, so 4 rows there.
+  const int extra_rows = g.kind == GridKind::hexagonal ? 4 : 2;
+  for (int i = -extra_rows; i <= g.rows + extra_rows - 1; ++i) {
     for (int j = -2; j <= g.cols + 1; ++j) {
       const Vector3d X = lattice_point(g, i, j);
       const auto p = project(cam, transform(pose, X));
