@@ -12,6 +12,7 @@
 #include <circlecal/batch.hpp>
 #include <circlecal/calibrate.hpp>
 #include <circlecal/config.hpp>
+#include <circlecal/grid_detect.hpp>
 #include <circlecal/error.hpp>
 #include <circlecal/locate.hpp>
 #include <circlecal/projection_diff.hpp>
@@ -42,9 +43,10 @@ std::string set_table(const RunConfig& cfg, const std::vector<std::string>& imag
   std::size_t most = 0;
   for (std::size_t i = 0; i < names.size(); ++i) {
     GridDetectOptions o;
-    o.locator = names[i];
     o.candidates.polarity = cfg.polarity;
-    det[i] = detect_grids_in_files(images, cfg.grid, o);
+    o.order.allow_partial = false;  // complete grids: the same views for every locator
+    const GridLocators loc = make_grid_locators(names[i]);
+    det[i] = detect_grids_in_files(images, cfg.grid, o, *loc.locator, loc.fallback.get());
     std::size_t n = 0;
     for (const auto& d : det[i]) n += d.observation.found();
     most = std::max(most, n);

@@ -164,14 +164,15 @@ Row run_locator(const CameraIntrinsics& camera, const Target& t, const RenderedS
   row.views = static_cast<int>(set.views.size());
   GridDetectOptions det;
   det.candidates.polarity = Polarity::automatic;
-  det.locator = locator;
+  det.order.allow_partial = false;  // complete grids: every locator on whole views
+  const GridLocators loc = make_grid_locators(locator);
   std::vector<ViewObservation> located;
   std::vector<const RenderedView*> used;
   std::vector<Eigen::Vector2d> region;
   double sq = 0.0;
   int n = 0;
   for (const RenderedView& v : set.views) {
-    const GridObservation obs = detect_grid(v.image, t.grid, det);
+    const GridObservation obs = detect_grid(v.image, t.grid, det, *loc.locator, loc.fallback.get());
     if (!obs.found()) continue;
     std::vector<Eigen::Vector2d> truth;
     for (const RenderedDot& d : v.dots) truth.push_back(d.region_centroid_px);

@@ -139,6 +139,7 @@ TEST(CompareDemo, EveryLocatorCalibratesTheSameViews) {
                         "grid: {kind: symmetric, cols: 10, rows: 8, spacing_m: 0.025, radius_m: 0.0075}\n"
                         "camera: {model: opencv5}\n"
                         "output: out\n"
+                        "detection: {partial: false}\n"
                         "truth: '" << demo << "/truth.json'\n";
   const auto r = run_app("compare --config '" + cfg + "' --locators model_fit,centroid");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;

@@ -29,6 +29,7 @@ struct RunConfig {
   std::string truth_path;             // absolute; empty when the file names none
   int threads = 0;                    // 0: hardware concurrency
   bool allow_truncated = false;       // images: ImageReadOptions::allow_truncated
+  bool partial = true;                // detection.partial: use views with dots missing (GridOrderOptions::allow_partial)
 };
 
 // Reads and validates the config file at `path`. Throws circlecal::Error.

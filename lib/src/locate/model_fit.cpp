@@ -60,6 +60,8 @@ namespace circlecal {
 namespace {
 
 using namespace model_fit_detail;
+
+constexpr double kAffineLightMinSemiAxisPx = 4.0;
 using locate_detail::fail;
 
 class ModelFitLocator final : public Locator {
@@ -261,6 +263,9 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
 
   // ---- Fit window: a disc around the centre, holding the dot, its blur and a background
   // ring; a second attempt from the first fit if that came out larger than its disc.
+  // The light's slopes need a dot of some size to be told from its geometry: on a dot of a
+  // few pixels they trade off against the centre (and a gradient across it is negligible).
+  const bool affine_light = options_.affine_light && b0 >= kAffineLightMinSemiAxisPx;
   thread_local Model model;
   Evaluation ev;
   bool converged = false;
@@ -308,7 +313,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     model.bind(&image, win);
     for (int round = 0; round < 3; ++round) {
       converged = levenberg_marquardt(&model, spans, out_of_bounds, std::max(1, options_.max_iterations),
-                                      options_.affine_light, &x, &ev);
+                                      affine_light, &x, &ev);
       if (!converged || out_of_bounds(x)) break;
       build_mask(image, win, x, &new_mask);
       if (new_mask == mask) break;
