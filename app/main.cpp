@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   add_calibrate_command(app, &run);
   add_compare_command(app, &run);
   add_render_command(app, &run);
+  add_target_command(app, &run);
+  add_undistort_command(app, &run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -233,6 +233,7 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
   extras.has_truth = run.has_truth;
   extras.truth = run.truth;
   write("camera.yaml", [&](const std::string& p) { write_opencv_yaml(p, r); });
+  write("camera_info.yaml", [&](const std::string& p) { write_ros_camera_info(p, r); });
   if (r.intrinsics.model != CameraModel::fisheye4)
     write("camera.cameramodel", [&](const std::string& p) { write_mrcal_cameramodel(p, r); });
   write("report.json", [&](const std::string& p) { write_report_json(p, r, extras); });

@@ -87,7 +87,8 @@ class OutputSet {
   bool committed_ = false;
 };
 
-// Stages every output of `run` in `out_dir`: camera.yaml, camera.cameramodel (not for
+// Stages every output of `run` in `out_dir`: camera.yaml, camera_info.yaml (ROS),
+// camera.cameramodel (not for
 // fisheye4), report.json, detections.vnl, residuals.png, view_rms.png, coverage.png,
 // bias.png.
 void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,

@@ -1,6 +1,10 @@
 # The circlecal library: one folder per pipeline stage under src/, public headers in
-# include/circlecal/. OpenCV, yaml-cpp, mrcal and Ceres stay PRIVATE: the public headers
-# only need Eigen and the standard library.
+# include/circlecal/. OpenCV, yaml-cpp, mrcal, Ceres and cairo stay PRIVATE: the public
+# headers only need Eigen and the standard library.
+find_package(PkgConfig REQUIRED)
+# cairo draws the printable targets (target.hpp). Linked by full path (as mrcal), so the
+# installed package needs no pkg-config module of its own.
+pkg_check_modules(CAIRO REQUIRED cairo)
 file(GLOB_RECURSE CIRCLECAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(circlecal ${CIRCLECAL_SOURCES})
 add_library(circlecal::circlecal ALIAS circlecal)
@@ -13,10 +17,11 @@ target_include_directories(circlecal
     $<INSTALL_INTERFACE:include>
   PRIVATE
     ${CMAKE_CURRENT_SOURCE_DIR}/src
-    ${MRCAL_INCLUDE_DIR})
+    ${MRCAL_INCLUDE_DIR}
+    ${CAIRO_INCLUDE_DIRS})
 target_link_libraries(circlecal
   PUBLIC Eigen3::Eigen
-  PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json ${MRCAL_LIBRARY})
+  PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json ${MRCAL_LIBRARY} ${CAIRO_LINK_LIBRARIES})
 
 # Install: headers, the library and a CMake package, so that another project's
 # find_package(circlecal) + target_link_libraries(x circlecal::circlecal) works.

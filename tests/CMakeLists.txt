@@ -17,7 +17,7 @@ target_compile_definitions(circlecal_tests PRIVATE
   CIRCLECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CIRCLECAL_APP="$<TARGET_FILE:calib_circles>")
 target_link_libraries(circlecal_tests PRIVATE circlecal::circlecal ${OpenCV_LIBS} ${MRCAL_LIBRARY}
-  nlohmann_json::nlohmann_json GTest::gtest_main)
+  nlohmann_json::nlohmann_json yaml-cpp GTest::gtest_main)
 add_dependencies(circlecal_tests calib_circles)
 gtest_discover_tests(circlecal_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 

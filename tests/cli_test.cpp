@@ -164,7 +164,7 @@ TEST(CliCalibrate, DemoConfigCalibratesNearTheTruthAndWritesEveryFile) {
   const auto r = run_app("calibrate --config '" + std::string(CIRCLECAL_SOURCE_DIR) + "/config/demo.yaml' --out '" +
                          dir.file("out") + "'");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  for (const char* f : {"camera.yaml", "camera.cameramodel", "report.json", "detections.vnl"})
+  for (const char* f : {"camera.yaml", "camera_info.yaml", "camera.cameramodel", "report.json", "detections.vnl"})
     EXPECT_TRUE(std::filesystem::exists(dir.file(std::string("out/") + f))) << f;
   // The demo's true fx is 864 px (0.9 x 960). Without the bias model (a later issue) the
   // perspective bias of circle centres pulls it by ~0.15 px; 1 px catches a broken solve.

@@ -25,8 +25,9 @@ using circlecal::test::TempDir;
 namespace {
 
 const std::string kDemo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo";
-const std::vector<std::string> kAllOutputs = {"camera.yaml",    "camera.cameramodel", "report.json",  "detections.vnl",
-                                              "residuals.png", "view_rms.png",       "coverage.png", "bias.png"};
+const std::vector<std::string> kAllOutputs = {"camera.yaml",    "camera_info.yaml", "camera.cameramodel", "report.json",
+                                              "detections.vnl", "residuals.png",    "view_rms.png",       "coverage.png",
+                                              "bias.png"};
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

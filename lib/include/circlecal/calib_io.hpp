@@ -64,6 +64,17 @@ void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r
 // (non-finite values become null).
 void write_report_json(const std::string& path, const CalibrationResult& r, const ReportExtras& extras);
 
+// ROS camera_info YAML, as camera_calibration_parsers writes it: image_width,
+// image_height, camera_name, camera_matrix {rows 3, cols 3, data}, distortion_model,
+// distortion_coefficients {rows 1, cols N, data}, rectification_matrix (identity) and
+// projection_matrix (K with a zero 4th column: a monocular camera). Models: pinhole ->
+// plumb_bob with 5 zeros; opencv4 -> plumb_bob with k3 = 0 appended (the same lens);
+// opencv5 -> plumb_bob; opencv8 -> rational_polynomial (8); fisheye4 -> equidistant (k1..k4,
+// as image_geometry reads it). Doubles at full (round-trip) precision. Atomic; throws
+// circlecal::Error naming the file.
+void write_ros_camera_info(const std::string& path, const CalibrationResult& r,
+                           const std::string& camera_name = "camera");
+
 // Parameter names in camera_models.hpp order, e.g. {"fx","fy","cx","cy","k1","k2","p1","p2","k3"}.
 std::vector<std::string> parameter_names(CameraModel model);
 

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include <cctype>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -183,6 +184,43 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
     j["truth"] = jt;
   }
   write_file_atomically(path, j.dump(2) + "\n");
+}
+
+void write_ros_camera_info(const std::string& path, const CalibrationResult& r, const std::string& camera_name) {
+  check_intrinsics(path, r);
+  const CameraIntrinsics& c = r.intrinsics;
+  const std::vector<double>& p = c.params;
+  const char* model = "plumb_bob";
+  std::vector<double> dist(p.begin() + 4, p.end());
+  switch (c.model) {
+    case CameraModel::pinhole: dist.assign(5, 0.0); break;
+    case CameraModel::opencv4: dist.push_back(0.0); break;  // k3 = 0: the same lens
+    case CameraModel::opencv5: break;
+    case CameraModel::opencv8: model = "rational_polynomial"; break;
+    case CameraModel::fisheye4: model = "equidistant"; break;
+  }
+  auto list = [](const std::vector<double>& v) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + format_g17(v[i]);
+    return s + "]";
+  };
+  auto matrix = [&](const char* name, int rows, int cols, const std::vector<double>& v) {
+    return std::string(name) + ":\n  rows: " + std::to_string(rows) + "\n  cols: " + std::to_string(cols) +
+           "\n  data: " + list(v) + "\n";
+  };
+  std::string name = camera_name;  // a plain YAML scalar: keep it to safe characters
+  for (char& ch : name)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.')) ch = '_';
+  if (name.empty()) name = "camera";
+  std::string text = "image_width: " + std::to_string(c.width) + "\n";
+  text += "image_height: " + std::to_string(c.height) + "\n";
+  text += "camera_name: " + name + "\n";
+  text += matrix("camera_matrix", 3, 3, {p[0], 0.0, p[2], 0.0, p[1], p[3], 0.0, 0.0, 1.0});
+  text += std::string("distortion_model: ") + model + "\n";
+  text += matrix("distortion_coefficients", 1, static_cast<int>(dist.size()), dist);
+  text += matrix("rectification_matrix", 3, 3, {1, 0, 0, 0, 1, 0, 0, 0, 1});
+  text += matrix("projection_matrix", 3, 4, {p[0], 0.0, p[2], 0.0, 0.0, p[1], p[3], 0.0, 0.0, 0.0, 1.0, 0.0});
+  write_file_atomically(path, text);
 }
 
 }  // namespace circlecal
