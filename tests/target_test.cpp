@@ -88,6 +88,32 @@ Measured measure(const std::string& png, const GridSpec& grid, Polarity polarity
   return m;
 }
 
+// The printed scale bar's length: the distance between the centroids of its end ticks (0
+// and 100 mm), on the pixel row 2 mm below the bar's top edge, which crosses only the long
+// ticks at 0, 50 and 100 mm. The layout only says where to look.
+double scale_bar_mm(const std::string& png, const TargetLayout& layout) {
+  const GrayImage image = read_image(png);
+  const Eigen::Vector2d at = layout.scale_bar_start_mm;
+  const int y = static_cast<int>(std::lround((at.y() + 2.0) * kPxPerMm - 0.5));
+  const int x0 = static_cast<int>((at.x() - 2.0) * kPxPerMm), x1 = static_cast<int>((at.x() + 100.7) * kPxPerMm);
+  std::vector<double> centroids;
+  double sum = 0.0, moment = 0.0;
+  for (int x = x0; x <= x1 + 1; ++x) {
+    const double ink = x <= x1 ? (255.0 - image.at(x, y)) / 255.0 : 0.0;
+    if (ink > 0.02) {
+      sum += ink;
+      moment += ink * x;
+    } else if (sum > 0.0) {
+      centroids.push_back(moment / sum);
+      sum = moment = 0.0;
+    }
+  }
+  EXPECT_EQ(centroids.size(), 3u) << "ticks at 0, 50 and 100 mm";
+  const double length = centroids.size() == 3 ? (centroids[2] - centroids[0]) / kPxPerMm : 0.0;
+  std::printf("scale bar: %.4f mm\n", length);
+  return length;
+}
+
 GridSpec spec(GridKind kind, int cols, int rows, double spacing_m, double radius_m) {
   return GridSpec{kind, cols, rows, spacing_m, radius_m};
 }
@@ -129,6 +155,7 @@ TEST(TargetPrint, PdfAt300DpiHasExactSpacingAndRadiusForEveryGridKind) {
     const std::string png = rasterise(pdf, dir);
     ASSERT_FALSE(png.empty()) << "pdftoppm failed on " << pdf;
     const Measured m = measure(png, c.grid, Polarity::dark);
+    EXPECT_NEAR(scale_bar_mm(png, r.layout), 100.0, kToleranceMm);
     // A4 at 300 dpi, in the orientation chosen: 2480.3 x 3507.9 px (poppler rounds up or down).
     const bool landscape = m.width_px > m.height_px;
     EXPECT_NEAR(landscape ? m.height_px : m.width_px, 210.0 * kPxPerMm, 1.0);
@@ -155,6 +182,7 @@ TEST(TargetPrint, SvgAndLightPolarityHaveExactSpacingAndRadius) {
     const std::string png = rasterise(svg, dir);
     ASSERT_FALSE(png.empty()) << "rsvg-convert failed on " << svg;
     const Measured m = measure(png, grid, polarity);
+    EXPECT_NEAR(scale_bar_mm(png, r.layout), 100.0, kToleranceMm);
     // 200 x 180 mm at 300 dpi (in either orientation).
     EXPECT_NEAR(std::max(m.width_px, m.height_px), 200.0 * kPxPerMm, 1.0);
     EXPECT_NEAR(std::min(m.width_px, m.height_px), 180.0 * kPxPerMm, 1.0);
