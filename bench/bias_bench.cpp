@@ -125,19 +125,8 @@ Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const 
   return m;
 }
 
-// OpenCV's own object points for its grid (calcBoardCornerPositions in its samples).
-std::vector<cv::Point3f> opencv_object_points(const GridSpec& g) {
-  std::vector<cv::Point3f> pts;
-  for (int i = 0; i < g.rows; ++i)
-    for (int j = 0; j < g.cols; ++j) {
-      const double x = g.kind == GridKind::asymmetric ? (2 * j + i % 2) * g.spacing_m : j * g.spacing_m;
-      pts.emplace_back(static_cast<float>(x), static_cast<float>(i * g.spacing_m), 0.0f);
-    }
-  return pts;
-}
-
 CameraIntrinsics opencv_calibrate(const Measured& m, const Scene& s, double* rms) {
-  std::vector<std::vector<cv::Point3f>> object(m.opencv.size(), opencv_object_points(s.grid));
+  std::vector<std::vector<cv::Point3f>> object(m.opencv.size(), bench::opencv_object_points(s.grid));
   cv::Mat k, d;
   std::vector<cv::Mat> rv, tv;
   *rms = cv::calibrateCamera(object, m.opencv, cv::Size(s.camera.width, s.camera.height), k, d, rv, tv, 0,
@@ -177,7 +166,10 @@ Row run_scene(const Scene& s, int views, const std::string& locator) {
     std::normal_distribution<double> noise(0.0, r.m.locator_rms_px / std::sqrt(2.0));
     std::vector<ViewObservation> noisy = r.m.projected;
     for (auto& v : noisy)
-      for (auto& p : v.points_px) p += Eigen::Vector2d(noise(rng), noise(rng));
+      for (auto& p : v.points_px) {
+        const double nx = noise(rng), ny = noise(rng);  // in this order on every compiler
+        p += Eigen::Vector2d(nx, ny);
+      }
     const CalibrationResult floor = calibrate(noisy, s.grid, w, h, o);
     if (!floor.ok()) continue;
     const double e = truth_error(floor.intrinsics, s, r.m);

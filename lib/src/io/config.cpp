@@ -146,7 +146,7 @@ class Parser {
     c.config_dir = fs::absolute(fs::path(file_)).parent_path().lexically_normal().string();
     if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
     check_map(root, "",
-              {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads",
+              {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads", "allow_truncated",
                "outliers", "loss", "bias"},
               {"images", "grid", "camera", "output"});
 
@@ -224,16 +224,25 @@ class Parser {
     c.output_dir = resolve(c.config_dir, get_string(root["output"], "output"));
     if (const YAML::Node t = root["truth"]; t && !t.IsNull()) c.truth_path = resolve(c.config_dir, get_string(t, "truth"));
     if (const YAML::Node t = root["threads"]; t && !t.IsNull()) c.threads = get_int(t, "threads", 0);
+    if (const YAML::Node t = root["allow_truncated"]; t && !t.IsNull()) {
+      if (!t.IsScalar() || !YAML::convert<bool>::decode(t, c.allow_truncated))
+        fail(t, "allow_truncated", "expected true or false, got " + describe(t));
+    }
     if (const YAML::Node b = root["bias"]; b && !b.IsNull())
       c.calibration.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
 
     // outliers
     if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {
-      check_map(o, "outliers", {"k_sigma", "max_rounds"}, {"k_sigma"});
+      check_map(o, "outliers", {"k_sigma", "max_rounds", "min_px"}, {"k_sigma"});
       const double k = get_double(o["k_sigma"], "outliers.k_sigma", "a number >= 1");
       if (!(k >= 1.0)) fail(o["k_sigma"], "outliers.k_sigma", "expected a number >= 1, got " + o["k_sigma"].Scalar() + " (below 1 rejects most points)");
       c.calibration.outlier_k_sigma = k;
       if (o["max_rounds"]) c.calibration.max_outlier_rounds = get_int(o["max_rounds"], "outliers.max_rounds", 1);
+      if (o["min_px"]) {
+        const double m = get_double(o["min_px"], "outliers.min_px", "a number of pixels >= 0");
+        if (!(m >= 0.0)) fail(o["min_px"], "outliers.min_px", "expected a number of pixels >= 0, got " + o["min_px"].Scalar());
+        c.calibration.outlier_min_px = m;
+      }
     }
 
     // loss
