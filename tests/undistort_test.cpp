@@ -19,6 +19,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <fstream>
+#include <random>
 
 using namespace circlecal;
 using circlecal::test::run_app;
@@ -290,6 +291,53 @@ TEST(CameraFile, MalformedFilesAreNamedWithLineAndKey) {
                "{ 'lensmodel': 'LENSMODEL_STEREOGRAPHIC', 'intrinsics': [500, 500, 320, 240], "
                "'extrinsics': [0,0,0,0,0,0], 'imagersize': [640, 480] }",
                "lens model LENSMODEL_STEREOGRAPHIC is not supported");
+}
+
+TEST(CameraFile, AnyTextIsACameraOrALocatedError) {
+  // Nasty documents, then seeded random mutations of a valid camera.yaml: each parses to
+  // a valid camera or throws circlecal::Error starting with the file name; never anything else.
+  const std::string name = "fuzzed.yaml";
+  const std::string good =
+      "%YAML:1.0\n---\nmodel: opencv5\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n"
+      "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
+      "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
+      "   data: [ -0.2, 0.05, 0.001, -0.001, 0.01 ]\n";
+  ASSERT_NO_THROW(parse_camera_yaml(good, name));
+  std::vector<std::string> inputs = {
+      std::string(200000, '['), std::string("\x89PNG\r\n\x1a\n\0\0", 10), "camera_matrix: &a [*a]\n",
+      "image_width: 640\nimage_height: 480\ncamera_matrix: &a [1, *a]\ndistortion_coefficients: []\n",
+      "image_width: 99999999999999999999\n", "image_width: 640\nimage_height: 480\ncamera_matrix: [.nan, 0, 1, 0, 1, 1, 0, 0, 1]\n",
+      "image_width: 640\nimage_height: 480\ncamera_matrix: [1e999, 0, 1, 0, 1, 1, 0, 0, 1]\ndistortion_coefficients: []\n",
+      "image_width: 640\nimage_height: 480\ncamera_matrix: [-5, 0, 1, 0, 1, 1, 0, 0, 1]\ndistortion_coefficients: []\n",
+      "- a\n- b\n", "\t\n", "[[[[1]]]]"};
+  std::mt19937_64 rng(14);
+  for (int k = 0; k < 3000; ++k) {
+    std::string t = good;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits && !t.empty(); ++e) {
+      const std::size_t at = rng() % t.size();
+      const char c = "[]{}:,-#&*!'\"\n 0123456789.eE+x\t"[rng() % 31];
+      switch (rng() % 3) {
+        case 0: t[at] = c; break;
+        case 1: t.insert(at, 1, c); break;
+        default: t.erase(at, 1);
+      }
+    }
+    inputs.push_back(t);
+  }
+  int cameras = 0;
+  for (const std::string& text : inputs) {
+    try {
+      std::string why;
+      EXPECT_TRUE(parse_camera_yaml(text, name).IsValid(&why)) << why << "\n" << text;
+      ++cameras;
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(name, 0), 0u) << e.what();
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "not a circlecal::Error: " << e.what() << "\n" << text.substr(0, 300);
+    }
+  }
+  EXPECT_GT(cameras, 100);  // the mutations also keep many documents valid
 }
 
 TEST(CliUndistort, WritesStraightImagesInTheirFormatWithMapsAndTheNewCamera) {

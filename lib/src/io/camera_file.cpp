@@ -105,11 +105,13 @@ class YamlReader {
   }
 
  private:
-  void flatten(const YAML::Node& n, const std::string& key, std::vector<double>* out) const {
-    if (!n.IsSequence()) fail(n.Mark(), key, "expected a list of numbers, got " + describe(n));
+  // A list of numbers, or of rows of numbers (no deeper: an alias may make a list its own
+  // element).
+  void flatten(const YAML::Node& n, const std::string& key, std::vector<double>* out, int depth = 0) const {
+    if (!n.IsSequence() || depth > 1) fail(n.Mark(), key, "expected a list of numbers, got " + describe(n));
     for (std::size_t i = 0; i < n.size(); ++i) {
       const YAML::Node e = n[i];
-      if (e.IsSequence()) flatten(e, key, out);
+      if (e.IsSequence()) flatten(e, key, out, depth + 1);
       else out->push_back(get_double(e, key + "[" + std::to_string(out->size()) + "]"));
     }
   }
