@@ -2,14 +2,19 @@
 
 #include <circlecal/config.hpp>
 #include <circlecal/error.hpp>
+#include <circlecal/batch.hpp>
 #include <circlecal/locate.hpp>
+#include <circlecal/target_formats.hpp>
 
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace circlecal {
 namespace {
@@ -236,6 +241,248 @@ TEST(Config, LoadOfMissingFileThrows) {
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(dir.file("absent.yaml") + ": cannot open"), std::string::npos);
+  }
+}
+
+
+// ---- grid: {from: FILE}: BoofCV and Kalibr target files (docs/conventions.md) ----------
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+// A config in `dir` whose grid line is `grid_line`.
+std::string config_with_grid(const std::string& grid_line) {
+  return "images: a.png\n" + grid_line + "\ncamera: {model: opencv5}\noutput: out\n";
+}
+
+std::string boofcv_target(const std::string& type, int rows, int cols, double distance, double size) {
+  std::ostringstream s;
+  s << "# Serialized boofcv.alg.fiducial.calib.ConfigCalibrationTarget\n"
+       "BoofCV.GIT_SHA: a9ab9041d1703a9c09c31999043382e870554729\n"
+       "boofcv.alg.fiducial.calib.ConfigCalibrationTarget:\n"
+       "  grid:\n"
+    << "    numRows: " << rows << "\n    shapeDistance: " << distance << "\n    shapeSize: " << size
+    << "\n    numCols: " << cols << "\n  type: " << type << "\nBoofCV.Version: 0.39-SNAPSHOT\n";
+  return s.str();
+}
+
+std::string error_of_file(const std::string& path) {
+  try {
+    load_config(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ConfigTargetFile, BoofcvHexagonalAsBoofcvWritesIt) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir.path() / "targets");
+  write_text(dir.file("targets/calibration_target.yaml"), boofcv_target("CIRCLE_HEXAGONAL", 24, 28, 1.2, 1.0));
+  write_text(dir.file("run.yaml"), config_with_grid("grid: {from: targets/calibration_target.yaml, unit_m: 0.01}"));
+  const RunConfig c = load_config(dir.file("run.yaml"));
+  EXPECT_EQ(c.grid.kind, GridKind::hexagonal);
+  EXPECT_EQ(c.grid.cols, 12);  // numRows 24 / 2 dots per column of BoofCV's = per row of ours
+  EXPECT_EQ(c.grid.rows, 28);  // numCols
+  EXPECT_NEAR(c.grid.spacing_m, 0.012, 1e-15);
+  EXPECT_NEAR(c.grid.radius_m, 0.005, 1e-15);
+  EXPECT_EQ(c.grid_file, dir.file("targets/calibration_target.yaml"));
+}
+
+TEST(ConfigTargetFile, BoofcvCircleGridScaledBySpacing) {
+  test::TempDir dir;
+  write_text(dir.file("t.yaml"), boofcv_target("CIRCLE_GRID", 8, 10, 2.5, 1.5));
+  write_text(dir.file("run.yaml"), config_with_grid("grid: {from: t.yaml, spacing_m: 0.05}"));
+  const RunConfig c = load_config(dir.file("run.yaml"));
+  EXPECT_EQ(c.grid.kind, GridKind::symmetric);
+  EXPECT_EQ(c.grid.cols, 10);
+  EXPECT_EQ(c.grid.rows, 8);
+  EXPECT_NEAR(c.grid.spacing_m, 0.05, 1e-15);
+  EXPECT_NEAR(c.grid.radius_m, 0.015, 1e-15);  // diameter 1.5 of 2.5, scaled with the spacing
+}
+
+TEST(ConfigTargetFile, BoofcvOlderKeyNames) {
+  const TargetFile t = parse_target_file(
+      "boofcv.alg.fiducial.calib.ConfigCalibrationTarget:\n"
+      "  type: CIRCLE_GRID\n  grid: {numRows: 5, numCols: 7, centerDistance: 3, circleDiameter: 1}\n",
+      "old.yaml");
+  EXPECT_EQ(t.grid.cols, 7);
+  EXPECT_EQ(t.grid.rows, 5);
+  EXPECT_DOUBLE_EQ(t.grid.spacing_m, 3.0);
+  EXPECT_DOUBLE_EQ(t.grid.radius_m, 0.5);
+}
+
+TEST(ConfigTargetFile, KalibrSymmetricAndAsymmetric) {
+  test::TempDir dir;
+  write_text(dir.file("sym.yaml"),
+             "target_type: 'circlegrid'\ntargetCols: 6\ntargetRows: 7\nspacingMeters: 0.02\nasymmetricGrid: False\n");
+  write_text(dir.file("asym.yaml"),
+             "target_type: 'circlegrid'\ntargetCols: 4\ntargetRows: 11\nspacingMeters: 0.015\nasymmetricGrid: True\n");
+  write_text(dir.file("a.yaml"), config_with_grid("grid: {from: sym.yaml, radius_m: 0.005}"));
+  write_text(dir.file("b.yaml"), config_with_grid("grid: {from: asym.yaml, radius_m: 0.004}"));
+  const RunConfig a = load_config(dir.file("a.yaml"));
+  EXPECT_EQ(a.grid.kind, GridKind::symmetric);
+  EXPECT_EQ(a.grid.cols, 6);
+  EXPECT_EQ(a.grid.rows, 7);
+  EXPECT_DOUBLE_EQ(a.grid.spacing_m, 0.02);
+  EXPECT_DOUBLE_EQ(a.grid.radius_m, 0.005);
+  const RunConfig b = load_config(dir.file("b.yaml"));
+  EXPECT_EQ(b.grid.kind, GridKind::asymmetric);
+  EXPECT_EQ(b.grid.cols, 4);
+  EXPECT_EQ(b.grid.rows, 11);
+  EXPECT_DOUBLE_EQ(b.grid.spacing_m, 0.015);
+}
+
+TEST(ConfigTargetFile, ErrorsNameTheFileLineAndKey) {
+  test::TempDir dir;
+  const std::string boof = dir.file("boof.yaml"), kal = dir.file("kal.yaml"), cfg = dir.file("run.yaml");
+  write_text(boof, boofcv_target("CIRCLE_HEXAGONAL", 24, 28, 1.2, 1.0));
+  write_text(kal, "target_type: 'circlegrid'\ntargetCols: 6\ntargetRows: 7\nspacingMeters: 0.02\n");
+  auto with_grid = [&](const std::string& line) {
+    write_text(cfg, config_with_grid(line));
+    return error_of_file(cfg);
+  };
+  // The scale is the user's: BoofCV's units are arbitrary.
+  EXPECT_NE(with_grid("grid: {from: boof.yaml}").find(cfg + ":2:7: grid.unit_m: the BoofCV target " + boof), std::string::npos);
+  EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: 0.01, spacing_m: 0.012}").find("grid.spacing_m: give either unit_m or spacing_m"),
+            std::string::npos);
+  EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: -1}").find(cfg + ":2:29: grid.unit_m: expected a positive number"),
+            std::string::npos);
+  EXPECT_NE(with_grid("grid: {from: kal.yaml}").find("grid.radius_m: the Kalibr target " + kal + " gives no dot size"),
+            std::string::npos);
+  EXPECT_NE(with_grid("grid: {from: kal.yaml, radius_m: 0.005, kind: symmetric}").find("grid.kind: unknown key"),
+            std::string::npos);
+  // A missing target file: named, with the config line that names it.
+  const std::string missing = with_grid("grid: {from: nothere.yaml, unit_m: 0.01}");
+  EXPECT_NE(missing.find(dir.file("nothere.yaml") + ": cannot open target file (grid.from in " + cfg + ":2:"), std::string::npos)
+      << missing;
+  // Mistakes inside the target file: its own line and key.
+  write_text(boof, boofcv_target("CIRCLE_HEXAGONAL", 23, 28, 1.2, 1.0));
+  const std::string odd = with_grid("grid: {from: boof.yaml, unit_m: 0.01}");
+  EXPECT_NE(odd.find(boof + ":5:5: boofcv.alg.fiducial.calib.ConfigCalibrationTarget.grid: BoofCV CIRCLE_HEXAGONAL with an odd numRows (23)"),
+            std::string::npos) << odd;
+  write_text(boof, boofcv_target("CHESSBOARD", 24, 28, 1.2, 1.0));
+  EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: 0.01}").find(boof + ":9:9: boofcv.alg.fiducial.calib.ConfigCalibrationTarget.type: expected CIRCLE_GRID or CIRCLE_HEXAGONAL"),
+            std::string::npos);
+  write_text(boof, boofcv_target("CIRCLE_GRID", 8, 10, 1.2, 1.5));
+  EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: 0.01}").find(boof + ":7:16: boofcv.alg.fiducial.calib.ConfigCalibrationTarget.grid.shapeSize: dot diameter 1.5 is not below"),
+            std::string::npos);
+  write_text(kal, "target_type: 'circlegrid'\ntargetCols: six\ntargetRows: 7\nspacingMeters: 0.02\n");
+  EXPECT_NE(with_grid("grid: {from: kal.yaml, radius_m: 0.005}").find(kal + ":2:13: targetCols: expected an integer >= 2, got 'six'"),
+            std::string::npos);
+  write_text(kal, "target_type: 'aprilgrid'\ntagCols: 6\n");
+  EXPECT_NE(with_grid("grid: {from: kal.yaml, radius_m: 0.005}").find(kal + ":1:14: target_type: expected 'circlegrid'"),
+            std::string::npos);
+  write_text(kal, "camera: {model: opencv5}\n");
+  EXPECT_NE(with_grid("grid: {from: kal.yaml, radius_m: 0.005}").find("not a target file circlecal knows"), std::string::npos);
+  write_text(kal, "target_type: [circlegrid\n");
+  EXPECT_NE(with_grid("grid: {from: kal.yaml, radius_m: 0.005}").find(kal + ":2:1: YAML syntax error"), std::string::npos);
+}
+
+// BoofCV's CIRCLE_HEXAGONAL layout (CalibrationDetectorCircleHexagonalGrid.createLayout):
+// row r of numRows is r*d*sin(60) along y, its dots at the columns c = r%2, r%2+2, ... of
+// numCols, c*d/2 along x; returned row by row. The mapping documented in conventions.md:
+// BoofCV (row r, column c) is our row i = c, dot j = r/2 (integer division). Under that
+// mapping every pairwise distance between the two point sets must agree: the same board.
+TEST(ConfigTargetFile, BoofcvHexagonalObjectPointsAreOursUnderTheDocumentedMapping) {
+  const int num_rows = 24, num_cols = 28;
+  const double d = 1.2;
+  std::string why;
+  GridSpec g = *boofcv_hexagonal_grid(num_rows, num_cols, &why);
+  g.spacing_m = d;
+  g.radius_m = 0.5;
+  const auto ours = grid_object_points(g);
+  std::vector<Eigen::Vector2d> boof(ours.size(), Eigen::Vector2d::Constant(std::nan("")));
+  int n = 0;
+  for (int r = 0; r < num_rows; ++r) {
+    for (int c = r % 2; c < num_cols; c += 2, ++n) {
+      const int ours_index = c * g.cols + r / 2;
+      ASSERT_LT(ours_index, g.num_points());
+      boof[static_cast<std::size_t>(ours_index)] = {c * d / 2.0, r * d * std::sin(M_PI / 3.0)};
+    }
+  }
+  ASSERT_EQ(n, g.num_points());
+  double worst = 0.0;
+  for (std::size_t a = 0; a < ours.size(); ++a)
+    for (std::size_t b = a + 1; b < ours.size(); ++b)
+      worst = std::max(worst, std::abs((ours[a] - ours[b]).head<2>().norm() - (boof[a] - boof[b]).norm()));
+  EXPECT_LT(worst, 1e-12);
+}
+
+// Kalibr's circlegrid points (GridCalibrationTargetCirclegrid::createGridPoints), index
+// r*cols + c: symmetric (s*r, s*c), asymmetric ((2c + r%2)*s, r*s). Same index = same dot.
+TEST(ConfigTargetFile, KalibrObjectPointsAreOursIndexForIndex) {
+  for (const bool asymmetric : {false, true}) {
+    const TargetFile t = parse_target_file(std::string("target_type: 'circlegrid'\ntargetCols: 4\ntargetRows: 5\n"
+                                                       "spacingMeters: 0.03\nasymmetricGrid: ") +
+                                               (asymmetric ? "True\n" : "False\n"),
+                                           "k.yaml");
+    GridSpec g = t.grid;
+    g.radius_m = 0.005;
+    const auto ours = grid_object_points(g);
+    std::vector<Eigen::Vector2d> kalibr;
+    const double s = 0.03;
+    for (int r = 0; r < 5; ++r)
+      for (int c = 0; c < 4; ++c)
+        kalibr.push_back(asymmetric ? Eigen::Vector2d((2 * c + r % 2) * s, r * s) : Eigen::Vector2d(s * r, s * c));
+    ASSERT_EQ(ours.size(), kalibr.size());
+    double worst = 0.0;
+    for (std::size_t a = 0; a < ours.size(); ++a)
+      for (std::size_t b = a + 1; b < ours.size(); ++b)
+        worst = std::max(worst, std::abs((ours[a] - ours[b]).head<2>().norm() - (kalibr[a] - kalibr[b]).norm()));
+    EXPECT_LT(worst, 1e-12) << (asymmetric ? "asymmetric" : "symmetric");
+  }
+}
+
+TEST(ConfigTargetFile, BoofcvNotationInGridText) {
+  std::string why;
+  const auto hex = parse_grid_notation("boofcv-hexagonal:24x28", &why);
+  ASSERT_TRUE(hex) << why;
+  EXPECT_EQ(hex->kind, GridKind::hexagonal);
+  EXPECT_EQ(hex->cols, 12);
+  EXPECT_EQ(hex->rows, 28);
+  const auto reg = parse_grid_notation("boofcv-grid:8x10", &why);
+  ASSERT_TRUE(reg) << why;
+  EXPECT_EQ(reg->kind, GridKind::symmetric);
+  EXPECT_EQ(reg->cols, 10);
+  EXPECT_EQ(reg->rows, 8);
+  const auto ours = parse_grid_notation("hexagonal:12x28", &why);
+  ASSERT_TRUE(ours);
+  EXPECT_EQ(ours->cols, 12);
+  EXPECT_FALSE(parse_grid_notation("boofcv-hexagonal:23x28", &why));
+  EXPECT_NE(why.find("odd numRows (23)"), std::string::npos) << why;
+  EXPECT_FALSE(parse_grid_notation("boofcv-grid:8by10", &why));
+  EXPECT_NE(why.find("numRowsxnumCols"), std::string::npos) << why;
+  EXPECT_FALSE(parse_grid_notation("square:3x3", &why));
+  EXPECT_NE(why.find("boofcv-hexagonal:ROWSxCOLS"), std::string::npos) << why;
+}
+
+// The real BoofCV files beside the project, used as they are: every photograph of each set
+// shows the complete grid the file describes.
+TEST(ConfigTargetFile, RealBoofcvTargetsDetectEveryPhotograph) {
+  const std::string sony = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/boofcv-sony-hx5v";
+  if (!std::filesystem::is_directory(sony)) GTEST_SKIP() << "no shared data at " << sony;
+  struct Set {
+    const char* dir;
+    GridKind kind;
+    int cols, rows, images;
+  };
+  for (const Set& set : {Set{"circle_regular", GridKind::symmetric, 10, 8, 6}, Set{"circle_hexagonal", GridKind::hexagonal, 12, 28, 7}}) {
+    test::TempDir dir;
+    const std::string target = sony + "/" + set.dir + "/calibration_target.yaml";
+    write_text(dir.file("run.yaml"), "images: [\"" + sony + "/" + set.dir + "/*.jpg\"]\ngrid: {from: \"" + target +
+                                         "\", unit_m: 0.01}\npolarity: dark\ncamera: {model: opencv5}\noutput: out\n");
+    const RunConfig c = load_config(dir.file("run.yaml"));
+    EXPECT_EQ(c.grid.kind, set.kind);
+    EXPECT_EQ(c.grid.cols, set.cols);
+    EXPECT_EQ(c.grid.rows, set.rows);
+    GridDetectOptions detect;
+    detect.candidates.polarity = c.polarity;
+    const auto dets = detect_grids_in_files(expand_image_globs(c), c.grid, detect, BatchOptions{2});
+    ASSERT_EQ(static_cast<int>(dets.size()), set.images) << set.dir;
+    for (const ImageDetection& d : dets)
+      EXPECT_TRUE(d.observation.found()) << d.path << ": " << d.observation.message;
   }
 }
 

@@ -5,7 +5,9 @@
 // absolute and normalised. Every mistake (syntax, unknown or duplicated key, wrong type,
 // missing key, impossible value) is a circlecal::Error whose message reads
 //   FILE:LINE:COL: KEY.PATH: what was expected, got what
-// with 1-based line and column. Image globs are kept as patterns; expand_image_globs()
+// with 1-based line and column. `grid` is ours ({kind, cols, rows, spacing_m, radius_m})
+// or a BoofCV/Kalibr target file ({from: FILE, unit_m | spacing_m | radius_m}; see
+// target_formats.hpp and docs/conventions.md). Image globs are kept as patterns; expand_image_globs()
 // expands them.
 
 #include <circlecal/calibrate.hpp>
@@ -22,6 +24,7 @@ struct RunConfig {
   std::string config_dir;             // absolute directory the relative paths resolve against
   std::vector<std::string> images;    // absolute glob patterns or files, in file order
   GridSpec grid;
+  std::string grid_file;              // absolute; the target file of `grid: {from: FILE}`, else empty
   Polarity polarity = Polarity::automatic;
   std::vector<std::string> locators;  // registered names; one unless the file compares several
   CalibrationOptions calibration;     // model, fixed parameters, loss, outlier rejection

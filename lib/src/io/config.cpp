@@ -5,6 +5,7 @@
 #include <circlecal/camera.hpp>
 #include <circlecal/error.hpp>
 #include <circlecal/locate.hpp>
+#include <circlecal/target_formats.hpp>
 
 #include <yaml-cpp/yaml.h>
 
@@ -162,24 +163,27 @@ class Parser {
       fail(images, "images", "expected a glob or a list of globs, got " + describe(images));
     }
 
-    // grid
+    // grid: ours, or a target file of another tool (grid.from)
     const YAML::Node grid = root["grid"];
-    check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m"},
-              {"kind", "cols", "rows", "spacing_m", "radius_m"});
-    c.grid.kind = *grid_kind_from_string(get_choice(grid["kind"], "grid.kind", {"symmetric", "asymmetric", "hexagonal"}));
-    c.grid.cols = get_int(grid["cols"], "grid.cols", 2);
-    c.grid.rows = get_int(grid["rows"], "grid.rows", 2);
-    c.grid.spacing_m = get_double(grid["spacing_m"], "grid.spacing_m", "a positive number (metres)");
-    if (!(c.grid.spacing_m > 0.0)) fail(grid["spacing_m"], "grid.spacing_m", "expected a positive number (metres), got " + grid["spacing_m"].Scalar());
-    c.grid.radius_m = get_double(grid["radius_m"], "grid.radius_m", "a positive number (metres)");
-    if (!(c.grid.radius_m > 0.0)) fail(grid["radius_m"], "grid.radius_m", "expected a positive number (metres), got " + grid["radius_m"].Scalar());
+    if (grid.IsMap() && grid["from"]) {
+      parse_grid_from(grid, c);
+    } else {
+      check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m", "from"},
+                {"kind", "cols", "rows", "spacing_m", "radius_m"});
+      c.grid.kind = *grid_kind_from_string(get_choice(grid["kind"], "grid.kind", {"symmetric", "asymmetric", "hexagonal"}));
+      c.grid.cols = get_int(grid["cols"], "grid.cols", 2);
+      c.grid.rows = get_int(grid["rows"], "grid.rows", 2);
+      c.grid.spacing_m = get_positive(grid["spacing_m"], "grid.spacing_m");
+      c.grid.radius_m = get_positive(grid["radius_m"], "grid.radius_m");
+    }
     // Nearest neighbouring centres (docs/conventions.md): s for symmetric and hexagonal, s*sqrt(2) for asymmetric.
+    const YAML::Node radius_node = grid["radius_m"] ? grid["radius_m"] : grid;
     const double neighbour = c.grid.kind == GridKind::asymmetric ? c.grid.spacing_m * std::sqrt(2.0) : c.grid.spacing_m;
     if (!(c.grid.radius_m < neighbour / 2.0)) {
       std::ostringstream s;
       s << "expected a radius below half the distance between neighbouring centres (" << neighbour / 2.0
-        << " m for this " << to_string(c.grid.kind) << " grid), got " << grid["radius_m"].Scalar() << "; dots would touch";
-      fail(grid["radius_m"], "grid.radius_m", s.str());
+        << " m for this " << to_string(c.grid.kind) << " grid), got " << c.grid.radius_m << "; dots would touch";
+      fail(radius_node, "grid.radius_m", s.str());
     }
     std::string why;
     if (!c.grid.IsValid(&why)) fail(grid, "grid", why);
@@ -253,6 +257,56 @@ class Parser {
   }
 
  private:
+  // A positive finite number, metres.
+  double get_positive(const YAML::Node& n, const std::string& key) const {
+    const double v = get_double(n, key, "a positive number (metres)");
+    if (!(v > 0.0)) fail(n, key, "expected a positive number (metres), got " + n.Scalar());
+    return v;
+  }
+
+  // grid: {from: FILE, unit_m | spacing_m | radius_m}: a BoofCV or Kalibr target file,
+  // relative to the config's directory (target_formats.hpp). BoofCV's sizes are in an
+  // arbitrary unit: unit_m (metres per unit) or spacing_m (the centre distance in metres,
+  // the dot size scaled with it) gives the scale. Kalibr's file has no dot size: radius_m.
+  void parse_grid_from(const YAML::Node& grid, RunConfig& c) const {
+    check_map(grid, "grid", {"from", "unit_m", "spacing_m", "radius_m"}, {"from"});
+    c.grid_file = resolve(c.config_dir, get_string(grid["from"], "grid.from"));
+    TargetFile target;
+    try {
+      target = read_target_file(c.grid_file);
+    } catch (const Error& e) {
+      const YAML::Mark m = grid["from"].Mark();
+      throw Error(std::string(e.what()) + " (grid.from in " + file_ + ":" + std::to_string(m.line + 1) + ":" +
+                  std::to_string(m.column + 1) + ")");
+    }
+    c.grid = target.grid;
+    const YAML::Node unit = grid["unit_m"], spacing = grid["spacing_m"], radius = grid["radius_m"];
+    if (target.format == TargetFormat::boofcv) {
+      if (radius) fail(radius, "grid.radius_m", "the BoofCV target " + c.grid_file + " gives the dot size; give only unit_m or spacing_m");
+      if (unit && spacing) fail(spacing, "grid.spacing_m", "give either unit_m or spacing_m, not both");
+      if (!unit && !spacing)
+        fail(grid, "grid.unit_m",
+             "the BoofCV target " + c.grid_file + " gives its sizes in an arbitrary unit (centre distance " +
+                 format_number(target.grid.spacing_m) +
+                 "): set unit_m (metres per unit, e.g. 0.01 for centimetres) or spacing_m (the centre distance in metres)");
+      const double scale = unit ? get_positive(unit, "grid.unit_m") : get_positive(spacing, "grid.spacing_m") / target.grid.spacing_m;
+      c.grid.spacing_m = target.grid.spacing_m * scale;
+      c.grid.radius_m = target.grid.radius_m * scale;
+    } else {
+      if (unit) fail(unit, "grid.unit_m", "the Kalibr target " + c.grid_file + " is in metres (spacingMeters); unit_m does not apply");
+      if (spacing) fail(spacing, "grid.spacing_m", "the Kalibr target " + c.grid_file + " gives the spacing (spacingMeters)");
+      if (!radius)
+        fail(grid, "grid.radius_m", "the Kalibr target " + c.grid_file + " gives no dot size: set radius_m (the dot radius in metres)");
+      c.grid.radius_m = get_positive(radius, "grid.radius_m");
+    }
+  }
+
+  static std::string format_number(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+
   void parse_fix(const YAML::Node& fix, CameraModel model, CalibrationOptions& opt) const {
     if (!fix.IsSequence()) fail(fix, "camera.fix", "expected a list of parameter names, got " + describe(fix));
     // Distortion names in camera_models.hpp order, per model; index = 4 + position.
