@@ -6,6 +6,7 @@
 #include <circlecal/detections_io.hpp>
 #include <circlecal/error.hpp>
 #include <circlecal/grid_detect.hpp>
+#include <circlecal/target_formats.hpp>
 #include <circlecal/overlay.hpp>
 
 #include <cstdio>
@@ -29,7 +30,7 @@ struct DetectArgs {
 
 int run_detect(const DetectArgs& args) {
   std::string why;
-  auto grid = parse_grid_size(args.grid, &why);
+  auto grid = parse_grid_notation(args.grid, &why);
   if (!grid) {
     std::cerr << "error: --grid: " << why << "\n";
     return kExitUsage;
@@ -108,7 +109,7 @@ int run_detect(const DetectArgs& args) {
 void add_detect_command(CLI::App& app, Runner* run) {
   auto args = std::make_shared<DetectArgs>();
   CLI::App* sub = app.add_subcommand("detect", "Detect and order the circle grid in each image (vnlog)");
-  sub->add_option("--grid", args->grid, "KIND:COLSxROWS, e.g. symmetric:10x8, asymmetric:4x11, hexagonal:14x24")
+  sub->add_option("--grid", args->grid, "KIND:COLSxROWS, e.g. symmetric:10x8, asymmetric:4x11, hexagonal:14x24; or BoofCV's boofcv-grid:ROWSxCOLS, boofcv-hexagonal:ROWSxCOLS")
       ->required();
   sub->add_option("--polarity", args->polarity, "Dot polarity")->check(CLI::IsMember({"dark", "light", "auto"}));
   sub->add_option("--method", args->method, "Centre locator (calib_circles locate --list-methods)");

@@ -7,6 +7,7 @@
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 #include <circlecal/synth.hpp>
+#include <circlecal/target_formats.hpp>
 #include <circlecal/truth.hpp>
 
 #include <cmath>
@@ -105,7 +106,7 @@ struct GridArgs : CommonArgs {
 
 int run_grid(const GridArgs& a) {
   std::string why;
-  auto grid = parse_grid_size(a.grid, &why);
+  auto grid = parse_grid_notation(a.grid, &why);
   if (!grid) {
     std::cerr << "error: --grid: " << why << "\n";
     return kExitUsage;

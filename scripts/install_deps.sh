@@ -10,6 +10,7 @@ pkgs=(
   build-essential cmake ninja-build pkg-config
   libopencv-dev libceres-dev libeigen3-dev libmrcal-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 if [[ "${1:-}" == "--extra" ]]; then
   pkgs+=(mrcal python3-mrcal clang libclang-rt-14-dev)
