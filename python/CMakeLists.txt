@@ -5,6 +5,7 @@ set_target_properties(circlecal_python PROPERTIES
   OUTPUT_NAME circlecal
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 target_compile_options(circlecal_python PRIVATE ${CIRCLECAL_WARNINGS})
+target_compile_definitions(circlecal_python PRIVATE CIRCLECAL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(circlecal_python PRIVATE circlecal::circlecal)
 
 if(CIRCLECAL_BUILD_TESTS)

@@ -283,18 +283,22 @@ CalibrationOptions calibration_options(const std::string& model, const std::stri
   return opt;
 }
 
-PyCalibration calibrate_points(const py::list& views_obj, const std::string& grid_str, double spacing_m, double radius_m,
+PyCalibration calibrate_points(const py::object& views_obj, const std::string& grid_str, double spacing_m, double radius_m,
                                std::pair<int, int> image_size, const std::string& model, const std::string& bias,
                                bool fix_k3, bool fix_principal_point, bool fix_aspect_ratio, double outlier_k_sigma) {
   const GridSpec grid = to_grid(grid_str, spacing_m, radius_m, true);
   if (image_size.first <= 0 || image_size.second <= 0) throw py::value_error("image_size: expected (width, height) > 0");
+  if (py::isinstance<py::str>(views_obj) || !py::hasattr(views_obj, "__iter__"))
+    throw py::type_error("views: expected a list of N x 2 point arrays (or a V x N x 2 array)");
   std::vector<ViewObservation> views;
-  for (std::size_t v = 0; v < views_obj.size(); ++v) {
-    ViewObservation obs{to_points(views_obj[v], "views[" + std::to_string(v) + "]")};
+  std::size_t v = 0;
+  for (const py::handle view : views_obj) {
+    ViewObservation obs{to_points(view, "views[" + std::to_string(v) + "]")};
     if (static_cast<int>(obs.points_px.size()) != grid.num_points())
       throw py::value_error("views[" + std::to_string(v) + "]: " + std::to_string(obs.points_px.size()) +
                             " points, the grid " + grid_text(grid) + " has " + std::to_string(grid.num_points()));
     views.push_back(std::move(obs));
+    ++v;
   }
   const CalibrationOptions opt =
       calibration_options(model, bias, fix_k3, fix_principal_point, fix_aspect_ratio, outlier_k_sigma);
@@ -347,8 +351,10 @@ PyCalibration calibrate_config(const std::string& config_path, std::optional<std
     r.result = calibrate(views, cfg.grid, width, height, cfg.calibration);
   }
   if (out && r.result.ok()) {
-    std::filesystem::create_directories(*out);
     const std::string dir = *out;
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw Error("cannot create the output directory '" + dir + "': " + ec.message());
     write_opencv_yaml(dir + "/camera.yaml", r.result);
     if (r.result.intrinsics.model != CameraModel::fisheye4) write_mrcal_cameramodel(dir + "/camera.cameramodel", r.result);
     ReportExtras extras;
@@ -464,6 +470,7 @@ py::dict read_target(const std::string& path) {
 
 PYBIND11_MODULE(circlecal, m) {
   m.doc() = "circlecal: circle-grid camera calibration (NumPy in, NumPy out). See README.md.";
+  m.attr("__version__") = CIRCLECAL_VERSION;
   py::register_exception<Error>(m, "Error", PyExc_RuntimeError);
 
   py::class_<CameraIntrinsics>(m, "Camera", "A camera: model, image size and params (fx fy cx cy, then distortion, OpenCV order)")

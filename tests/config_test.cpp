@@ -347,7 +347,7 @@ TEST(ConfigTargetFile, ErrorsNameTheFileLineAndKey) {
   EXPECT_NE(with_grid("grid: {from: boof.yaml}").find(cfg + ":2:7: grid.unit_m: the BoofCV target " + boof), std::string::npos);
   EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: 0.01, spacing_m: 0.012}").find("grid.spacing_m: give either unit_m or spacing_m"),
             std::string::npos);
-  EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: -1}").find(cfg + ":2:29: grid.unit_m: expected a positive number"),
+  EXPECT_NE(with_grid("grid: {from: boof.yaml, unit_m: -1}").find(cfg + ":2:33: grid.unit_m: expected a positive number"),
             std::string::npos);
   EXPECT_NE(with_grid("grid: {from: kal.yaml}").find("grid.radius_m: the Kalibr target " + kal + " gives no dot size"),
             std::string::npos);
@@ -357,6 +357,9 @@ TEST(ConfigTargetFile, ErrorsNameTheFileLineAndKey) {
   const std::string missing = with_grid("grid: {from: nothere.yaml, unit_m: 0.01}");
   EXPECT_NE(missing.find(dir.file("nothere.yaml") + ": cannot open target file (grid.from in " + cfg + ":2:"), std::string::npos)
       << missing;
+  // Not a regular file (a config could name /dev/zero): refused before reading.
+  EXPECT_NE(with_grid("grid: {from: /dev/zero, unit_m: 0.01}").find("/dev/zero: cannot read target file: not a regular file"),
+            std::string::npos);
   // Mistakes inside the target file: its own line and key.
   write_text(boof, boofcv_target("CIRCLE_HEXAGONAL", 23, 28, 1.2, 1.0));
   const std::string odd = with_grid("grid: {from: boof.yaml, unit_m: 0.01}");
@@ -479,7 +482,9 @@ TEST(ConfigTargetFile, RealBoofcvTargetsDetectEveryPhotograph) {
     EXPECT_EQ(c.grid.rows, set.rows);
     GridDetectOptions detect;
     detect.candidates.polarity = c.polarity;
-    const auto dets = detect_grids_in_files(expand_image_globs(c), c.grid, detect, BatchOptions{2});
+    BatchOptions batch;
+    batch.threads = 2;
+    const auto dets = detect_grids_in_files(expand_image_globs(c), c.grid, detect, batch);
     ASSERT_EQ(static_cast<int>(dets.size()), set.images) << set.dir;
     for (const ImageDetection& d : dets)
       EXPECT_TRUE(d.observation.found()) << d.path << ": " << d.observation.message;

@@ -28,6 +28,7 @@ def opencv5_camera():
 
 def test_errors_are_runtime_errors_and_locators_are_listed():
     assert issubclass(circlecal.Error, RuntimeError)
+    assert circlecal.__version__.count(".") == 2
     names = circlecal.locator_names()
     assert circlecal.default_locator() in names
     assert "blob" in names
@@ -103,6 +104,9 @@ def test_detect_and_calibrate_points_recover_the_true_camera():
     # sigma is honest: fx within 4 sigma of the truth
     assert abs(res.params[0] - truth[0]) < 4 * res.stddev[0] + 1e-9
     assert len(res.residuals) == len(points) and res.residuals[0].shape == (80, 2)
+    # a V x N x 2 array is the same list of views
+    again = circlecal.calibrate_points(np.stack(points), "symmetric:10x8", 0.025, 0.0075, (640, 480))
+    np.testing.assert_array_equal(again.params, res.params)
     rms = math.sqrt(np.mean(np.concatenate([np.sum(r ** 2, axis=1) for r in res.residuals])))
     assert abs(rms - res.rms_px) < 1e-9 and res.rms_px < 0.05
 
@@ -188,6 +192,10 @@ def test_bad_arguments_are_value_and_type_errors():
         circlecal.calibrate_points([np.zeros((3, 2))], "symmetric:10x8", 0.025, 0.0075, (640, 480))
     with pytest.raises(ValueError, match="N x 2"):
         circlecal.calibrate_points([np.zeros((80, 3))], "symmetric:10x8", 0.025, 0.0075, (640, 480))
+    with pytest.raises(TypeError, match="views"):
+        circlecal.calibrate_points(3, "symmetric:10x8", 0.025, 0.0075, (640, 480))
+    with pytest.raises(ValueError, match="bias"):
+        circlecal.calibrate_points([], "symmetric:10x8", 0.025, 0.0075, (640, 480), bias="maybe")
     with pytest.raises(ValueError, match="model"):
         circlecal.Camera("opencv6", 640, 480, [1, 1, 1, 1])
     with pytest.raises(ValueError, match="camera"):
@@ -218,3 +226,25 @@ def test_real_hexagonal_photograph_in_boofcv_notation():
     r = circlecal.detect(img, "boofcv-hexagonal:24x28", polarity="dark")
     assert r.found, r.message
     assert r.points.shape == (336, 2) and r.grid == "hexagonal:12x28"
+
+
+@pytest.mark.skipif(not SONY.is_dir(), reason=f"no shared data at {SONY}")
+def test_real_calibration_with_boofcvs_own_target_file_agrees_with_its_chessboard(tmp_path):
+    # BoofCV's calibration_target.yaml used as it is (unit_m: its unit is the centimetre;
+    # the focal length does not depend on it), calibrated through calibrate(config). The
+    # reference is BoofCV's own chessboard calibration of the same camera (chess/intrinsic.yaml);
+    # tolerance: 2 sigma + 1% for zoom and focus drift between the sessions, as in
+    # tests/real_calib_test.cpp.
+    chess = (SONY / "chess/intrinsic.yaml").read_text()
+    ref = {k: float(v) for k, v in (l.strip().split(": ") for l in chess.splitlines() if l.strip()[:3] in ("fx:", "fy:"))}
+    target = SONY / "circle_hexagonal/calibration_target.yaml"
+    cfg = tmp_path / "hex.yaml"
+    cfg.write_text(f'images: ["{SONY}/circle_hexagonal/*.jpg"]\n'
+                   f'grid: {{from: "{target}", unit_m: 0.01}}\n'
+                   "polarity: dark\ncamera: {model: opencv5}\noutput: out\n")
+    res = circlecal.calibrate(str(cfg), threads=2)
+    assert res.ok, res.message
+    assert len(res.images) == 7 and res.rms_px < 0.25
+    for i, key in ((0, "fx"), (1, "fy")):
+        assert abs(res.params[i] - ref[key]) < 2 * res.stddev[i] + 0.01 * ref[key], (key, res.params[i], ref[key])
+    assert not (tmp_path / "out").exists()

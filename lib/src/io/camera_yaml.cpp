@@ -43,7 +43,12 @@ cv::Mat read_matrix(const cv::FileStorage& fs, const std::string& path, const ch
 }  // namespace
 
 CameraFile read_camera_yaml(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) fail(path, "", "cannot open camera file (no such file)");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    fail(path, "", std::filesystem::exists(path, ec) ? "cannot read camera file: not a regular file"
+                                                     : "cannot open camera file (no such file)");
+  if (std::filesystem::file_size(path, ec) > (std::uintmax_t{16} << 20))
+    fail(path, "", "cannot read camera file: larger than 16 MiB, not a camera description");
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) fail(path, "", "cannot open camera file");

@@ -10,6 +10,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -17,6 +18,7 @@ namespace circlecal {
 namespace {
 
 const char* const kBoofcvKey = "boofcv.alg.fiducial.calib.ConfigCalibrationTarget";
+constexpr std::uintmax_t kMaxTargetFileBytes = 1 << 20;
 
 class TargetParser {
  public:
@@ -173,6 +175,14 @@ TargetFile parse_target_file(const std::string& yaml_text, const std::string& pa
 }
 
 TargetFile read_target_file(const std::string& path) {
+  // Only a regular file of sane size: a config (or a fuzzer) may name /dev/zero or a FIFO.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    if (std::filesystem::exists(path, ec)) throw Error(path + ": cannot read target file: not a regular file");
+    throw Error(path + ": cannot open target file");
+  }
+  if (std::filesystem::file_size(path, ec) > kMaxTargetFileBytes)
+    throw Error(path + ": cannot read target file: larger than 1 MiB, not a target description");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open target file");
   std::ostringstream s;
