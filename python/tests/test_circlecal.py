@@ -53,6 +53,15 @@ def test_locate_finds_a_rendered_disk_at_its_true_centre(dtype):
     assert r.polarity == "dark"
 
 
+def test_locate_reads_strided_and_fortran_order_arrays_by_their_indices():
+    centre = (31.37, 25.81)
+    img = circlecal.render_disk(64, 48, centre, 10.0)  # 48 rows x 64 columns
+    transposed = circlecal.locate(img.T).centers[0]     # a strided view: x and y swap
+    assert np.hypot(transposed[0] - centre[1], transposed[1] - centre[0]) < NOISELESS_CENTRE_PX
+    fortran = circlecal.locate(np.asfortranarray(img)).centers[0]
+    assert np.hypot(*(fortran - centre)) < NOISELESS_CENTRE_PX
+
+
 def test_locate_every_method_on_a_noisy_disk():
     centre = (40.3, 41.7)
     img = circlecal.render_disk(80, 80, centre, 15.0, snr_db=40.0, seed=7)
