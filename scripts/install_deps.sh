@@ -12,6 +12,7 @@ pkgs=(
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev
   libjpeg-dev python3-opencv
   libcairo2-dev poppler-utils librsvg2-bin
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 if [[ "${1:-}" == "--extra" ]]; then
   pkgs+=(mrcal python3-mrcal clang libclang-rt-14-dev)
