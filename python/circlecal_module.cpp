@@ -10,7 +10,7 @@
 #include <circlecal/calib_io.hpp>
 #include <circlecal/calibrate.hpp>
 #include <circlecal/camera.hpp>
-#include <circlecal/camera_yaml.hpp>
+#include <circlecal/camera_file.hpp>
 #include <circlecal/config.hpp>
 #include <circlecal/dots.hpp>
 #include <circlecal/error.hpp>
@@ -253,11 +253,11 @@ PyDetect detect(const py::handle& image_obj, const std::string& grid_str, const 
   const GridSpec grid = to_grid(grid_str, 0.0, 0.0, false);
   GridDetectOptions opt;
   opt.candidates.polarity = to_polarity(polarity);
-  opt.locator = to_method(method);
+  const GridLocators locators = make_grid_locators(to_method(method));
   GridObservation obs;
   {
     py::gil_scoped_release release;
-    obs = detect_grid(image, grid, opt);
+    obs = detect_grid(image, grid, opt, *locators.locator, locators.fallback.get());
   }
   PyDetect out;
   out.found = obs.found();
@@ -323,10 +323,11 @@ PyCalibration calibrate_config(const std::string& config_path, std::optional<std
     const std::vector<std::string> images = expand_image_globs(cfg);
     GridDetectOptions detect;
     detect.candidates.polarity = cfg.polarity;
-    detect.locator = name;
+    const GridLocators locators = make_grid_locators(name);
     BatchOptions batch;
     batch.threads = threads ? *threads : cfg.threads;
-    const std::vector<ImageDetection> dets = detect_grids_in_files(images, cfg.grid, detect, batch);
+    const std::vector<ImageDetection> dets =
+        detect_grids_in_files(images, cfg.grid, detect, *locators.locator, locators.fallback.get(), batch);
     for (const ImageDetection& d : dets) {
       if (!d.read_ok) throw Error(d.error + " (listed by " + cfg.source + ")");
       if (!d.observation.found()) {
@@ -568,7 +569,7 @@ PYBIND11_MODULE(circlecal, m) {
         py::arg("image_size"), py::arg("model") = "opencv5", py::arg("bias") = "model", py::arg("fix_k3") = false,
         py::arg("fix_principal_point") = false, py::arg("fix_aspect_ratio") = false, py::arg("outlier_k_sigma") = 0.0,
         "Calibrates from a list of N x 2 point arrays in canonical order; image_size = (width, height).");
-  m.def("read_camera", [](const std::string& path) { return read_camera_yaml(path).camera; }, py::arg("path"),
+  m.def("read_camera", [](const std::string& path) { return read_camera_file(path); }, py::arg("path"),
         "Reads an OpenCV FileStorage camera.yaml (ours, or OpenCV's with 0/4/5/8 coefficients).");
   m.def("write_camera", &write_camera, py::arg("path"), py::arg("camera"), py::arg("rms_px") = py::none(),
         "Writes camera.yaml as `calib_circles calibrate` does (atomically).");

@@ -327,10 +327,10 @@ TEST(Calibrate, FunctorJacobianMatchesCentralDifferences) {
 }  // namespace
 }  // namespace circlecal
 
-// Issue 15: on the clean rendered demo set, k = 4 rounds used to reject points of the small
-// dots at the periphery, whose locator noise is several times the big dots' (the rule's
-// RMS is that of all points). With outlier_min_px (0.05 px) no clean point is rejected,
-// and a point moved by 1 px still is.
+// Issue 15: on the clean rendered demo set, k-sigma rounds reject points of the small dots
+// at the periphery, whose locator noise is several times the big dots' (the rule's RMS is
+// that of all points): 5 at k = 4 before this round's locator changes, 6 at k = 3.5 now.
+// With outlier_min_px (0.05 px) no clean point is rejected, and a point moved by 1 px is.
 namespace circlecal {
 namespace {
 TEST(CalibrateOutliers, CleanDemoRejectsNothingAndAOnePixelErrorIsRejected) {
@@ -348,16 +348,20 @@ TEST(CalibrateOutliers, CleanDemoRejectsNothingAndAOnePixelErrorIsRejected) {
     ASSERT_TRUE(obs.found()) << name << ": " << obs.message;
     views.push_back({obs.points_px});
   }
-  CalibrationOptions options;  // the demo config's rounds
-  options.outlier_k_sigma = 4.0;
+  CalibrationOptions options;  // the demo config's rounds, and a stricter k
   options.max_outlier_rounds = 5;
-  CalibrationResult clean = calibrate(views, grid, width, height, options);
-  ASSERT_TRUE(clean.ok()) << clean.message;
-  EXPECT_EQ(clean.outliers.size(), 0u);
-  // Without the floor the same rounds reject clean points (the old behaviour).
+  for (const double k : {4.0, 3.5}) {
+    options.outlier_k_sigma = k;
+    const CalibrationResult clean = calibrate(views, grid, width, height, options);
+    ASSERT_TRUE(clean.ok()) << clean.message;
+    EXPECT_EQ(clean.outliers.size(), 0u) << "k = " << k;
+  }
+  // Without the floor, k = 3.5 rejects clean points of the small periphery dots (6 were
+  // measured; a Gaussian of one sigma for all would give ~1).
   CalibrationOptions no_floor = options;
   no_floor.outlier_min_px = 0.0;
-  EXPECT_GE(calibrate(views, grid, width, height, no_floor).outliers.size(), 1u);
+  EXPECT_GE(calibrate(views, grid, width, height, no_floor).outliers.size(), 3u);
+  options.outlier_k_sigma = 4.0;
   views[3].points_px[20] += Eigen::Vector2d(0.8, -0.6);  // 1 px
   const CalibrationResult corrupted = calibrate(views, grid, width, height, options);
   ASSERT_TRUE(corrupted.ok()) << corrupted.message;

@@ -169,7 +169,7 @@ def test_read_camera_of_an_opencv_file_without_model(tmp_path):
     assert cam.model == "opencv5"
     np.testing.assert_array_equal(cam.params, [500, 501, 320, 240, -0.1, 0.01, 0, 0, 0.002])
     path.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n")
-    with pytest.raises(circlecal.Error, match=r"cv\.yaml: camera_matrix: missing required key"):
+    with pytest.raises(circlecal.Error, match=r"cv\.yaml(:\d+:\d+)?: camera_matrix: missing required key"):
         circlecal.read_camera(str(path))
 
 
