@@ -106,13 +106,12 @@ struct GridArgs : CommonArgs {
 
 int run_grid(const GridArgs& a) {
   std::string why;
-  auto grid = parse_grid_notation(a.grid, &why);
-  if (!grid) {
+  const auto pattern = parse_grid_notation(a.grid, &why);
+  if (!pattern) {
     std::cerr << "error: --grid: " << why << "\n";
     return kExitUsage;
   }
-  grid->spacing_m = a.spacing_m;
-  grid->radius_m = a.radius_m;
+  const std::optional<GridSpec> grid = GridSpec{*pattern, a.spacing_m, a.radius_m};
   if (!grid->IsValid(&why)) {
     std::cerr << "error: --grid/--spacing-m/--radius-m: " << why << "\n";
     return kExitUsage;

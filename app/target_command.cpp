@@ -47,12 +47,10 @@ int run_target(const TargetArgs& a) {
   options.origin_mark = a.origin_mark;
   options.polarity = a.polarity == "light" ? Polarity::light : Polarity::dark;
   if (!a.grid.empty()) {
-    const std::optional<GridSpec> grid = parse_grid_size(a.grid, &why);
-    if (!grid) return usage("--grid: " + why);
+    const std::optional<GridPattern> pattern = parse_grid_size(a.grid, &why);
+    if (!pattern) return usage("--grid: " + why);
     if (!(a.spacing_m > 0.0) || !(a.radius_m > 0.0)) return usage("--grid needs --spacing-m and --radius-m (metres)");
-    options.grid = *grid;
-    options.grid.spacing_m = a.spacing_m;
-    options.grid.radius_m = a.radius_m;
+    options.grid = GridSpec{*pattern, a.spacing_m, a.radius_m};
     if (!options.grid.IsValid(&why)) return usage("--grid/--spacing-m/--radius-m: " + why);
   } else {
     const RunConfig cfg = load_config(a.config);  // throws circlecal::Error naming file, line and key

@@ -73,7 +73,7 @@ struct RenderedSet {
 };
 
 GridSpec grid(const char* size, double spacing_m, double radius_m) {
-  GridSpec g = *parse_grid_size(size, nullptr);
+  GridSpec g{*parse_grid_size(size, nullptr)};
   g.spacing_m = spacing_m;
   g.radius_m = radius_m;
   return g;

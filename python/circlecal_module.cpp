@@ -132,12 +132,11 @@ BiasCorrection to_bias(const std::string& s) {
 
 GridSpec to_grid(const std::string& text, double spacing_m, double radius_m, bool need_size) {
   std::string why;
-  auto g = parse_grid_notation(text, &why);
-  if (!g) throw py::value_error("grid: " + why);
-  g->spacing_m = spacing_m;
-  g->radius_m = radius_m;
-  if (need_size && !g->IsValid(&why)) throw py::value_error("grid: " + why + " (spacing_m " + std::to_string(spacing_m) + ", radius_m " + std::to_string(radius_m) + ")");
-  return *g;
+  const auto pattern = parse_grid_notation(text, &why);
+  if (!pattern) throw py::value_error("grid: " + why);
+  const GridSpec g{*pattern, spacing_m, radius_m};
+  if (need_size && !g.IsValid(&why)) throw py::value_error("grid: " + why + " (spacing_m " + std::to_string(spacing_m) + ", radius_m " + std::to_string(radius_m) + ")");
+  return g;
 }
 
 std::string grid_text(const GridSpec& g) {

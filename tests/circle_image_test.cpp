@@ -118,7 +118,7 @@ TEST(PredictedCircleCentre, RefusesCirclesReachingBehindTheCamera) {
 // model predicts (docs/bias_model.md).
 double worst_located_minus_predicted(const CameraIntrinsics& cam, double radius_m, double min_bias_px,
                                      const std::string& locator) {
-  GridSpec grid = *parse_grid_size("symmetric:4x3", nullptr);
+  GridSpec grid{*parse_grid_size("symmetric:4x3", nullptr)};
   grid.spacing_m = 0.05;
   grid.radius_m = radius_m;
   const Pose pose = tilted_pose(60.0, {-0.06, -0.04, 0.30});
@@ -232,7 +232,7 @@ TruthErrors calibrate_three_ways(const CameraIntrinsics& cam, const GridSpec& gr
 }
 
 TEST(BiasModelCalibration, RemovesThePerspectiveBiasBothWays) {
-  GridSpec grid = *parse_grid_size("symmetric:8x6", nullptr);
+  GridSpec grid{*parse_grid_size("symmetric:8x6", nullptr)};
   grid.spacing_m = 0.04;
   grid.radius_m = 0.014;  // big dots: ~35-60 px across
   const TruthErrors e = calibrate_three_ways(strong_opencv5(), grid, 60.0, 0.02, 7);
@@ -247,7 +247,7 @@ TEST(BiasModelCalibration, RemovesThePerspectiveBiasBothWays) {
 }
 
 TEST(BiasModelCalibration, ReportsThePredictedBiasPerPoint) {
-  GridSpec grid = *parse_grid_size("asymmetric:4x9", nullptr);
+  GridSpec grid{*parse_grid_size("asymmetric:4x9", nullptr)};
   grid.spacing_m = 0.03;
   grid.radius_m = 0.008;
   const CameraIntrinsics cam = strong_opencv5();
@@ -288,7 +288,7 @@ namespace {
 // true projected centres plus the locator's measured noise).
 TEST(BiasModelCalibration, RenderedTiltedBigDotsEndToEnd) {
   const CameraIntrinsics cam{CameraModel::opencv5, 960, 720, {760.0, 761.0, 481.2, 358.7, -0.12, 0.05, 0, 0, 0}};
-  GridSpec grid = *parse_grid_size("symmetric:6x5", nullptr);
+  GridSpec grid{*parse_grid_size("symmetric:6x5", nullptr)};
   grid.spacing_m = 0.04;
   grid.radius_m = 0.014;
   PoseSamplingOptions po;

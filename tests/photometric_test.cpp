@@ -75,7 +75,7 @@ TEST(Photometric, DefaultsAreOffAndBitIdenticalToTheRendererWithout) {
   // Hashes of these three renders taken with the renderer before PhotometricOptions existed
   // (commit 62de17a, same build flags): the default path must not have changed one bit.
   CameraIntrinsics cam{CameraModel::opencv5, 320, 240, {300, 300, 159.5, 119.5, -0.2, 0.05, 0.001, -0.0005, 0.0}};
-  GridSpec grid = *parse_grid_size("symmetric:5x4", nullptr);
+  GridSpec grid{*parse_grid_size("symmetric:5x4", nullptr)};
   grid.spacing_m = 0.03;
   grid.radius_m = 0.009;
   PoseSamplingOptions po;

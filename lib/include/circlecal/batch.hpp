@@ -37,12 +37,12 @@ struct BatchOptions {
 };
 
 // Every image with the same locators (shared by the threads; grid_detect.hpp).
-std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridPattern& grid,
                                                   const GridDetectOptions& options, const Locator& locator,
                                                   const Locator* fallback, const BatchOptions& batch = {});
 
 // With the default locators (make_grid_locators("")), built once for the batch.
-std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridPattern& grid,
                                                   const GridDetectOptions& options, const BatchOptions& batch = {});
 
 }  // namespace circlecal

@@ -17,7 +17,7 @@ enum class DetectionsFormat {
 };
 
 // Images that could not be read are left out (they are errors, reported by the caller).
-std::string format_detections(const std::vector<ImageDetection>& detections, const GridSpec& grid,
+std::string format_detections(const std::vector<ImageDetection>& detections, const GridPattern& grid,
                               DetectionsFormat format);
 
 }  // namespace circlecal

@@ -66,7 +66,7 @@ struct GridOrderResult {
 };
 
 // Orders candidate dots into the grid (kind, cols, rows of `grid`; spacing and radius unused).
-GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridSpec& grid,
+GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridPattern& grid,
                            const GridOrderOptions& options = {});
 
 inline constexpr double kGridMinRadiusPx = 1.5;
@@ -125,11 +125,11 @@ struct GridObservation {
   int num_present() const;                 // points found (all of them when found)
 };
 
-GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const GridDetectOptions& options,
+GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, const GridDetectOptions& options,
                             const Locator& locator, const Locator* fallback);
 
 // For a single image: the default locators (make_grid_locators("")), built for this call.
 // For many images build them once and call the overload above.
-GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const GridDetectOptions& options);
+GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, const GridDetectOptions& options);
 
 }  // namespace circlecal

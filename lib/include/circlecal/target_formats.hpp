@@ -41,7 +41,7 @@ TargetFile parse_target_file(const std::string& yaml_text, const std::string& pa
 // "boofcv-grid:ROWSxCOLS" (CIRCLE_GRID numRows x numCols) and "boofcv-hexagonal:ROWSxCOLS"
 // (CIRCLE_HEXAGONAL numRows x numCols, e.g. boofcv-hexagonal:24x28 = hexagonal:12x28).
 // Spacing and radius stay zero.
-std::optional<GridSpec> parse_grid_notation(std::string_view text, std::string* error);
+std::optional<GridPattern> parse_grid_notation(std::string_view text, std::string* error);
 
 // BoofCV's CIRCLE_HEXAGONAL numRows x numCols as our hexagonal grid (cols = numRows/2,
 // rows = numCols); nullopt with `*error` set when numRows is odd (its columns then

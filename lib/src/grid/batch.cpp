@@ -9,13 +9,13 @@
 
 namespace circlecal {
 
-std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridPattern& grid,
                                                   const GridDetectOptions& options, const BatchOptions& batch) {
   const GridLocators locators = make_grid_locators("");
   return detect_grids_in_files(paths, grid, options, *locators.locator, locators.fallback.get(), batch);
 }
 
-std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridSpec& grid,
+std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridPattern& grid,
                                                   const GridDetectOptions& options, const Locator& locator,
                                                   const Locator* fallback, const BatchOptions& batch) {
   std::vector<ImageDetection> results(paths.size());

@@ -43,12 +43,12 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
-GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const GridDetectOptions& options) {
+GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, const GridDetectOptions& options) {
   const GridLocators locators = make_grid_locators("");
   return detect_grid(image, grid, options, *locators.locator, locators.fallback.get());
 }
 
-GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const GridDetectOptions& options,
+GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, const GridDetectOptions& options,
                             const Locator& locator, const Locator* fallback) {
   GridObservation obs;
   std::string why;
@@ -57,9 +57,9 @@ GridObservation detect_grid(const GrayImage& image, const GridSpec& grid, const 
     obs.message = why;
     return obs;
   }
-  if (grid.cols < 2 || grid.rows < 2) {
+  if (!grid.IsValid(&why)) {
     obs.status = GridStatus::invalid_input;
-    obs.message = "the grid needs at least 2x2 dots";
+    obs.message = why;
     return obs;
   }
   if (image.empty()) {

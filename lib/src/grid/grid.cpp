@@ -20,13 +20,19 @@ std::optional<GridKind> grid_kind_from_string(std::string_view name) {
   return std::nullopt;
 }
 
+bool GridPattern::IsValid(std::string* error) const {
+  if (cols >= 2 && rows >= 2 && cols <= 1000 && rows <= 1000) return true;
+  if (error)
+    *error = "grid size " + std::to_string(cols) + "x" + std::to_string(rows) + " must be between 2x2 and 1000x1000";
+  return false;
+}
+
 bool GridSpec::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
   };
-  if (cols < 2 || rows < 2) return fail("a grid needs at least 2 columns and 2 rows");
-  if (cols > 1000 || rows > 1000) return fail("grid size above 1000 dots per side");
+  if (!GridPattern::IsValid(error)) return false;
   if (!(spacing_m > 0.0) || !std::isfinite(spacing_m)) return fail("spacing must be positive");
   if (!(radius_m > 0.0) || !std::isfinite(radius_m)) return fail("dot radius must be positive");
   // Neighbouring dots must not touch: the nearest neighbour distance per kind.
@@ -36,8 +42,8 @@ bool GridSpec::IsValid(std::string* error) const {
   return true;
 }
 
-std::optional<GridSpec> parse_grid_size(std::string_view text, std::string* error) {
-  auto fail = [&](const std::string& m) -> std::optional<GridSpec> {
+std::optional<GridPattern> parse_grid_size(std::string_view text, std::string* error) {
+  auto fail = [&](const std::string& m) -> std::optional<GridPattern> {
     if (error) *error = m;
     return std::nullopt;
   };
@@ -49,7 +55,7 @@ std::optional<GridSpec> parse_grid_size(std::string_view text, std::string* erro
   const std::string_view size = text.substr(colon + 1);
   const auto x = size.find('x');
   if (x == std::string_view::npos) return fail("expected COLSxROWS after the colon, e.g. 10x8");
-  GridSpec spec;
+  GridPattern spec;
   spec.kind = *kind;
   auto parse_int = [](std::string_view s, int* out) {
     const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
@@ -57,8 +63,8 @@ std::optional<GridSpec> parse_grid_size(std::string_view text, std::string* erro
   };
   if (!parse_int(size.substr(0, x), &spec.cols) || !parse_int(size.substr(x + 1), &spec.rows))
     return fail("grid size '" + std::string(size) + "' is not COLSxROWS with whole numbers");
-  if (spec.cols < 2 || spec.rows < 2 || spec.cols > 1000 || spec.rows > 1000)
-    return fail("grid size '" + std::string(size) + "' must be between 2x2 and 1000x1000");
+  std::string why;
+  if (!spec.IsValid(&why)) return fail(why);
   return spec;
 }
 

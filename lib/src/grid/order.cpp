@@ -850,10 +850,10 @@ Eigen::Matrix2i inverse_det1(const Eigen::Matrix2i& A) {
   return B;
 }
 
-std::string grid_name(const GridSpec& g) { return std::to_string(g.cols) + "x" + std::to_string(g.rows); }
+std::string grid_name(const GridPattern& g) { return std::to_string(g.cols) + "x" + std::to_string(g.rows); }
 
 // "COLSxROWS" of the kind's grid that the labelled set is exactly, or empty.
-std::string lattice_shape(const std::vector<Eigen::Vector2i>& sites, const GridSpec& grid) {
+std::string lattice_shape(const std::vector<Eigen::Vector2i>& sites, const GridPattern& grid) {
   const int n = static_cast<int>(sites.size());
   std::string best;
   int best_score = std::numeric_limits<int>::max();
@@ -1100,7 +1100,7 @@ std::vector<order_detail::LatticeComponent> order_detail::lattice_components(con
   return orderer.components();
 }
 
-GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridSpec& grid,
+GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridPattern& grid,
                            const GridOrderOptions& options) {
   GridOrderResult res;
   std::string why;
@@ -1109,9 +1109,9 @@ GridOrderResult order_grid(const std::vector<DotCandidate>& dots, const GridSpec
     res.message = why;
     return res;
   }
-  if (grid.cols < 2 || grid.rows < 2 || grid.cols > 1000 || grid.rows > 1000) {
+  if (!grid.IsValid(&why)) {
     res.status = GridStatus::invalid_input;
-    res.message = "grid size must be between 2x2 and 1000x1000";
+    res.message = why;
     return res;
   }
   int usable = 0;

@@ -4,7 +4,7 @@
 
 namespace circlecal {
 
-std::string format_detections(const std::vector<ImageDetection>& detections, const GridSpec& grid,
+std::string format_detections(const std::vector<ImageDetection>& detections, const GridPattern& grid,
                               DetectionsFormat format) {
   const bool mrcal = format == DetectionsFormat::mrcal;
   std::string out = mrcal ? "# filename x y level\n" : "# image row col x y\n";

@@ -26,7 +26,7 @@ void draw_ellipse(cv::Mat& img, const Ellipse& e, const cv::Scalar& colour, int 
 
 }  // namespace
 
-void write_detection_overlay(const std::string& path, const GrayImage& image, const GridSpec& grid,
+void write_detection_overlay(const std::string& path, const GrayImage& image, const GridPattern& grid,
                              const GridObservation& obs) {
   if (image.empty()) throw Error("cannot write overlay '" + path + "': empty image");
   cv::Mat grey(image.height, image.width, CV_8UC1);

@@ -149,7 +149,7 @@ class TargetParser {
     out.grid.rows = rows;
     out.grid.spacing_m = spacing;
     out.grid.radius_m = 0.0;
-    if (cols > 1000 || rows > 1000) fail(root.Mark(), "", "grid size above 1000 dots per side");
+    if (std::string why; !out.grid.GridPattern::IsValid(&why)) fail(root.Mark(), "", why);
     out.summary = std::string("Kalibr circlegrid targetCols ") + std::to_string(cols) + " targetRows " +
                   std::to_string(rows) + (asymmetric ? " asymmetricGrid True" : " asymmetricGrid False");
     return out;
@@ -202,16 +202,16 @@ std::optional<GridSpec> boofcv_hexagonal_grid(int num_rows, int num_cols, std::s
   if (num_rows % 2 != 0)
     return fail("BoofCV CIRCLE_HEXAGONAL with an odd numRows (" + std::to_string(num_rows) +
                 ") has columns of alternating length; circlecal's hexagonal grids need an even numRows");
-  if (num_rows / 2 > 1000 || num_cols > 1000) return fail("grid size above 1000 dots per side");
   GridSpec g;
   g.kind = GridKind::hexagonal;
   g.cols = num_rows / 2;
   g.rows = num_cols;
+  if (std::string why; !g.GridPattern::IsValid(&why)) return fail(why);
   return g;
 }
 
-std::optional<GridSpec> parse_grid_notation(std::string_view text, std::string* error) {
-  auto fail = [&](const std::string& m) -> std::optional<GridSpec> {
+std::optional<GridPattern> parse_grid_notation(std::string_view text, std::string* error) {
+  auto fail = [&](const std::string& m) -> std::optional<GridPattern> {
     if (error) *error = m;
     return std::nullopt;
   };
@@ -223,12 +223,11 @@ std::optional<GridSpec> parse_grid_notation(std::string_view text, std::string* 
       return fail("expected BoofCV's numRowsxnumCols after '" + std::string(prefix) + "', e.g. " + std::string(prefix) +
                   (prefix == "boofcv-grid:" ? "8x10" : "24x28") + "; got '" + std::string(size) + "'");
     if (prefix == "boofcv-hexagonal:") return boofcv_hexagonal_grid(num_rows, num_cols, error);
-    if (num_rows < 2 || num_cols < 2 || num_rows > 1000 || num_cols > 1000)
-      return fail("grid size '" + std::string(size) + "' must be between 2x2 and 1000x1000");
-    GridSpec g;
+    GridPattern g;
     g.kind = GridKind::symmetric;
     g.cols = num_cols;
     g.rows = num_rows;
+    if (std::string why; !g.IsValid(&why)) return fail(why);
     return g;
   }
   auto g = parse_grid_size(text, error);
