@@ -23,6 +23,7 @@ struct CalibrateArgs {
   std::string out;
   std::string bias;  // empty: the config's
   bool allow_truncated = false;  // or the config's
+  double uncertainty_range_m = -1.0;  // < 0: the config's
 };
 
 void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
@@ -60,9 +61,13 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
     }
     std::printf("\n");
   }
-  if (!result.param_covariance.empty())
-    std::printf("  projection uncertainty over the observed region: RMS %.4f px, max %.4f px (1 sigma)\n",
-                result.projection_sigma_rms_px, result.projection_sigma_max_px);
+  if (!result.full_covariance.empty()) {
+    const UncertaintySummary u = uncertainty_of(run);
+    const std::string at = u.range_m > 0.0 ? "at " + std::to_string(u.range_m) + " m" : "at infinity";
+    std::printf("  projection uncertainty %s (mrcal rms-stdev, 1 sigma, observation sigma %.4f px): observed region "
+                "RMS %.4f px, max %.4f px; whole image RMS %.4f px\n",
+                at.c_str(), result.observation_sigma_px, u.observed.rms_px, u.observed.max_px, u.image.rms_px);
+  }
   std::vector<std::size_t> order(result.view_rms_px.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
@@ -101,6 +106,7 @@ int run_calibrate(const CalibrateArgs& args) {
   if (args.allow_truncated) cfg.allow_truncated = true;
   if (!args.bias.empty()) cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
+  if (args.uncertainty_range_m >= 0.0) cfg.uncertainty_range_m = args.uncertainty_range_m;
   const CalibrationRun run = run_calibration(cfg, std::string());
   const std::vector<std::string> files =
       write_outputs(run, cfg.grid, out_dir, args.out.empty() ? "'output' in " + cfg.source : "--out");
@@ -119,6 +125,10 @@ void add_calibrate_command(CLI::App& app, Runner* run) {
       ->check(CLI::IsMember({"none", "model"}));
   sub->add_flag("--allow-truncated", args->allow_truncated,
                 "Read truncated or corrupt images with a warning (or the config's 'allow_truncated')");
+  sub->add_option("--uncertainty-range", args->uncertainty_range_m,
+                  "Range (m) at which the projection uncertainty is evaluated; 0 = infinity (default: the "
+                  "config's uncertainty_range_m, else infinity)")
+      ->check(CLI::Range(0.0, 1e9));
   sub->callback([run, args] { *run = [args] { return run_calibrate(*args); }; });
 }
 

@@ -44,5 +44,7 @@ void add_render_command(CLI::App& app, Runner* run);
 void add_detect_command(CLI::App& app, Runner* run);
 void add_calibrate_command(CLI::App& app, Runner* run);
 void add_compare_command(CLI::App& app, Runner* run);
+void add_diff_command(CLI::App& app, Runner* run);
+void add_crossval_command(CLI::App& app, Runner* run);
 
 }  // namespace circlecal::app

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   add_detect_command(app, &run);
   add_calibrate_command(app, &run);
   add_compare_command(app, &run);
+  add_diff_command(app, &run);
+  add_crossval_command(app, &run);
   add_render_command(app, &run);
   try {
     app.parse(argc, argv);

@@ -5,6 +5,7 @@
 
 #include <circlecal/atomic_file.hpp>
 #include <circlecal/calib_plots.hpp>
+#include <circlecal/report_html.hpp>
 #include <circlecal/detections_io.hpp>
 #include <circlecal/error.hpp>
 #include <circlecal/locate.hpp>
@@ -106,7 +107,15 @@ CalibrationRun run_calibration(const RunConfig& cfg, const std::string& locator)
   std::optional<RenderTruth> truth;
   if (!cfg.truth_path.empty()) truth = read_truth(cfg.truth_path);  // fail before the long part
   const DetectionRun detection = detect_views(cfg, locator);
-  return calibrate_views(detection, cfg.grid, cfg.calibration, truth ? &*truth : nullptr, cfg.truth_path);
+  CalibrationRun run = calibrate_views(detection, cfg.grid, cfg.calibration, truth ? &*truth : nullptr, cfg.truth_path);
+  run.uncertainty_range_m = cfg.uncertainty_range_m;
+  return run;
+}
+
+UncertaintySummary uncertainty_of(const CalibrationRun& run) {
+  UncertaintyOptions options;
+  options.range_m = run.uncertainty_range_m;
+  return summarise_uncertainty(run.result, observed_region(run), options);
 }
 
 std::vector<Eigen::Vector2d> observed_region(const CalibrationRun& run) {
@@ -215,9 +224,11 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
   const CalibrationResult& r = run.result;
   const DetectionRun& det = run.detection;
   // Each file is written under its staged name; an error names the file it was for.
+  std::map<std::string, std::string> staged_of;  // output name -> its staged file (report.html inlines the PNGs)
   auto write = [&](const char* name, const auto& writer) {
     const std::string target = (out / name).string();
     const std::string staged = set->stage(target);
+    staged_of[name] = staged;
     try {
       writer(staged);
     } catch (const Error& e) {
@@ -236,6 +247,13 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
   extras.rejected_images = det.rejected;
   extras.has_truth = run.has_truth;
   extras.truth = run.truth;
+  const UncertaintySummary uncertainty = uncertainty_of(run);
+  extras.has_uncertainty = uncertainty.observed.count > 0;
+  extras.uncertainty_range_m = uncertainty.range_m;
+  extras.uncertainty_rms_px_observed = uncertainty.observed.rms_px;
+  extras.uncertainty_max_px_observed = uncertainty.observed.max_px;
+  extras.uncertainty_rms_px_image = uncertainty.image.rms_px;
+  extras.observed_region_px = convex_hull(observed_region(run));
   write("camera.yaml", [&](const std::string& p) { write_opencv_yaml(p, r); });
   if (r.intrinsics.model != CameraModel::fisheye4)
     write("camera.cameramodel", [&](const std::string& p) { write_mrcal_cameramodel(p, r); });
@@ -253,6 +271,26 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
     if (v >= r.view_used.size() || r.view_used[v]) used.push_back(det.views[v]);
   write("coverage.png", [&](const std::string& p) { plot_coverage(p, r.intrinsics.width, r.intrinsics.height, used); });
   write("bias.png", [&](const std::string& p) { plot_bias(p, det.views, r); });
+  if (extras.has_uncertainty)
+    write("uncertainty.png", [&](const std::string& p) {
+      const std::string at = uncertainty.range_m > 0.0 ? std::to_string(uncertainty.range_m) + " m" : "infinity";
+      plot_heat_map(p, r.intrinsics.width, r.intrinsics.height, uncertainty.image_samples_px, uncertainty.image.sigma_px,
+                    uncertainty.step_px, "projection uncertainty (rms-stdev, 1 sigma) at " + at +
+                    "; outline: observed region", convex_hull(observed_region(run)));
+    });
+  write("report.html", [&](const std::string& p) {
+    HtmlReportInput html;
+    html.result = &r;
+    html.extras = extras;
+    for (const auto& [caption, name] :
+         std::vector<std::pair<std::string, std::string>>{{"residual vectors (all views)", "residuals.png"},
+                                                          {"per-view RMS", "view_rms.png"},
+                                                          {"coverage", "coverage.png"},
+                                                          {"projection uncertainty", "uncertainty.png"},
+                                                          {"bias model", "bias.png"}})
+      if (staged_of.count(name)) html.plots.emplace_back(caption, staged_of[name]);
+    write_report_html(p, html);
+  });
 }
 
 std::vector<std::string> write_outputs(const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,

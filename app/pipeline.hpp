@@ -40,6 +40,7 @@ struct CalibrationRun {
   double solve_s = 0.0;
   bool has_truth = false;
   TruthFigures truth;  // when has_truth
+  double uncertainty_range_m = 0.0;  // the config's uncertainty_range_m (0: at infinity)
 };
 
 // Calibrates the detected views with `options`. Throws circlecal::Error when the
@@ -87,9 +88,14 @@ class OutputSet {
   bool committed_ = false;
 };
 
+// The projection uncertainty of `run` at run.uncertainty_range_m over its observed region
+// and over the whole image (projection_diff.hpp); empty figures (count 0) without covariance.
+UncertaintySummary uncertainty_of(const CalibrationRun& run);
+
 // Stages every output of `run` in `out_dir`: camera.yaml, camera.cameramodel (not for
 // fisheye4), report.json, detections.vnl, residuals.png, view_rms.png, coverage.png,
-// bias.png.
+// bias.png, uncertainty.png (when the covariance is there), report.html (report_html.hpp:
+// everything above inline).
 void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,
                    const std::string& out_what);
 

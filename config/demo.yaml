@@ -19,3 +19,4 @@ allow_truncated: false # optional: true reads truncated/corrupt images with a wa
 outliers: {k_sigma: 4, max_rounds: 5}   # optional: drop points beyond k * RMS (and min_px, default 0.05 px), re-solve
 loss: {kind: huber, scale_px: 1.0}      # optional: none | huber | cauchy
 bias: model            # optional: model (default; docs/bias_model.md) | none
+uncertainty_range_m: null  # optional: range (m) of the projection uncertainty; null = infinity (mrcal's default)

@@ -4,6 +4,7 @@
 # something is missing. Run as root on Debian 12 (bookworm).
 #   scripts/install_deps.sh          build + test dependencies
 #   scripts/install_deps.sh --extra  also mrcal's Python tools and clang (cross-checks, fuzzing)
+#                                    and chromium (opens report.html in a headless browser)
 set -euo pipefail
 
 pkgs=(
@@ -13,7 +14,7 @@ pkgs=(
   libjpeg-dev python3-opencv
 )
 if [[ "${1:-}" == "--extra" ]]; then
-  pkgs+=(mrcal python3-mrcal clang libclang-rt-14-dev)
+  pkgs+=(mrcal python3-mrcal clang libclang-rt-14-dev chromium)
 fi
 
 missing=()

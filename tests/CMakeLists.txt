@@ -32,3 +32,15 @@ if(MRCAL_CALIBRATE_CAMERAS AND CIRCLECAL_BUILD_APP)
   add_test(NAME mrcal_crosscheck COMMAND ${PROJECT_SOURCE_DIR}/scripts/mrcal_crosscheck.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(mrcal_crosscheck PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
 endif()
+
+# report.html in a real browser (headless Chromium), where it is installed.
+if(CIRCLECAL_BUILD_APP)
+  add_test(NAME report_html_browser COMMAND ${PROJECT_SOURCE_DIR}/scripts/report_html_check.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(report_html_browser PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()
+
+# Our projection uncertainty against mrcal.projection_uncertainty on the same points.
+if(MRCAL_CALIBRATE_CAMERAS AND CIRCLECAL_BUILD_APP)
+  add_test(NAME mrcal_uncertainty COMMAND ${PROJECT_SOURCE_DIR}/scripts/mrcal_uncertainty_check.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(mrcal_uncertainty PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()

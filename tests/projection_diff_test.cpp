@@ -177,31 +177,46 @@ namespace circlecal {
 namespace {
 
 TEST(ProjectionUncertainty, PropagatesTheIntrinsicsCovariance) {
-  const CameraIntrinsics cam{CameraModel::pinhole, 640, 480, {500.0, 500.0, 320.0, 240.0}};
+  CalibrationResult cal;
+  cal.intrinsics = CameraIntrinsics{CameraModel::pinhole, 640, 480, {500.0, 500.0, 320.0, 240.0}};
+  cal.cam_from_board = {Pose{{0.1, -0.2, 0.05}, {0.0, 0.0, 1.0}}};
+  cal.view_used = {true};
+  const int total = 4 + 6;
   const std::vector<Eigen::Vector2d> region = {{100, 100}, {500, 100}, {500, 400}, {100, 400}};
-  // Principal point with sigma 0.3 px in x and y: every pixel moves by that, sqrt(2) * 0.3.
-  std::vector<double> c(16, 0.0);
-  c[2 * 4 + 2] = c[3 * 4 + 3] = 0.09;
-  ProjectionUncertainty u = projection_uncertainty(cam, c, region);
+  const std::vector<Eigen::Vector2d> samples = region_samples(region, 16.0);
+  // Principal point with sigma 0.3 px in x and y (poses certain): every pixel moves by
+  // that in x and in y, rms-stdev sqrt((0.09 + 0.09) / 2) = 0.3.
+  cal.full_covariance.assign(total * total, 0.0);
+  cal.full_covariance[2 * total + 2] = cal.full_covariance[3 * total + 3] = 0.09;
+  ProjectionUncertainty u = projection_uncertainty(cal, samples);
   ASSERT_GT(u.count, 100);
-  EXPECT_NEAR(u.rms_px, std::sqrt(2.0) * 0.3, 1e-6);
-  EXPECT_NEAR(u.max_px, std::sqrt(2.0) * 0.3, 1e-6);
-  // fx with sigma 2 px: u - cx = fx * x moves by x * 2, i.e. |u - cx| / fx * 2.
-  std::fill(c.begin(), c.end(), 0.0);
-  c[0] = 4.0;
-  u = projection_uncertainty(cam, c, region);
+  EXPECT_NEAR(u.rms_px, 0.3, 1e-6);
+  EXPECT_NEAR(u.max_px, 0.3, 1e-6);
+  // fx with sigma 2 px: u - cx = fx * x moves by x * 2, i.e. |u - cx| / fx * 2, in x only.
+  std::fill(cal.full_covariance.begin(), cal.full_covariance.end(), 0.0);
+  cal.full_covariance[0] = 4.0;
+  u = projection_uncertainty(cal, samples);
   double sum2 = 0.0;
   int n = 0;
-  for (const Eigen::Vector2d& q : region_samples(region, 16.0)) {
-    const double s = std::abs(q.x() - 320.0) / 500.0 * 2.0;
+  for (const Eigen::Vector2d& q : samples) {
+    const double s = std::abs(q.x() - 320.0) / 500.0 * 2.0 / std::sqrt(2.0);
     sum2 += s * s;
     ++n;
   }
   EXPECT_EQ(u.count, n);
   EXPECT_NEAR(u.rms_px, std::sqrt(sum2 / n), 1e-6);
-  EXPECT_NEAR(u.max_px, 208.0 / 500.0 * 2.0, 1e-6);  // the farthest sample column, x = 112 = 7 * 16
+  EXPECT_NEAR(u.max_px, 208.0 / 500.0 * 2.0 / std::sqrt(2.0), 1e-6);  // the farthest column, x = 112 = 7 * 16
+  // One board, its rotation uncertain by 1 mrad about y, everything else exact: at
+  // infinity the ray turns with the (only) frame, by 1 mrad, so q moves by fx * 1e-3 / cos^2
+  // at the centre: 0.5 px (the angle-axis derivative turns the axis by ~1e-3 rad only).
+  std::fill(cal.full_covariance.begin(), cal.full_covariance.end(), 0.0);
+  cal.full_covariance[5 * total + 5] = 1e-6;
+  const auto var = projection_covariance(cal, Eigen::Vector2d(320.0, 240.0));
+  ASSERT_TRUE(var);
+  EXPECT_NEAR(std::sqrt(var->trace()), 0.5, 0.005);
   // A covariance of the wrong size gives nothing.
-  EXPECT_EQ(projection_uncertainty(cam, std::vector<double>(9, 0.0), region).count, 0);
+  cal.full_covariance.assign(9, 0.0);
+  EXPECT_EQ(projection_uncertainty(cal, samples).count, 0);
 }
 
 }  // namespace

@@ -43,6 +43,15 @@ struct ReportExtras {
   std::vector<RejectedImage> rejected_images;   // listed images not used, with the reason
   bool has_truth = false;                       // `truth` is filled in
   TruthFigures truth;
+  // report.json's projection_uncertainty (projection_diff.hpp, summarise_uncertainty):
+  // {range_m (null: infinity), rms_px_observed, max_px_observed, rms_px_image}; null when
+  // not computed (no covariance).
+  bool has_uncertainty = false;
+  double uncertainty_range_m = 0.0;
+  double uncertainty_rms_px_observed = 0.0, uncertainty_max_px_observed = 0.0, uncertainty_rms_px_image = 0.0;
+  // report.json's observed_region_px: the convex hull of the observed dots, [[x, y], ...]
+  // (what `calib_circles diff --region report.json` compares over).
+  std::vector<Eigen::Vector2d> observed_region_px;
 };
 
 // OpenCV FileStorage YAML (readable by cv::FileStorage), laid out as OpenCV's

@@ -60,4 +60,15 @@ void plot_view_rms(const std::string& path, const std::vector<double>& view_rms_
 void plot_coverage(const std::string& path, int image_width, int image_height,
                    const std::vector<ViewObservation>& views, const PlotOptions& options = {});
 
+// A heat map of a value sampled on a regular grid of pixels (samples_px[i] = (i*step,
+// j*step), values[i] in px; NaN = not available, drawn grey): each sample fills the step x
+// step cell around it, from white (0) through yellow to dark red (the largest value, or
+// `max_value` when > 0), with `title`, the colour scale and the RMS / maximum in the corner.
+// `outline_px` (optional) is drawn as a closed polygon, e.g. the observed region's hull.
+// Used for uncertainty.png (calibrate) and the projection difference of `diff`/`crossval`.
+void plot_heat_map(const std::string& path, int image_width, int image_height,
+                   const std::vector<Eigen::Vector2d>& samples_px, const std::vector<double>& values, double step_px,
+                   const std::string& title, const std::vector<Eigen::Vector2d>& outline_px = {},
+                   double max_value = 0.0, const PlotOptions& options = {});
+
 }  // namespace circlecal

@@ -78,8 +78,15 @@ struct CalibrationResult {
   CameraIntrinsics intrinsics;
   std::vector<double> param_stddev;          // per parameter, 0 for fixed ones; empty if not computed
   std::vector<double> param_covariance;      // n x n, row-major, same order; empty if not computed
-  // The projection's standard deviation over the observed region (the hull of the inlier
-  // points), from param_covariance: projection_diff.hpp's projection_uncertainty. px.
+  // The covariance of every optimised variable, N x N row-major, N = n + 6 U, in this
+  // order: the n intrinsics (param_covariance is its top-left block), then, for each used
+  // view in input order (view_used), its cam_from_board rotation_rad (x, y, z) and
+  // translation_m (x, y, z). Scaled by observation_sigma_px^2 (J^T J inverse times the
+  // residual variance); zero rows/columns for held parameters. Empty when not computed.
+  std::vector<double> full_covariance;
+  double observation_sigma_px = 0.0;         // sqrt(sum |r|^2 / (residuals - free parameters))
+  // The projection's uncertainty at infinity over the observed region (the hull of the
+  // inlier points), mrcal's rms-stdev: projection_diff.hpp's projection_uncertainty. px.
   double projection_sigma_rms_px = 0.0;
   double projection_sigma_max_px = 0.0;
   std::vector<Pose> cam_from_board;          // per input view (zero pose for unusable views)

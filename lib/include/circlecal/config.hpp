@@ -29,6 +29,7 @@ struct RunConfig {
   std::string truth_path;             // absolute; empty when the file names none
   int threads = 0;                    // 0: hardware concurrency
   bool allow_truncated = false;       // images: ImageReadOptions::allow_truncated
+  double uncertainty_range_m = 0.0;   // range of the projection uncertainty; 0: at infinity
 };
 
 // Reads and validates the config file at `path`. Throws circlecal::Error.

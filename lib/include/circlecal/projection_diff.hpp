@@ -16,6 +16,7 @@
 //   4. the difference at q is |project(b, R v_a) - q| in pixels of b.
 // The result is the RMS and the maximum of these over the samples.
 
+#include <circlecal/calibrate.hpp>
 #include <circlecal/camera.hpp>
 
 #include <Eigen/Core>
@@ -44,6 +45,8 @@ struct ProjectionDiffResult {
   double max_px = 0.0;
   int count = 0;        // samples used; 0 when the region is degenerate (< 3 points, a line)
   Eigen::Matrix3d b_from_a = Eigen::Matrix3d::Identity();  // the fitted rotation R
+  std::vector<Eigen::Vector2d> samples_px;  // every region sample, in order
+  std::vector<double> diff_px;              // per sample; NaN where it was left out
 };
 
 // Samples where either camera cannot unproject, or b cannot project, are left out.
@@ -60,20 +63,53 @@ std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> points);
 // hull of `region_points_px` (step 1 of projection_difference above).
 std::vector<Eigen::Vector2d> region_samples(const std::vector<Eigen::Vector2d>& region_points_px, double step_px);
 
-// How uncertain the camera's projection is over the observed region: at each region sample
-// q, the ray through q (unproject) is held fixed in the camera frame and the intrinsics'
-// covariance (n x n, row-major, parameter order of camera_models.hpp, e.g.
-// CalibrationResult::param_covariance) is propagated to the projection,
-// sigma(q) = sqrt(trace(J C J^T)), J = d project / d params (central differences).
-// Holding the ray fixed ignores the poses' share (mrcal also propagates the frame's
-// uncertainty); the figure is therefore an upper bound of the same order.
+// How uncertain the camera's projection is, as mrcal defines it (mrcal 2.x
+// projection_uncertainty, "mean-frames"): the observation noise (observation_sigma_px, from
+// the residuals) is propagated through every optimised variable, intrinsics and board poses
+// (CalibrationResult::full_covariance). At pixel q the ray v = unproject(q) is taken at the
+// range (r v; at infinity only the direction, no translation) and expressed in every board
+// frame i, p_i = T_i^-1 (r v). A perturbed calibration maps these back through its perturbed
+// poses and averages them, p' = mean_i T'_i p_i, then projects with its perturbed
+// intrinsics: q' = project(intrinsics', p'). Averaging over the frames is what compensates
+// the implied rotation of the camera frame (a shifted principal point with all the boards
+// rotated the other way changes no observation, and almost no q'). With J = dq'/d[intrinsics,
+// poses] (central differences), Var(q) = J C J^T, and sigma(q) = sqrt(trace(Var(q)) / 2):
+// mrcal's what='rms-stdev'.
+struct UncertaintyOptions {
+  double range_m = 0.0;  // distance of the observed point from the camera; 0 = at infinity
+  bool IsValid(std::string* error) const;
+};
+
+// The 2 x 2 covariance of q' at pixel `q`; nullopt where q does not unproject or the
+// covariance is missing / of the wrong size.
+std::optional<Eigen::Matrix2d> projection_covariance(const CalibrationResult& calibration, const Eigen::Vector2d& q,
+                                                     const UncertaintyOptions& options = {});
+
 struct ProjectionUncertainty {
   double rms_px = 0.0;  // sqrt(mean sigma^2) over the samples
   double max_px = 0.0;
-  int count = 0;        // 0 when the covariance is missing or the region degenerate
+  int count = 0;        // samples used; 0 when the covariance is missing or there are none
+  std::vector<double> sigma_px;  // per sample (NaN where it could not be evaluated)
 };
-ProjectionUncertainty projection_uncertainty(const CameraIntrinsics& camera, const std::vector<double>& covariance,
-                                             const std::vector<Eigen::Vector2d>& region_points_px,
-                                             double step_px = 16.0);
+ProjectionUncertainty projection_uncertainty(const CalibrationResult& calibration,
+                                             const std::vector<Eigen::Vector2d>& samples_px,
+                                             const UncertaintyOptions& options = {});
+
+// Every pixel (i*step, j*step) of a width x height image (for figures over the whole image).
+std::vector<Eigen::Vector2d> image_samples(int width, int height, double step_px);
+
+// The figures calibrate reports (report.json's projection_uncertainty): rms-stdev over the
+// region the dots covered (the convex hull of `observed_points_px`, region_samples) and over
+// the whole image (image_samples), both at `options.range_m`, sampled every `step_px`.
+struct UncertaintySummary {
+  double range_m = 0.0;  // 0: at infinity
+  ProjectionUncertainty observed;
+  ProjectionUncertainty image;
+  std::vector<Eigen::Vector2d> image_samples_px;  // image.sigma_px[i] is at image_samples_px[i]
+  double step_px = 16.0;
+};
+UncertaintySummary summarise_uncertainty(const CalibrationResult& calibration,
+                                         const std::vector<Eigen::Vector2d>& observed_points_px,
+                                         const UncertaintyOptions& options = {}, double step_px = 16.0);
 
 }  // namespace circlecal

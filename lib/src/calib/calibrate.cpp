@@ -121,6 +121,8 @@ struct SolveOutput {
   ceres::Solver::Summary summary;
   std::vector<double> stddev;
   std::vector<double> covariance;  // n x n row-major, scaled by the residual variance; empty: none
+  std::vector<double> full_covariance;  // [intrinsics, poses], same scaling (CalibrationResult)
+  double observation_sigma_px = 0.0;    // sqrt(sum r^2 / dof)
 };
 
 enum class Precision { start, full };
@@ -187,9 +189,12 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
     jacobian_problem = &plain_problem;
   }
   // Sparse QR (fast; fails on a rank-deficient Jacobian), then the dense SVD, which also
-  // handles rank deficiency, only when needed.
-  std::vector<std::pair<const double*, const double*>> blocks = {{p->intrinsics.data(), p->intrinsics.data()}};
-  std::vector<double> c(static_cast<size_t>(n * n));
+  // handles rank deficiency, only when needed. The full matrix over [intrinsics, poses]
+  // (CalibrationResult::full_covariance); the intrinsics' block is its top-left corner.
+  std::vector<const double*> blocks = {p->intrinsics.data()};
+  for (const auto& pose : p->poses) blocks.push_back(pose.data());
+  const int total = n + 6 * static_cast<int>(p->poses.size());
+  std::vector<double> full(static_cast<size_t>(total) * total);
   bool have_covariance = false;
   for (const ceres::CovarianceAlgorithmType algorithm : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
     ceres::Covariance::Options co;
@@ -199,8 +204,7 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
     co.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
     co.num_threads = 1;
     ceres::Covariance cov(co);
-    if (cov.Compute(blocks, jacobian_problem) &&
-        cov.GetCovarianceBlock(p->intrinsics.data(), p->intrinsics.data(), c.data())) {
+    if (cov.Compute(blocks, jacobian_problem) && cov.GetCovarianceMatrix(blocks, full.data())) {
       have_covariance = true;
       break;
     }
@@ -217,14 +221,18 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
     for (size_t i = 0; i < object.size(); ++i)
       if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm();
   const double variance = sum_sq / dof;
+  out.observation_sigma_px = std::sqrt(variance);
   // fy = aspect * fx under fix_aspect_ratio: fy's row and column are fx's, scaled.
   if (spec.aspect > 0.0)
-    for (int i = 0; i < n; ++i) {
-      c[1 * n + i] = spec.aspect * c[0 * n + i];
-      c[i * n + 1] = spec.aspect * c[i * n + 0];
+    for (int i = 0; i < total; ++i) {
+      full[static_cast<size_t>(1) * total + i] = spec.aspect * full[static_cast<size_t>(0) * total + i];
+      full[static_cast<size_t>(i) * total + 1] = spec.aspect * full[static_cast<size_t>(i) * total + 0];
     }
-  out.covariance.resize(c.size());
-  for (size_t i = 0; i < c.size(); ++i) out.covariance[i] = c[i] * variance;
+  out.full_covariance.resize(full.size());
+  for (size_t i = 0; i < full.size(); ++i) out.full_covariance[i] = full[i] * variance;
+  out.covariance.resize(static_cast<size_t>(n) * n);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < n; ++k) out.covariance[i * n + k] = out.full_covariance[static_cast<size_t>(i) * total + k];
   out.stddev.resize(n);
   for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, out.covariance[i * n + i]));
   return out;
@@ -422,6 +430,8 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.intrinsics.params = p.intrinsics;
   result.param_stddev = out.stddev;
   result.param_covariance = out.covariance;
+  result.full_covariance = out.full_covariance;
+  result.observation_sigma_px = out.observation_sigma_px;
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
   const Residuals r = compute_residuals(spec, p, obs, object);
@@ -445,12 +455,12 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     total_n += cnt;
   }
   result.rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
-  if (!result.param_covariance.empty()) {
+  if (!result.full_covariance.empty()) {
     std::vector<Eigen::Vector2d> region;
     for (size_t k = 0; k < used.size(); ++k)
       for (size_t i = 0; i < object.size(); ++i)
         if (inlier[k][i]) region.push_back(obs[k][i]);
-    const ProjectionUncertainty u = projection_uncertainty(result.intrinsics, result.param_covariance, region);
+    const ProjectionUncertainty u = projection_uncertainty(result, region_samples(region, 16.0), UncertaintyOptions{});
     result.projection_sigma_rms_px = u.rms_px;
     result.projection_sigma_max_px = u.max_px;
   }

@@ -145,10 +145,14 @@ ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const Came
   if (!options.IsValid(nullptr)) return result;
   std::vector<Eigen::Vector2d> pixels;
   std::vector<Eigen::Vector3d> rays_a, rays_b;
-  for (const Eigen::Vector2d& q : region_samples(region_points_px, options.grid_step_px)) {
+  result.samples_px = region_samples(region_points_px, options.grid_step_px);
+  std::vector<std::size_t> index;  // into samples_px
+  for (std::size_t s = 0; s < result.samples_px.size(); ++s) {
+    const Eigen::Vector2d& q = result.samples_px[s];
     const auto va = unproject(a, q);
     const auto vb = unproject(b, q);
     if (!va || !vb) continue;
+    index.push_back(s);
     pixels.push_back(q);
     rays_a.push_back(*va);
     rays_b.push_back(*vb);
@@ -163,10 +167,12 @@ ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const Came
     r = svd.matrixV() * d * svd.matrixU().transpose();
   }
   double sum2 = 0.0;
+  result.diff_px.assign(result.samples_px.size(), std::numeric_limits<double>::quiet_NaN());
   for (std::size_t k = 0; k < pixels.size(); ++k) {
     const std::optional<Eigen::Vector2d> qb = project(b, r * rays_a[k]);
     if (!qb) continue;
     const double e = (*qb - pixels[k]).norm();
+    result.diff_px[index[k]] = e;
     sum2 += e * e;
     result.max_px = std::max(result.max_px, e);
     ++result.count;
@@ -176,38 +182,117 @@ ProjectionDiffResult projection_difference(const CameraIntrinsics& a, const Came
   return result;
 }
 
-ProjectionUncertainty projection_uncertainty(const CameraIntrinsics& camera, const std::vector<double>& covariance,
-                                             const std::vector<Eigen::Vector2d>& region_points_px, double step_px) {
-  ProjectionUncertainty result;
+bool UncertaintyOptions::IsValid(std::string* error) const {
+  if (!(range_m >= 0.0) || !std::isfinite(range_m)) {
+    if (error) *error = "the uncertainty range must be a positive number of metres (0: at infinity)";
+    return false;
+  }
+  return true;
+}
+
+std::optional<Eigen::Matrix2d> projection_covariance(const CalibrationResult& calibration, const Eigen::Vector2d& q,
+                                                     const UncertaintyOptions& options) {
+  const CameraIntrinsics& camera = calibration.intrinsics;
   const int n = static_cast<int>(camera.params.size());
-  if (static_cast<int>(covariance.size()) != n * n || n != num_params(camera.model)) return result;
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> cov(covariance.data(), n,
-                                                                                                     n);
-  double sum2 = 0.0;
-  for (const Eigen::Vector2d& q : region_samples(region_points_px, step_px)) {
-    const auto ray = unproject(camera, q);
-    if (!ray) continue;
-    // d q / d params by central differences, the ray held fixed in the camera frame.
-    Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, n);
-    bool ok = true;
-    for (int i = 0; i < n && ok; ++i) {
-      const double h = 1e-6 * std::max(1.0, std::abs(camera.params[i]));
-      CameraIntrinsics plus = camera, minus = camera;
-      plus.params[i] += h;
-      minus.params[i] -= h;
-      const auto qp = project(plus, *ray), qm = project(minus, *ray);
-      ok = qp && qm;
-      if (ok) j.col(i) = (*qp - *qm) / (2.0 * h);
+  std::vector<const Pose*> poses;
+  for (std::size_t v = 0; v < calibration.cam_from_board.size(); ++v)
+    if (v < calibration.view_used.size() && calibration.view_used[v]) poses.push_back(&calibration.cam_from_board[v]);
+  const int total = n + 6 * static_cast<int>(poses.size());
+  if (!options.IsValid(nullptr) || n != num_params(camera.model) || poses.empty() ||
+      calibration.full_covariance.size() != static_cast<std::size_t>(total) * total)
+    return std::nullopt;
+  const auto ray = unproject(camera, q);
+  if (!ray) return std::nullopt;
+  const bool finite = options.range_m > 0.0;
+  const Eigen::Vector3d p_cam = finite ? Eigen::Vector3d(options.range_m * *ray) : *ray;
+  // The point in every board frame, and back (at infinity: rotations only).
+  auto to_cam = [finite](const Pose& pose, const Eigen::Vector3d& p_board) -> Eigen::Vector3d {
+    return finite ? transform(pose, p_board) : Eigen::Vector3d(rotation_matrix(pose.rotation_rad) * p_board);
+  };
+  const double u = static_cast<double>(poses.size());
+  std::vector<Eigen::Vector3d> p_board;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Pose* pose : poses) {
+    const Eigen::Matrix3d r = rotation_matrix(pose->rotation_rad);
+    p_board.push_back(finite ? Eigen::Vector3d(r.transpose() * (p_cam - pose->translation_m))
+                             : Eigen::Vector3d(r.transpose() * p_cam));
+    mean += to_cam(*pose, p_board.back()) / u;
+  }
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(2, total);
+  for (int i = 0; i < n; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(camera.params[i]));
+    CameraIntrinsics plus = camera, minus = camera;
+    plus.params[i] += h;
+    minus.params[i] -= h;
+    const auto qp = project(plus, mean), qm = project(minus, mean);
+    if (!qp || !qm) return std::nullopt;
+    j.col(i) = (*qp - *qm) / (2.0 * h);
+  }
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    for (int c = 0; c < 6; ++c) {
+      if (!finite && c >= 3) break;  // at infinity the translations do not move q'
+      const double h = c < 3 ? 1e-7 : 1e-7 * std::max(1.0, poses[k]->translation_m.norm());
+      Pose plus = *poses[k], minus = *poses[k];
+      if (c < 3) {
+        plus.rotation_rad[c] += h;
+        minus.rotation_rad[c] -= h;
+      } else {
+        plus.translation_m[c - 3] += h;
+        minus.translation_m[c - 3] -= h;
+      }
+      const Eigen::Vector3d base = to_cam(*poses[k], p_board[k]);
+      const auto qp = project(camera, mean + (to_cam(plus, p_board[k]) - base) / u);
+      const auto qm = project(camera, mean + (to_cam(minus, p_board[k]) - base) / u);
+      if (!qp || !qm) return std::nullopt;
+      j.col(n + 6 * static_cast<int>(k) + c) = (*qp - *qm) / (2.0 * h);
     }
-    if (!ok) continue;
-    const double var = (j * cov * j.transpose()).trace();  // sigma_x^2 + sigma_y^2
-    const double sigma = std::sqrt(std::max(0.0, var));
+  }
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> cov(
+      calibration.full_covariance.data(), total, total);
+  const Eigen::Matrix2d var = j * cov * j.transpose();
+  if (!var.allFinite()) return std::nullopt;
+  return var;
+}
+
+ProjectionUncertainty projection_uncertainty(const CalibrationResult& calibration,
+                                             const std::vector<Eigen::Vector2d>& samples_px,
+                                             const UncertaintyOptions& options) {
+  ProjectionUncertainty result;
+  double sum2 = 0.0;
+  for (const Eigen::Vector2d& q : samples_px) {
+    const std::optional<Eigen::Matrix2d> var = projection_covariance(calibration, q, options);
+    if (!var) {
+      result.sigma_px.push_back(std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
+    const double sigma = std::sqrt(std::max(0.0, var->trace() / 2.0));
+    result.sigma_px.push_back(sigma);
     sum2 += sigma * sigma;
     result.max_px = std::max(result.max_px, sigma);
     ++result.count;
   }
   if (result.count > 0) result.rms_px = std::sqrt(sum2 / result.count);
   return result;
+}
+
+std::vector<Eigen::Vector2d> image_samples(int width, int height, double step_px) {
+  std::vector<Eigen::Vector2d> pixels;
+  if (width <= 0 || height <= 0 || !(step_px > 0.0) || !std::isfinite(step_px)) return pixels;
+  for (double y = 0.0; y <= height - 1; y += step_px)
+    for (double x = 0.0; x <= width - 1; x += step_px) pixels.emplace_back(x, y);
+  return pixels;
+}
+
+UncertaintySummary summarise_uncertainty(const CalibrationResult& calibration,
+                                         const std::vector<Eigen::Vector2d>& observed_points_px,
+                                         const UncertaintyOptions& options, double step_px) {
+  UncertaintySummary s;
+  s.range_m = options.range_m;
+  s.step_px = step_px;
+  s.observed = projection_uncertainty(calibration, region_samples(observed_points_px, step_px), options);
+  s.image_samples_px = image_samples(calibration.intrinsics.width, calibration.intrinsics.height, step_px);
+  s.image = projection_uncertainty(calibration, s.image_samples_px, options);
+  return s;
 }
 
 }  // namespace circlecal

@@ -328,4 +328,58 @@ void plot_coverage(const std::string& path, int image_width, int image_height,
   write_png_atomically(path, canvas);
 }
 
+void plot_heat_map(const std::string& path, int image_width, int image_height,
+                   const std::vector<Eigen::Vector2d>& samples_px, const std::vector<double>& values, double step_px,
+                   const std::string& title, const std::vector<Eigen::Vector2d>& outline_px, double max_value,
+                   const PlotOptions& options) {
+  check_frame(path, image_width, image_height, options);
+  if (samples_px.size() != values.size())
+    throw Error("cannot write '" + path + "': " + std::to_string(samples_px.size()) + " samples but " +
+                std::to_string(values.size()) + " values");
+  if (!(step_px > 0.0) || !std::isfinite(step_px)) throw Error("cannot write '" + path + "': step must be positive");
+  cv::Mat canvas = frame_canvas(image_width, image_height, options);
+  const double s = frame_scale(image_width, image_height, options);
+  double top = max_value, sum2 = 0.0, most = 0.0;
+  int count = 0;
+  for (double v : values)
+    if (std::isfinite(v)) {
+      most = std::max(most, v);
+      sum2 += v * v;
+      ++count;
+    }
+  if (!(top > 0.0)) top = most > 0.0 ? most : 1.0;
+  // White -> yellow -> red -> dark red (BGR).
+  auto colour = [](double f) {
+    f = std::clamp(f, 0.0, 1.0);
+    if (f < 0.5) return cv::Scalar(255 - 510 * f, 255, 255);
+    if (f < 0.8) return cv::Scalar(0, 255 - 850 * (f - 0.5), 255);
+    return cv::Scalar(0, 0, 255 - 400 * (f - 0.8));
+  };
+  for (std::size_t k = 0; k < samples_px.size(); ++k) {
+    const Eigen::Vector2d& q = samples_px[k];
+    const cv::Point a(static_cast<int>(std::lround((q.x() - 0.5 * step_px) * s)),
+                      static_cast<int>(std::lround((q.y() - 0.5 * step_px) * s)));
+    const cv::Point b(static_cast<int>(std::lround((q.x() + 0.5 * step_px) * s)),
+                      static_cast<int>(std::lround((q.y() + 0.5 * step_px) * s)));
+    cv::rectangle(canvas, a, b, std::isfinite(values[k]) ? colour(values[k] / top) : kGrey, cv::FILLED);
+  }
+  if (outline_px.size() >= 3) {
+    std::vector<cv::Point> poly;
+    for (const Eigen::Vector2d& p : outline_px) poly.push_back(to_canvas(p, s));
+    cv::polylines(canvas, poly, true, kPointColour, 2, cv::LINE_AA, kShift);
+  }
+  cv::rectangle(canvas, cv::Rect(0, 0, canvas.cols, canvas.rows), kGrey, 1);
+  // Colour bar along the bottom.
+  const int bar_w = std::max(60, canvas.cols / 3), bar_h = std::max(8, canvas.rows / 60);
+  const int x0 = 10, y0 = canvas.rows - bar_h - 10;
+  cv::rectangle(canvas, cv::Rect(x0 - 2, y0 - 2, bar_w + 4, bar_h + 4), kWhite, cv::FILLED);
+  for (int x = 0; x < bar_w; ++x)
+    cv::line(canvas, cv::Point(x0 + x, y0), cv::Point(x0 + x, y0 + bar_h), colour(static_cast<double>(x) / bar_w), 1);
+  cv::rectangle(canvas, cv::Rect(x0, y0, bar_w, bar_h), kBlack, 1);
+  draw_text_block(canvas, {title, "colour bar: 0 .. " + fmt("%.3g", top) + " px (left to right)",
+                           "RMS " + fmt("%.4g", count > 0 ? std::sqrt(sum2 / count) : 0.0) + " px, max " +
+                               fmt("%.4g", most) + " px over " + std::to_string(count) + " samples"});
+  write_png_atomically(path, canvas);
+}
+
 }  // namespace circlecal

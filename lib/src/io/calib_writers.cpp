@@ -150,6 +150,20 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   j["projection_sigma_rms_px"] = r.projection_sigma_rms_px;
   j["projection_sigma_max_px"] = r.projection_sigma_max_px;
   j["parameter_covariance"] = r.param_covariance;
+  if (extras.has_uncertainty) {
+    json u;
+    u["range_m"] = extras.uncertainty_range_m > 0.0 ? json(extras.uncertainty_range_m) : json(nullptr);
+    u["rms_px_observed"] = extras.uncertainty_rms_px_observed;
+    u["max_px_observed"] = extras.uncertainty_max_px_observed;
+    u["rms_px_image"] = extras.uncertainty_rms_px_image;
+    u["observation_sigma_px"] = r.observation_sigma_px;
+    j["projection_uncertainty"] = u;
+  } else {
+    j["projection_uncertainty"] = nullptr;
+  }
+  json hull = json::array();
+  for (const Eigen::Vector2d& q : extras.observed_region_px) hull.push_back({q.x(), q.y()});
+  j["observed_region_px"] = hull;
   json outliers = json::array();
   for (const PointIndex& o : r.outliers) outliers.push_back({{"view", o.view}, {"point", o.point}});
   j["outliers"] = outliers;

@@ -147,7 +147,7 @@ class Parser {
     if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
     check_map(root, "",
               {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads", "allow_truncated",
-               "outliers", "loss", "bias"},
+               "outliers", "loss", "bias", "uncertainty_range_m"},
               {"images", "grid", "camera", "output"});
 
     // images
@@ -230,6 +230,14 @@ class Parser {
     }
     if (const YAML::Node b = root["bias"]; b && !b.IsNull())
       c.calibration.bias = get_choice(b, "bias", {"none", "model"}) == "model" ? BiasCorrection::model : BiasCorrection::none;
+
+    // uncertainty_range_m: null (or absent) = at infinity
+    if (const YAML::Node u = root["uncertainty_range_m"]; u && !u.IsNull()) {
+      const double r = get_double(u, "uncertainty_range_m", "a positive number of metres (or null: infinity)");
+      if (!(r > 0.0) || !std::isfinite(r))
+        fail(u, "uncertainty_range_m", "expected a positive number of metres (or null: infinity), got " + u.Scalar());
+      c.uncertainty_range_m = r;
+    }
 
     // outliers
     if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {
