@@ -282,6 +282,7 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
     HtmlReportInput html;
     html.result = &r;
     html.extras = extras;
+    html.views = det.views;
     for (const auto& [caption, name] :
          std::vector<std::pair<std::string, std::string>>{{"residual vectors (all views)", "residuals.png"},
                                                           {"per-view RMS", "view_rms.png"},

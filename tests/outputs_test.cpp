@@ -26,7 +26,8 @@ namespace {
 
 const std::string kDemo = std::string(CIRCLECAL_SOURCE_DIR) + "/data/demo";
 const std::vector<std::string> kAllOutputs = {"camera.yaml",    "camera.cameramodel", "report.json",  "detections.vnl",
-                                              "residuals.png", "view_rms.png",       "coverage.png", "bias.png"};
+                                              "residuals.png", "view_rms.png",       "coverage.png", "bias.png",
+                                              "uncertainty.png", "report.html"};
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -95,7 +96,7 @@ TEST_F(Outputs, ASuccessfulRunWritesEveryFileAndNoTemporaries) {
   std::vector<std::string> expected = kAllOutputs;
   std::sort(expected.begin(), expected.end());
   EXPECT_EQ(files, expected);
-  for (const char* png : {"residuals.png", "view_rms.png", "coverage.png", "bias.png"}) {
+  for (const char* png : {"residuals.png", "view_rms.png", "coverage.png", "bias.png", "uncertainty.png"}) {
     const cv::Mat m = cv::imread((previous_dir_->path() / "result" / png).string());
     ASSERT_FALSE(m.empty()) << png;
     if (std::string(png) != "view_rms.png") {

@@ -2,6 +2,8 @@
 // calibrations with a known camera, the true projection error, divided by the predicted
 // sigma, must behave like a standard normal (68% within 1 sigma, 95% within 2).
 #include <circlecal/calibrate.hpp>
+#include <circlecal/config.hpp>
+#include <circlecal/error.hpp>
 #include <circlecal/projection_diff.hpp>
 #include <circlecal/synth.hpp>
 
@@ -11,6 +13,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 namespace circlecal {
 namespace {
@@ -132,6 +137,39 @@ TEST(Uncertainty, FramesAbsorbTheImpliedRotation) {
   // calibration is best constrained: below the whole image's.
   EXPECT_GT(est.projection_sigma_rms_px, 0.0);
   EXPECT_LT(est.projection_sigma_rms_px, full.rms_px);
+}
+
+TEST(Uncertainty, RangeFromTheConfigAndTheCommandLine) {
+  const std::string base = "images: [a.png]\ngrid: {kind: symmetric, cols: 4, rows: 3, spacing_m: 0.02, radius_m: 0.005}\n"
+                           "camera: {model: opencv5}\noutput: out\n";
+  EXPECT_EQ(parse_config(base, "/cfg/run.yaml").uncertainty_range_m, 0.0);
+  EXPECT_EQ(parse_config(base + "uncertainty_range_m: null\n", "/cfg/run.yaml").uncertainty_range_m, 0.0);
+  EXPECT_EQ(parse_config(base + "uncertainty_range_m: 2.5\n", "/cfg/run.yaml").uncertainty_range_m, 2.5);
+  try {
+    parse_config(base + "uncertainty_range_m: -1\n", "/cfg/run.yaml");
+    ADD_FAILURE() << "a negative range was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/cfg/run.yaml:5:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("uncertainty_range_m"), std::string::npos) << e.what();
+  }
+  // calibrate --uncertainty-range: report.json says the range, and at 0.3 m (closer than the
+  // boards) the figure differs from the one at infinity.
+  test::TempDir dir;
+  const std::string cfg = std::string(CIRCLECAL_SOURCE_DIR) + "/config/demo.yaml";
+  auto run = [&](const std::string& more, const std::string& out) {
+    const test::CommandResult r =
+        test::run_app("calibrate --config '" + cfg + "' --bias none --out '" + dir.file(out) + "'" + more);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::ifstream in(dir.file(out) + "/report.json");
+    return nlohmann::json::parse(in)["projection_uncertainty"];
+  };
+  const nlohmann::json inf = run("", "inf"), near = run(" --uncertainty-range 0.3", "near");
+  EXPECT_TRUE(inf["range_m"].is_null());
+  EXPECT_EQ(near["range_m"].get<double>(), 0.3);
+  EXPECT_GT(inf["rms_px_observed"].get<double>(), 0.0);
+  EXPECT_GT(std::abs(near["rms_px_observed"].get<double>() / inf["rms_px_observed"].get<double>() - 1.0), 0.01);
+  EXPECT_GE(inf["rms_px_image"].get<double>(), inf["rms_px_observed"].get<double>() * 0.9);
+  EXPECT_EQ(test::run_app("calibrate --config '" + cfg + "' --uncertainty-range -2").exit_code, 2);
 }
 
 }  // namespace

@@ -44,6 +44,10 @@ struct CalibrationOptions {
   double outlier_min_px = 0.05;
   int max_iterations = 100;
   bool compute_covariance = true;
+  // mrcal's calobject_warp: solve two parameters of board flex (reprojection_cost.hpp's
+  // WarpedCost: dz = w0 (1 - u^2) + w1 (1 - v^2), u, v in [-1, 1] across the board). Config
+  // grid.warp.
+  bool board_warp = false;
   // The default: measured centres are modelled as measured (needs GridSpec::radius_m > 0).
   BiasCorrection bias = BiasCorrection::model;
   bool IsValid(std::string* error) const;
@@ -81,10 +85,14 @@ struct CalibrationResult {
   // The covariance of every optimised variable, N x N row-major, N = n + 6 U, in this
   // order: the n intrinsics (param_covariance is its top-left block), then, for each used
   // view in input order (view_used), its cam_from_board rotation_rad (x, y, z) and
-  // translation_m (x, y, z). Scaled by observation_sigma_px^2 (J^T J inverse times the
+  // translation_m (x, y, z); with options.board_warp, the 2 warp parameters last. Scaled by observation_sigma_px^2 (J^T J inverse times the
   // residual variance); zero rows/columns for held parameters. Empty when not computed.
   std::vector<double> full_covariance;
   double observation_sigma_px = 0.0;         // sqrt(sum |r|^2 / (residuals - free parameters))
+  // With options.board_warp: the two warp parameters (metres, board z at the centre of each
+  // parabola) and their sigma; they are the last 2 rows/columns of full_covariance. Empty otherwise.
+  std::vector<double> calobject_warp_m;
+  std::vector<double> calobject_warp_sigma_m;
   // The projection's uncertainty at infinity over the observed region (the hull of the
   // inlier points), mrcal's rms-stdev: projection_diff.hpp's projection_uncertainty. px.
   double projection_sigma_rms_px = 0.0;

@@ -3,7 +3,7 @@
 // base64 data: URI (the PNGs the run already wrote), no script or style from elsewhere.
 // It shows the parameters with their sigma, the projection uncertainty, the images that
 // were rejected and why, the per-view RMS, the residual distribution (inline SVG
-// histogram), the plots (residual vectors, coverage, uncertainty, bias, cross-validation
+// histogram), per-view residual vectors (inline SVG), the plots (residual vectors, coverage, uncertainty, bias, cross-validation
 // when given) and the outlier points. A small inline script marks <body data-images-ok>
 // with how many images decoded (naturalWidth > 0) out of how many (tests read it back).
 
@@ -20,6 +20,9 @@ struct HtmlReportInput {
   std::string title = "circlecal calibration report";
   const CalibrationResult* result = nullptr;
   ReportExtras extras;  // image paths, rejected images, locator, bias, uncertainty figures
+  // The observed points per input view (as given to calibrate), for the per-view residual
+  // vectors (inline SVG, one small frame per used view); empty: none drawn.
+  std::vector<ViewObservation> views;
   // (caption, PNG file to inline), in display order; a missing file is an error.
   std::vector<std::pair<std::string, std::string>> plots;
 };

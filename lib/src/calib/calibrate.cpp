@@ -11,6 +11,8 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <array>
 #include <limits>
@@ -61,6 +63,7 @@ constexpr int kMinViews = 3;
 struct Problem {
   std::vector<double> intrinsics;
   std::vector<std::array<double, 6>> poses;  // per used view: angle-axis, translation
+  std::array<double, 2> warp{0.0, 0.0};      // calobject_warp (CostSpec::warp), metres
 };
 
 ceres::LossFunction* make_loss(const CalibrationOptions& o) {
@@ -78,11 +81,26 @@ struct CostSpec {
   double aspect = 0.0;       // > 0: fy = fx * aspect
   bool bias_model = false;   // predict the measured centre (circle_image.hpp), not the projected one
   double radius_m = 0.0;
+  bool warp = false;                  // calobject_warp: a third parameter block (Problem::warp)
+  Eigen::Vector2d board_lo{0.0, 0.0}, board_hi{1.0, 1.0};  // the board's extent, for the warp's u, v
 };
 
 ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object) {
   return calib::with_model(spec.model, [&](auto m) -> ceres::CostFunction* {
     using Model = decltype(m);
+    if (spec.warp) {
+      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
+      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
+      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
+      if (spec.bias_model) {
+        using Cost = calib::WarpedCost<calib::CircleCentreCost<Model>>;
+        return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6, 2>(new Cost(
+            new calib::CircleCentreCost<Model>(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v));
+      }
+      using Cost = calib::WarpedCost<calib::ReprojectionCost<Model>>;
+      return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6, 2>(
+          new Cost(new calib::ReprojectionCost<Model>(observed, object, spec.aspect), u, v));
+    }
     if (spec.bias_model) {
       using Cost = calib::CircleCentreCost<Model>;
       return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(
@@ -105,7 +123,7 @@ Residuals compute_residuals(const CostSpec& spec, const Problem& p, const std::v
   for (size_t v = 0; v < obs.size(); ++v) {
     for (size_t i = 0; i < object.size(); ++i) {
       std::unique_ptr<ceres::CostFunction> cost(make_cost(spec, obs[v][i], object[i]));
-      const double* blocks[2] = {p.intrinsics.data(), p.poses[v].data()};
+      const double* blocks[3] = {p.intrinsics.data(), p.poses[v].data(), p.warp.data()};
       double res[2] = {0.0, 0.0};
       if (!cost->Evaluate(blocks, res, nullptr)) {
         r.ok = false;
@@ -136,8 +154,12 @@ int build_problem(const CostSpec& spec, Problem* p, const std::vector<std::vecto
   for (size_t v = 0; v < obs.size(); ++v) {
     for (size_t i = 0; i < object.size(); ++i) {
       if (!inlier[v][i]) continue;
-      problem->AddResidualBlock(make_cost(spec, obs[v][i], object[i]), make_loss(options), p->intrinsics.data(),
-                                p->poses[v].data());
+      if (spec.warp)
+        problem->AddResidualBlock(make_cost(spec, obs[v][i], object[i]), make_loss(options), p->intrinsics.data(),
+                                  p->poses[v].data(), p->warp.data());
+      else
+        problem->AddResidualBlock(make_cost(spec, obs[v][i], object[i]), make_loss(options), p->intrinsics.data(),
+                                  p->poses[v].data());
       residual_count += 2;
     }
   }
@@ -176,43 +198,55 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
   ceres::Solve(so, &problem, &out.summary);
   if (!covariance) return out;
 
-  // The Jacobian for the covariance: with the bias model, the plain residuals' at the same
-  // parameters. The bias changes the Jacobian by ~1e-4 of itself (its derivatives are the
-  // bias's, a fraction of a pixel, against the projection's), which leaves sigma the same
-  // to ~1e-4, for a third of the cost.
-  ceres::Problem plain_problem;
-  ceres::Problem* jacobian_problem = &problem;
-  if (spec.bias_model) {
-    CostSpec plain = spec;
-    plain.bias_model = false;
-    build_problem(plain, p, obs, inlier, object, fixed, options, &plain_problem);
-    jacobian_problem = &plain_problem;
-  }
-  // Sparse QR (fast; fails on a rank-deficient Jacobian), then the dense SVD, which also
-  // handles rank deficiency, only when needed. The full matrix over [intrinsics, poses]
-  // (CalibrationResult::full_covariance); the intrinsics' block is its top-left corner.
-  std::vector<const double*> blocks = {p->intrinsics.data()};
-  for (const auto& pose : p->poses) blocks.push_back(pose.data());
-  const int total = n + 6 * static_cast<int>(p->poses.size());
-  std::vector<double> full(static_cast<size_t>(total) * total);
-  bool have_covariance = false;
-  for (const ceres::CovarianceAlgorithmType algorithm : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
-    ceres::Covariance::Options co;
-    co.algorithm_type = algorithm;
-    // Eigen's sparse QR: single-threaded and deterministic (SuiteSparseQR's threads are
-    // not, in the last bits; outputs must be bit-identical run to run).
-    co.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
-    co.num_threads = 1;
-    ceres::Covariance cov(co);
-    if (cov.Compute(blocks, jacobian_problem) && cov.GetCovarianceMatrix(blocks, full.data())) {
-      have_covariance = true;
-      break;
-    }
-  }
-  if (!have_covariance) return out;
+  // The covariance over [intrinsics, poses, warp] (CalibrationResult::full_covariance):
+  // inverse(J^T J) over the free parameters, J the (loss-weighted) Jacobian in that column
+  // order, from a copy of the problem without manifolds (every column there; held ones are
+  // then left out). Computed here, densely, rather than by ceres::Covariance, whose
+  // elimination order over many blocks follows their heap addresses: its last bits changed
+  // from run to run. Rank deficiency (reciprocal condition of the Jacobi-scaled J^T J below
+  // 1e-14, as ceres's DENSE_SVD) means no covariance. With the bias model, the plain
+  // residuals' Jacobian at the same parameters: the bias changes it by ~1e-4 of itself (its
+  // derivatives are the bias's, a fraction of a pixel, against the projection's), which
+  // leaves sigma the same to ~1e-4, for a third of the cost.
+  CostSpec jacobian_spec = spec;
+  jacobian_spec.bias_model = false;
+  ceres::Problem jacobian_problem;
+  build_problem(jacobian_spec, p, obs, inlier, object, {}, options, &jacobian_problem);
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = {p->intrinsics.data()};
+  for (auto& pose : p->poses) eo.parameter_blocks.push_back(pose.data());
+  if (spec.warp) eo.parameter_blocks.push_back(p->warp.data());
+  eo.num_threads = 1;
+  const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
+  ceres::CRSMatrix jac;
+  if (!jacobian_problem.Evaluate(eo, nullptr, nullptr, nullptr, &jac) || jac.num_cols != total) return out;
+  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(total, total);
+  for (int row = 0; row < jac.num_rows; ++row)
+    for (int a = jac.rows[row]; a < jac.rows[row + 1]; ++a)
+      for (int b = jac.rows[row]; b < jac.rows[row + 1]; ++b)
+        jtj(jac.cols[a], jac.cols[b]) += jac.values[a] * jac.values[b];
+  std::vector<int> free_index;
+  for (int i = 0; i < total; ++i)
+    if (i >= n || !fixed.count(i)) free_index.push_back(i);
+  const int m = static_cast<int>(free_index.size());
+  Eigen::MatrixXd a(m, m);
+  Eigen::VectorXd scale(m);
+  for (int i = 0; i < m; ++i) scale[i] = jtj(free_index[i], free_index[i]) > 0.0 ? 1.0 / std::sqrt(jtj(free_index[i], free_index[i])) : 0.0;
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k) a(i, k) = jtj(free_index[i], free_index[k]) * scale[i] * scale[k];
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(a);
+  if (eig.info() != Eigen::Success || m == 0) return out;
+  const Eigen::VectorXd lambda = eig.eigenvalues();
+  if (!(lambda.minCoeff() > 1e-14 * lambda.maxCoeff())) return out;
+  const Eigen::MatrixXd inv = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  std::vector<double> full(static_cast<size_t>(total) * total, 0.0);
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k)
+      full[static_cast<size_t>(free_index[i]) * total + free_index[k]] = inv(i, k) * scale[i] * scale[k];
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).
-  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(obs.size());
+  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(obs.size()) +
+                          (spec.warp ? 2 : 0);
   const int dof = residual_count - free_params;
   if (dof <= 0) return out;
   double sum_sq = 0.0;
@@ -371,8 +405,17 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   // first gets a sensible focal length and poses; stage 2 frees everything. With the bias
   // model, cheap plain solves on bias-shifted observations run first: they leave the
   // expensive model only the last few iterations.
-  const CostSpec plain{options.model, aspect, false, grid.radius_m};
-  const CostSpec spec{options.model, aspect, options.bias == BiasCorrection::model, grid.radius_m};
+  CostSpec plain{options.model, aspect, false, grid.radius_m};
+  if (options.board_warp) {
+    plain.warp = true;
+    plain.board_lo = plain.board_hi = object.front().head<2>();
+    for (const Eigen::Vector3d& o : object) {
+      plain.board_lo = plain.board_lo.cwiseMin(o.head<2>());
+      plain.board_hi = plain.board_hi.cwiseMax(o.head<2>());
+    }
+  }
+  CostSpec spec = plain;
+  spec.bias_model = options.bias == BiasCorrection::model;
   std::vector<std::vector<bool>> inlier(obs.size(), std::vector<bool>(object.size(), true));
   if (n > 4) {
     std::set<int> stage1 = fixed;
@@ -432,6 +475,13 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.param_covariance = out.covariance;
   result.full_covariance = out.full_covariance;
   result.observation_sigma_px = out.observation_sigma_px;
+  if (options.board_warp) {
+    result.calobject_warp_m = {p.warp[0], p.warp[1]};
+    const std::size_t total = static_cast<std::size_t>(n) + 6 * used.size() + 2;
+    if (result.full_covariance.size() == total * total)
+      for (std::size_t k = total - 2; k < total; ++k)
+        result.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, result.full_covariance[k * total + k])));
+  }
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
   const Residuals r = compute_residuals(spec, p, obs, object);

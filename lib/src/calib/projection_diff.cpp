@@ -197,9 +197,13 @@ std::optional<Eigen::Matrix2d> projection_covariance(const CalibrationResult& ca
   std::vector<const Pose*> poses;
   for (std::size_t v = 0; v < calibration.cam_from_board.size(); ++v)
     if (v < calibration.view_used.size() && calibration.view_used[v]) poses.push_back(&calibration.cam_from_board[v]);
-  const int total = n + 6 * static_cast<int>(poses.size());
+  // [intrinsics, poses] and, with the board warp, its 2 parameters last (q' does not depend
+  // on them: their columns of J are zero).
+  const int core = n + 6 * static_cast<int>(poses.size());
+  const std::size_t size = calibration.full_covariance.size();
+  const int total = size == static_cast<std::size_t>(core + 2) * (core + 2) ? core + 2 : core;
   if (!options.IsValid(nullptr) || n != num_params(camera.model) || poses.empty() ||
-      calibration.full_covariance.size() != static_cast<std::size_t>(total) * total)
+      size != static_cast<std::size_t>(total) * total)
     return std::nullopt;
   const auto ray = unproject(camera, q);
   if (!ray) return std::nullopt;

@@ -79,6 +79,39 @@ struct CircleCentreCost {
   int samples_;
 };
 
+// mrcal's calobject_warp: the board bends out of its plane by
+//   dz(x, y) = warp[0] * (1 - u^2) + warp[1] * (1 - v^2)   (metres, along the board's z),
+// u, v = the point's x, y scaled to [-1, 1] over the board's extent (two parabolic
+// cylinders, zero at the edges). Applied to any cost above by moving the board frame by dz
+// along its own z axis at this point: p_cam = R (x, y, dz) + t = R (x, y, 0) + (t + R e_z dz),
+// so that the bias model's circle sits, flat, at the warped height.
+template <typename Inner>
+struct WarpedCost {
+  static constexpr int kNumParams = Inner::kNumParams;
+
+  WarpedCost(Inner* inner, double u, double v) : inner_(inner), u_(u), v_(v) {}
+  ~WarpedCost() { delete inner_; }
+  WarpedCost(const WarpedCost&) = delete;
+  WarpedCost& operator=(const WarpedCost&) = delete;
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* cam_from_board, const T* warp, T* residual) const {
+    const T dz = warp[0] * T(1.0 - u_ * u_) + warp[1] * T(1.0 - v_ * v_);
+    const T ez[3] = {T(0.0), T(0.0), dz};
+    T shift[3];
+    ceres::AngleAxisRotatePoint(cam_from_board, ez, shift);
+    T pose[6];
+    for (int i = 0; i < 3; ++i) {
+      pose[i] = cam_from_board[i];
+      pose[3 + i] = cam_from_board[3 + i] + shift[i];
+    }
+    return (*inner_)(intrinsics, pose, residual);
+  }
+
+  Inner* inner_;
+  double u_, v_;
+};
+
 // The one run-time switch on the model: calls f(Model{}) with the model's struct.
 template <typename F>
 decltype(auto) with_model(CameraModel model, F&& f) {

@@ -161,6 +161,14 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   } else {
     j["projection_uncertainty"] = nullptr;
   }
+  if (!r.calobject_warp_m.empty()) {
+    json w;
+    w["value_m"] = r.calobject_warp_m;
+    w["sigma_m"] = r.calobject_warp_sigma_m;
+    j["calobject_warp"] = w;
+  } else {
+    j["calobject_warp"] = nullptr;
+  }
   json hull = json::array();
   for (const Eigen::Vector2d& q : extras.observed_region_px) hull.push_back({q.x(), q.y()});
   j["observed_region_px"] = hull;

@@ -164,7 +164,7 @@ class Parser {
 
     // grid
     const YAML::Node grid = root["grid"];
-    check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m"},
+    check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m", "warp"},
               {"kind", "cols", "rows", "spacing_m", "radius_m"});
     c.grid.kind = *grid_kind_from_string(get_choice(grid["kind"], "grid.kind", {"symmetric", "asymmetric", "hexagonal"}));
     c.grid.cols = get_int(grid["cols"], "grid.cols", 2);
@@ -180,6 +180,10 @@ class Parser {
       s << "expected a radius below half the distance between neighbouring centres (" << neighbour / 2.0
         << " m for this " << to_string(c.grid.kind) << " grid), got " << grid["radius_m"].Scalar() << "; dots would touch";
       fail(grid["radius_m"], "grid.radius_m", s.str());
+    }
+    if (const YAML::Node w = grid["warp"]; w && !w.IsNull()) {
+      if (!w.IsScalar() || !YAML::convert<bool>::decode(w, c.calibration.board_warp))
+        fail(w, "grid.warp", "expected true or false, got " + describe(w));
     }
     std::string why;
     if (!c.grid.IsValid(&why)) fail(grid, "grid", why);

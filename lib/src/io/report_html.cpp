@@ -79,6 +79,35 @@ std::string residual_histogram(const CalibrationResult& r) {
          num(norms[static_cast<std::size_t>(0.99 * (norms.size() - 1))], "%.4g") + " px.</p>";
 }
 
+// Per used view: the residual vectors over the image frame, 320 px wide, one arrow per
+// inlier point, scaled so that the largest residual of all views is 8% of the width.
+std::string per_view_residuals(const CalibrationResult& r, const std::vector<ViewObservation>& views) {
+  const double w = r.intrinsics.width, ht = r.intrinsics.height;
+  if (views.empty() || !(w > 0) || !(ht > 0)) return "";
+  double most = 0.0;
+  for (const auto& v : r.residuals_px)
+    for (const Eigen::Vector2d& e : v)
+      if (e.allFinite()) most = std::max(most, e.norm());
+  const double s = 320.0 / w, arrow = most > 0.0 ? 0.08 * 320.0 / most : 0.0;
+  std::string h = "<p>arrows: residual (projected - observed) &times; " + num(arrow / s, "%.3g") +
+                  " (the largest, " + num(most, "%.3g") + " px, is 8% of the frame's width)</p>\n<div>";
+  for (std::size_t v = 0; v < views.size() && v < r.residuals_px.size(); ++v) {
+    if (v >= r.view_used.size() || !r.view_used[v]) continue;
+    h += "<svg width=\"320\" height=\"" + num(ht * s, "%.0f") + "\" style=\"border:1px solid #ccc;margin:2px\">"
+         "<text x=\"4\" y=\"14\" font-size=\"12\">view " + std::to_string(v) + ", RMS " +
+         (v < r.view_rms_px.size() ? num(r.view_rms_px[v], "%.3f") : std::string("")) + " px</text>";
+    for (std::size_t i = 0; i < views[v].points_px.size() && i < r.residuals_px[v].size(); ++i) {
+      const Eigen::Vector2d p = views[v].points_px[i] * s, e = r.residuals_px[v][i];
+      if (!p.allFinite() || !e.allFinite()) continue;
+      h += "<line x1=\"" + num(p.x(), "%.1f") + "\" y1=\"" + num(p.y(), "%.1f") + "\" x2=\"" +
+           num(p.x() + e.x() * arrow, "%.1f") + "\" y2=\"" + num(p.y() + e.y() * arrow, "%.1f") +
+           "\" stroke=\"#c03030\" stroke-width=\"1\"/>";
+    }
+    h += "</svg>";
+  }
+  return h + "</div>\n";
+}
+
 }  // namespace
 
 std::string base64_encode(const std::string& bytes) {
@@ -159,6 +188,7 @@ std::string render_report_html(const HtmlReportInput& in) {
     h += "</table>\n";
   }
   h += "<h2>Residual distribution</h2>\n" + residual_histogram(r) + "\n";
+  h += "<h2>Residual vectors per view</h2>\n" + per_view_residuals(r, in.views);
   double bias_max = 0.0, bias_sum2 = 0.0;
   int bias_n = 0;
   for (const auto& view : r.bias_px)
