@@ -68,6 +68,12 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
                 "RMS %.4f px, max %.4f px; whole image RMS %.4f px\n",
                 at.c_str(), result.observation_sigma_px, u.observed.rms_px, u.observed.max_px, u.image.rms_px);
   }
+  if (result.calobject_warp_m.size() == 2) {
+    const bool sd = result.calobject_warp_sigma_m.size() == 2;
+    std::printf("  board warp (calobject_warp): %.3f +- %.3f mm along x, %.3f +- %.3f mm along y\n",
+                1e3 * result.calobject_warp_m[0], sd ? 1e3 * result.calobject_warp_sigma_m[0] : 0.0,
+                1e3 * result.calobject_warp_m[1], sd ? 1e3 * result.calobject_warp_sigma_m[1] : 0.0);
+  }
   std::vector<std::size_t> order(result.view_rms_px.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),

@@ -7,6 +7,7 @@ grid:
   rows: 8              # rows
   spacing_m: 0.025     # centre distance, metres
   radius_m: 0.0075     # dot radius, metres
+  warp: false          # optional: true solves mrcal's 2-parameter board warp (calobject_warp), reported in mm
 polarity: auto         # dark | light | auto
 locator: model_centroid  # see locator_names(); or 'locators: [a, b]' to compare
 camera:

@@ -1,6 +1,8 @@
 // mrcal-style board warp (CalibrationOptions::board_warp, reprojection_cost.hpp's
 // WarpedCost): synthetic views of a board bent by a known warp.
 #include <circlecal/calibrate.hpp>
+#include <circlecal/config.hpp>
+#include <circlecal/error.hpp>
 #include <circlecal/synth.hpp>
 
 #include <gtest/gtest.h>
@@ -98,6 +100,19 @@ TEST(BoardWarp, AFlatBoardGivesZeroWarp) {
   EXPECT_NEAR(r.calobject_warp_m[0], 0.0, 4.0 * r.calobject_warp_sigma_m[0]);
   EXPECT_NEAR(r.calobject_warp_m[1], 0.0, 4.0 * r.calobject_warp_sigma_m[1]);
   EXPECT_GT(r.calobject_warp_sigma_m[0], 0.0);
+}
+
+TEST(BoardWarp, ConfigKey) {
+  const std::string head = "images: [a.png]\ngrid: {kind: symmetric, cols: 4, rows: 3, spacing_m: 0.02, radius_m: 0.005";
+  const std::string tail = "}\ncamera: {model: opencv5}\noutput: out\n";
+  EXPECT_FALSE(parse_config(head + tail, "/c/r.yaml").calibration.board_warp);
+  EXPECT_TRUE(parse_config(head + ", warp: true" + tail, "/c/r.yaml").calibration.board_warp);
+  try {
+    parse_config(head + ", warp: maybe" + tail, "/c/r.yaml");
+    ADD_FAILURE() << "warp: maybe was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("grid.warp: expected true or false"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

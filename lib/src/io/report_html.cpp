@@ -200,6 +200,13 @@ std::string render_report_html(const HtmlReportInput& in) {
   h += "<h2>Bias model</h2>\n<p>predicted measured centre minus projected 3-D centre: RMS " +
        num(bias_n ? std::sqrt(bias_sum2 / bias_n) : 0.0, "%.4f") + " px, max " + num(bias_max, "%.4f") + " px over " +
        std::to_string(bias_n) + " points (bias setting " + escape(x.bias) + ").</p>\n";
+  if (r.calobject_warp_m.size() == 2) {
+    const bool sd = r.calobject_warp_sigma_m.size() == 2;
+    h += "<h2>Board warp</h2>\n<p id=\"warp\">calobject_warp: " + num(1e3 * r.calobject_warp_m[0], "%.3f") + " &plusmn; " +
+         (sd ? num(1e3 * r.calobject_warp_sigma_m[0], "%.3f") : std::string("n/a")) + " mm along x, " +
+         num(1e3 * r.calobject_warp_m[1], "%.3f") + " &plusmn; " +
+         (sd ? num(1e3 * r.calobject_warp_sigma_m[1], "%.3f") : std::string("n/a")) + " mm along y</p>\n";
+  }
   h += "<h2>Outliers</h2>\n";
   if (r.outliers.empty()) {
     h += "<p>none</p>\n";
