@@ -3,6 +3,7 @@
 // camera.cameramodel, report.json, detections.vnl and the plots into the output directory,
 // all of them or none, and prints a summary.
 #include "commands.hpp"
+#include "crossval.hpp"
 #include "interrupt.hpp"
 #include "pipeline.hpp"
 
@@ -24,6 +25,7 @@ struct CalibrateArgs {
   std::string bias;  // empty: the config's
   bool allow_truncated = false;  // or the config's
   double uncertainty_range_m = -1.0;  // < 0: the config's
+  bool crossval = false;              // also the interleaved cross-validation (crossval.hpp)
 };
 
 void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
@@ -68,6 +70,11 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
                 "RMS %.4f px, max %.4f px; whole image RMS %.4f px\n",
                 at.c_str(), result.observation_sigma_px, u.observed.rms_px, u.observed.max_px, u.image.rms_px);
   }
+  if (run.has_crossval)
+    std::printf("  cross-validation (interleaved halves): difference %.4f px RMS, predicted %.4f px, ratio %.2f "
+                "(mrcal: about 1; above 2 the model does not fit)\n",
+                run.crossval_diff_rms_px, run.crossval_predicted_rms_px,
+                run.crossval_predicted_rms_px > 0.0 ? run.crossval_diff_rms_px / run.crossval_predicted_rms_px : 0.0);
   if (result.calobject_warp_m.size() == 2) {
     const bool sd = result.calobject_warp_sigma_m.size() == 2;
     std::printf("  board warp (calobject_warp): %.3f +- %.3f mm along x, %.3f +- %.3f mm along y\n",
@@ -113,7 +120,15 @@ int run_calibrate(const CalibrateArgs& args) {
   if (!args.bias.empty()) cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
   if (args.uncertainty_range_m >= 0.0) cfg.uncertainty_range_m = args.uncertainty_range_m;
-  const CalibrationRun run = run_calibration(cfg, std::string());
+  CalibrationRun run = run_calibration(cfg, std::string());
+  if (args.crossval) {
+    const SplitResult split = interleaved_split(run.detection, cfg);
+    run.has_crossval = true;
+    run.crossval_samples_px = split.diff.samples_px;
+    run.crossval_diff_px = split.diff.diff_px;
+    run.crossval_diff_rms_px = split.diff.rms_px;
+    run.crossval_predicted_rms_px = split.predicted_rms_px;
+  }
   const std::vector<std::string> files =
       write_outputs(run, cfg.grid, out_dir, args.out.empty() ? "'output' in " + cfg.source : "--out");
   print_summary(run, cfg, files, out_dir);
@@ -135,6 +150,8 @@ void add_calibrate_command(CLI::App& app, Runner* run) {
                   "Range (m) at which the projection uncertainty is evaluated; 0 = infinity (default: the "
                   "config's uncertainty_range_m, else infinity)")
       ->check(CLI::Range(0.0, 1e9));
+  sub->add_flag("--crossval", args->crossval,
+                "Also calibrate the interleaved halves and add their difference (crossval.png) to report.html");
   sub->callback([run, args] { *run = [args] { return run_calibrate(*args); }; });
 }
 

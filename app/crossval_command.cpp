@@ -9,6 +9,7 @@
 // about the predicted figure; more than twice it means the model does not fit (an
 // unmodelled effect: a lens model too simple, a warped board, bad detections).
 #include "commands.hpp"
+#include "crossval.hpp"
 #include "interrupt.hpp"
 #include "pipeline.hpp"
 
@@ -54,13 +55,7 @@ DetectionRun subset(const DetectionRun& all, const std::vector<int>& views) {
   return d;
 }
 
-struct SplitResult {
-  std::vector<int> a, b;
-  CalibrationRun run_a, run_b;
-  ProjectionDiffResult diff;
-  double predicted_rms_px = 0.0;
-  int predicted_samples = 0;
-};
+}  // namespace
 
 SplitResult run_split(const DetectionRun& det, const RunConfig& cfg, std::vector<int> a, std::vector<int> b) {
   SplitResult s;
@@ -88,6 +83,18 @@ SplitResult run_split(const DetectionRun& det, const RunConfig& cfg, std::vector
   if (s.predicted_samples > 0) s.predicted_rms_px = std::sqrt(sum2 / s.predicted_samples);
   return s;
 }
+
+SplitResult interleaved_split(const DetectionRun& det, const RunConfig& cfg) {
+  const int n = static_cast<int>(det.views.size());
+  if (n < 6)
+    throw Error("cross-validation needs at least 6 views showing the grid (3 per half), " + cfg.source + " gives " +
+                std::to_string(n));
+  std::vector<int> a, b;
+  for (int v = 0; v < n; ++v) (v % 2 == 0 ? a : b).push_back(v);
+  return run_split(det, cfg, a, b);
+}
+
+namespace {
 
 nlohmann::json split_json(const SplitResult& s, const DetectionRun& det, const std::string& kind) {
   nlohmann::json j;
@@ -123,9 +130,7 @@ int run_crossval(const CrossvalArgs& args) {
   std::vector<SplitResult> splits;
   std::vector<std::string> kinds;
   if (args.random <= 0) {
-    std::vector<int> a, b;
-    for (int v = 0; v < n; ++v) (v % 2 == 0 ? a : b).push_back(v);
-    splits.push_back(run_split(det, cfg, a, b));
+    splits.push_back(interleaved_split(det, cfg));
     kinds.push_back("interleaved");
   } else {
     std::mt19937_64 rng(args.seed);

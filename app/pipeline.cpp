@@ -278,17 +278,26 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
                     uncertainty.step_px, "projection uncertainty (rms-stdev, 1 sigma) at " + at +
                     "; outline: observed region", convex_hull(observed_region(run)));
     });
+  if (run.has_crossval)
+    write("crossval.png", [&](const std::string& p) {
+      plot_heat_map(p, r.intrinsics.width, r.intrinsics.height, run.crossval_samples_px, run.crossval_diff_px, 16.0,
+                    "cross-validation: |model A - model B| (interleaved halves), px", convex_hull(run.crossval_samples_px));
+    });
   write("report.html", [&](const std::string& p) {
     HtmlReportInput html;
     html.result = &r;
     html.extras = extras;
     html.views = det.views;
+    html.has_crossval = run.has_crossval;
+    html.crossval_diff_rms_px = run.crossval_diff_rms_px;
+    html.crossval_predicted_rms_px = run.crossval_predicted_rms_px;
     for (const auto& [caption, name] :
          std::vector<std::pair<std::string, std::string>>{{"residual vectors (all views)", "residuals.png"},
                                                           {"per-view RMS", "view_rms.png"},
                                                           {"coverage", "coverage.png"},
                                                           {"projection uncertainty", "uncertainty.png"},
-                                                          {"bias model", "bias.png"}})
+                                                          {"bias model", "bias.png"},
+                                                          {"cross-validation difference", "crossval.png"}})
       if (staged_of.count(name)) html.plots.emplace_back(caption, staged_of[name]);
     write_report_html(p, html);
   });

@@ -41,6 +41,12 @@ struct CalibrationRun {
   bool has_truth = false;
   TruthFigures truth;  // when has_truth
   double uncertainty_range_m = 0.0;  // the config's uncertainty_range_m (0: at infinity)
+  // With `calibrate --crossval` (crossval.hpp): the interleaved halves' difference map,
+  // written as crossval.png and shown in report.html.
+  bool has_crossval = false;
+  std::vector<Eigen::Vector2d> crossval_samples_px;
+  std::vector<double> crossval_diff_px;
+  double crossval_diff_rms_px = 0.0, crossval_predicted_rms_px = 0.0;
 };
 
 // Calibrates the detected views with `options`. Throws circlecal::Error when the

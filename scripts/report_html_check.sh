@@ -3,10 +3,10 @@
 #
 #   scripts/report_html_check.sh [BUILD_DIR]      (default: build/)
 #
-# 1. `calib_circles calibrate --config config/demo.yaml --bias none` into a temp dir;
+# 1. `calib_circles calibrate --config config/demo.yaml --bias none --crossval` into a temp dir;
 # 2. chromium --headless --dump-dom on file://.../report.html, offline (no network needed:
 #    every image is a data: URI), with the console on stderr;
-# 3. checks that the inline script found every <img> decoded (data-images-ok="N/N", N >= 5),
+# 3. checks that the inline script found every <img> decoded (data-images-ok="N/N", N >= 6, the cross-validation map included),
 #    that fx (to 6 decimals) and the RMS (4 decimals) from report.json are in the DOM, and
 #    that the console logged no error. Exit 77 (skip) when chromium is not installed.
 set -euo pipefail
@@ -21,7 +21,7 @@ py=/usr/bin/python3
 
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-"$app" calibrate --config "$root/config/demo.yaml" --bias none --out "$tmp/out" > "$tmp/calibrate.log"
+"$app" calibrate --config "$root/config/demo.yaml" --bias none --crossval --out "$tmp/out" > "$tmp/calibrate.log"
 [ -f "$tmp/out/report.html" ] || { echo "no report.html written"; exit 1; }
 # --virtual-time-budget lets the load event (and the inline script) run before the dump.
 HOME=$tmp "$browser" --headless --disable-gpu --no-sandbox --no-first-run --user-data-dir="$tmp/profile" \
@@ -37,7 +37,7 @@ m = re.search(r'data-images-ok="(\d+)/(\d+)"', dom)
 assert m, "the inline script did not run (no data-images-ok in the DOM)"
 ok, total = int(m.group(1)), int(m.group(2))
 print(f"images decoded: {ok} of {total}")
-assert total >= 5 and ok == total, f"only {ok} of {total} images decoded"
+assert total >= 6 and ok == total, f"only {ok} of {total} images decoded"
 fx = next(p["value"] for p in report["parameters"] if p["name"] == "fx")
 rms = report["rms_reprojection_error_px"]
 for text in (f"{fx:.6f}", f"{rms:.4f}"):

@@ -55,5 +55,18 @@ TEST(ReportHtml, CalibrateWritesASelfContainedReport) {
   EXPECT_NE(html.find(unc), std::string::npos) << unc;
 }
 
+TEST(ReportHtml, CrossvalAddsItsMapAndFigures) {
+  test::TempDir dir;
+  const test::CommandResult r = test::run_app("calibrate --config '" + std::string(CIRCLECAL_SOURCE_DIR) +
+                                              "/config/demo.yaml' --bias none --crossval --out '" + dir.file("out") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("cross-validation (interleaved halves)"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out") + "/crossval.png"));
+  std::ifstream in(dir.file("out") + "/report.html");
+  const std::string html((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(html.find("id=\"crossval\""), std::string::npos);
+  EXPECT_NE(html.find("alt=\"cross-validation difference\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace circlecal

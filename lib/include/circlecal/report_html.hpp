@@ -23,6 +23,9 @@ struct HtmlReportInput {
   // The observed points per input view (as given to calibrate), for the per-view residual
   // vectors (inline SVG, one small frame per used view); empty: none drawn.
   std::vector<ViewObservation> views;
+  // Cross-validation (`calibrate --crossval`): the halves' difference and its prediction.
+  bool has_crossval = false;
+  double crossval_diff_rms_px = 0.0, crossval_predicted_rms_px = 0.0;
   // (caption, PNG file to inline), in display order; a missing file is an error.
   std::vector<std::pair<std::string, std::string>> plots;
 };

@@ -168,6 +168,14 @@ std::string render_report_html(const HtmlReportInput& in) {
   } else {
     h += "<p>not computed (no covariance)</p>\n";
   }
+  if (in.has_crossval) {
+    const double ratio = in.crossval_predicted_rms_px > 0.0 ? in.crossval_diff_rms_px / in.crossval_predicted_rms_px : NAN;
+    h += "<h2>Cross-validation</h2>\n<p id=\"crossval\">interleaved halves differ by " +
+         num(in.crossval_diff_rms_px, "%.4f") + " px RMS; their combined uncertainty predicts " +
+         num(in.crossval_predicted_rms_px, "%.4f") + " px (ratio " + num(ratio, "%.2f") + ": " +
+         (ratio <= 2.0 ? "consistent" : "<span class=\"bad\">the model does not fit</span>") +
+         "). mrcal's criterion: about 1; more than 2 means the model does not fit the data.</p>\n";
+  }
   h += "<h2>Images</h2>\n<table id=\"views\"><tr><th>view</th><th>image</th><th>used</th><th>RMS px</th><th>outliers</th></tr>\n";
   for (std::size_t v = 0; v < x.image_paths.size(); ++v) {
     int outl = 0;
