@@ -3,6 +3,7 @@
 // camera.cameramodel, report.json, detections.vnl and the plots into the output directory,
 // all of them or none, and prints a summary.
 #include "commands.hpp"
+#include "crossval.hpp"
 #include "interrupt.hpp"
 #include "pipeline.hpp"
 
@@ -23,6 +24,8 @@ struct CalibrateArgs {
   std::string out;
   std::string bias;  // empty: the config's
   bool allow_truncated = false;  // or the config's
+  double uncertainty_range_m = -1.0;  // < 0: the config's
+  bool crossval = false;              // also the interleaved cross-validation (crossval.hpp)
 };
 
 void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
@@ -60,9 +63,24 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
     }
     std::printf("\n");
   }
-  if (!result.param_covariance.empty())
-    std::printf("  projection uncertainty over the observed region: RMS %.4f px, max %.4f px (1 sigma)\n",
-                result.projection_sigma_rms_px, result.projection_sigma_max_px);
+  if (!result.full_covariance.empty()) {
+    const UncertaintySummary u = uncertainty_of(run);
+    const std::string at = u.range_m > 0.0 ? "at " + std::to_string(u.range_m) + " m" : "at infinity";
+    std::printf("  projection uncertainty %s (mrcal rms-stdev, 1 sigma, observation sigma %.4f px): observed region "
+                "RMS %.4f px, max %.4f px; whole image RMS %.4f px\n",
+                at.c_str(), result.observation_sigma_px, u.observed.rms_px, u.observed.max_px, u.image.rms_px);
+  }
+  if (run.has_crossval)
+    std::printf("  cross-validation (interleaved halves): difference %.4f px RMS, predicted %.4f px, ratio %.2f "
+                "(mrcal: about 1; above 2 the model does not fit)\n",
+                run.crossval_diff_rms_px, run.crossval_predicted_rms_px,
+                run.crossval_predicted_rms_px > 0.0 ? run.crossval_diff_rms_px / run.crossval_predicted_rms_px : 0.0);
+  if (result.calobject_warp_m.size() == 2) {
+    const bool sd = result.calobject_warp_sigma_m.size() == 2;
+    std::printf("  board warp (calobject_warp): %.3f +- %.3f mm along x, %.3f +- %.3f mm along y\n",
+                1e3 * result.calobject_warp_m[0], sd ? 1e3 * result.calobject_warp_sigma_m[0] : 0.0,
+                1e3 * result.calobject_warp_m[1], sd ? 1e3 * result.calobject_warp_sigma_m[1] : 0.0);
+  }
   std::vector<std::size_t> order(result.view_rms_px.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
@@ -101,7 +119,16 @@ int run_calibrate(const CalibrateArgs& args) {
   if (args.allow_truncated) cfg.allow_truncated = true;
   if (!args.bias.empty()) cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
-  const CalibrationRun run = run_calibration(cfg, std::string());
+  if (args.uncertainty_range_m >= 0.0) cfg.uncertainty_range_m = args.uncertainty_range_m;
+  CalibrationRun run = run_calibration(cfg, std::string());
+  if (args.crossval) {
+    const SplitResult split = interleaved_split(run.detection, cfg);
+    run.has_crossval = true;
+    run.crossval_samples_px = split.diff.samples_px;
+    run.crossval_diff_px = split.diff.diff_px;
+    run.crossval_diff_rms_px = split.diff.rms_px;
+    run.crossval_predicted_rms_px = split.predicted_rms_px;
+  }
   const std::vector<std::string> files =
       write_outputs(run, cfg.grid, out_dir, args.out.empty() ? "'output' in " + cfg.source : "--out");
   print_summary(run, cfg, files, out_dir);
@@ -119,6 +146,12 @@ void add_calibrate_command(CLI::App& app, Runner* run) {
       ->check(CLI::IsMember({"none", "model"}));
   sub->add_flag("--allow-truncated", args->allow_truncated,
                 "Read truncated or corrupt images with a warning (or the config's 'allow_truncated')");
+  sub->add_option("--uncertainty-range", args->uncertainty_range_m,
+                  "Range (m) at which the projection uncertainty is evaluated; 0 = infinity (default: the "
+                  "config's uncertainty_range_m, else infinity)")
+      ->check(CLI::Range(0.0, 1e9));
+  sub->add_flag("--crossval", args->crossval,
+                "Also calibrate the interleaved halves and add their difference (crossval.png) to report.html");
   sub->callback([run, args] { *run = [args] { return run_calibrate(*args); }; });
 }
 

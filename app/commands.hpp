@@ -46,5 +46,7 @@ void add_calibrate_command(CLI::App& app, Runner* run);
 void add_compare_command(CLI::App& app, Runner* run);
 void add_target_command(CLI::App& app, Runner* run);
 void add_undistort_command(CLI::App& app, Runner* run);
+void add_diff_command(CLI::App& app, Runner* run);
+void add_crossval_command(CLI::App& app, Runner* run);
 
 }  // namespace circlecal::app

@@ -7,6 +7,7 @@ grid:
   rows: 8              # rows
   spacing_m: 0.025     # centre distance, metres
   radius_m: 0.0075     # dot radius, metres
+  warp: false          # optional: true solves mrcal's 2-parameter board warp (calobject_warp), reported in mm
 polarity: auto         # dark | light | auto
 locator: model_centroid  # see locator_names(); or 'locators: [a, b]' to compare
 camera:
@@ -20,3 +21,4 @@ outliers: {k_sigma: 4, max_rounds: 5}   # optional: drop points beyond k * RMS (
 loss: {kind: huber, scale_px: 1.0}      # optional: none | huber | cauchy
 bias: model            # optional: model (default; docs/bias_model.md) | none
 detection: {partial: true}  # optional: also use views with dots missing where every found dot's index is unambiguous (default true)
+uncertainty_range_m: null  # optional: range (m) of the projection uncertainty; null = infinity (mrcal's default)

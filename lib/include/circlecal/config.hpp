@@ -33,6 +33,7 @@ struct RunConfig {
   int threads = 0;                    // 0: hardware concurrency
   bool allow_truncated = false;       // images: ImageReadOptions::allow_truncated
   bool partial = true;                // detection.partial: use views with dots missing (GridOrderOptions::allow_partial)
+  double uncertainty_range_m = 0.0;   // range of the projection uncertainty; 0: at infinity
 };
 
 // Reads and validates the config file at `path`. Throws circlecal::Error.

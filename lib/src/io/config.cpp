@@ -148,7 +148,7 @@ class Parser {
     if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
     check_map(root, "",
               {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads", "allow_truncated",
-               "outliers", "loss", "bias", "detection"},
+               "outliers", "loss", "bias", "detection", "uncertainty_range_m"},
               {"images", "grid", "camera", "output"});
 
     // images
@@ -168,7 +168,7 @@ class Parser {
     if (grid.IsMap() && grid["from"]) {
       parse_grid_from(grid, c);
     } else {
-      check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m", "from"},
+      check_map(grid, "grid", {"kind", "cols", "rows", "spacing_m", "radius_m", "from", "warp"},
                 {"kind", "cols", "rows", "spacing_m", "radius_m"});
       c.grid.kind = *grid_kind_from_string(get_choice(grid["kind"], "grid.kind", {"symmetric", "asymmetric", "hexagonal"}));
       c.grid.cols = get_int(grid["cols"], "grid.cols", 2);
@@ -184,6 +184,10 @@ class Parser {
       s << "expected a radius below half the distance between neighbouring centres (" << neighbour / 2.0
         << " m for this " << to_string(c.grid.kind) << " grid), got " << c.grid.radius_m << "; dots would touch";
       fail(radius_node, "grid.radius_m", s.str());
+    }
+    if (const YAML::Node w = grid["warp"]; w && !w.IsNull()) {
+      if (!w.IsScalar() || !YAML::convert<bool>::decode(w, c.calibration.board_warp))
+        fail(w, "grid.warp", "expected true or false, got " + describe(w));
     }
     std::string why;
     if (!c.grid.IsValid(&why)) fail(grid, "grid", why);
@@ -242,6 +246,14 @@ class Parser {
         c.partial = get_choice(p, "detection.partial", {"true", "false"}) == "true";
     }
 
+    // uncertainty_range_m: null (or absent) = at infinity
+    if (const YAML::Node u = root["uncertainty_range_m"]; u && !u.IsNull()) {
+      const double r = get_double(u, "uncertainty_range_m", "a positive number of metres (or null: infinity)");
+      if (!(r > 0.0) || !std::isfinite(r))
+        fail(u, "uncertainty_range_m", "expected a positive number of metres (or null: infinity), got " + u.Scalar());
+      c.uncertainty_range_m = r;
+    }
+
     // outliers
     if (const YAML::Node o = root["outliers"]; o && !o.IsNull()) {
       check_map(o, "outliers", {"k_sigma", "max_rounds", "min_px"}, {"k_sigma"});
@@ -285,7 +297,7 @@ class Parser {
   // arbitrary unit: unit_m (metres per unit) or spacing_m (the centre distance in metres,
   // the dot size scaled with it) gives the scale. Kalibr's file has no dot size: radius_m.
   void parse_grid_from(const YAML::Node& grid, RunConfig& c) const {
-    check_map(grid, "grid", {"from", "unit_m", "spacing_m", "radius_m"}, {"from"});
+    check_map(grid, "grid", {"from", "unit_m", "spacing_m", "radius_m", "warp"}, {"from"});
     c.grid_file = resolve(c.config_dir, get_string(grid["from"], "grid.from"));
     TargetFile target;
     try {
