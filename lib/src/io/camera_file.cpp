@@ -8,6 +8,8 @@
 extern "C" {
 #include <mrcal/mrcal.h>
 }
+#include "io/yaml_located.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -18,17 +20,10 @@ extern "C" {
 namespace circlecal {
 namespace {
 
+using io_detail::describe;
+
 namespace fs = std::filesystem;
 
-std::string describe(const YAML::Node& n) {
-  if (!n.IsDefined()) return "nothing";
-  switch (n.Type()) {
-    case YAML::NodeType::Scalar: return "'" + n.Scalar() + "'";
-    case YAML::NodeType::Sequence: return "a list of " + std::to_string(n.size());
-    case YAML::NodeType::Map: return "a mapping";
-    default: return "nothing";
-  }
-}
 
 std::string read_text(const std::string& path) {
   const std::string what = "cannot read camera file '" + path + "': ";
@@ -50,13 +45,7 @@ class YamlReader {
   explicit YamlReader(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const YAML::Mark& mark, const std::string& key, const std::string& what) const {
-    std::ostringstream s;
-    s << file_;
-    if (!mark.is_null()) s << ':' << mark.line + 1 << ':' << mark.column + 1;
-    s << ": ";
-    if (!key.empty()) s << key << ": ";
-    s << what;
-    throw Error(s.str());
+    io_detail::throw_at(file_, mark, key, what);
   }
 
   // root[key]; a missing key fails at the mapping's mark.

@@ -7,6 +7,8 @@
 #include <circlecal/locate.hpp>
 #include <circlecal/target_formats.hpp>
 
+#include "io/yaml_located.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -21,6 +23,8 @@
 
 namespace circlecal {
 namespace {
+
+using io_detail::describe;
 
 namespace fs = std::filesystem;
 
@@ -54,28 +58,13 @@ std::string suggestion(const std::string& name, const std::vector<std::string>& 
   return " (did you mean '" + best + "'?)";
 }
 
-std::string describe(const YAML::Node& n) {
-  switch (n.Type()) {
-    case YAML::NodeType::Scalar: return "'" + n.Scalar() + "'";
-    case YAML::NodeType::Sequence: return "a list";
-    case YAML::NodeType::Map: return "a mapping";
-    case YAML::NodeType::Null: return "nothing";
-    default: return "an undefined value";
-  }
-}
 
 class Parser {
  public:
   explicit Parser(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const YAML::Mark& mark, const std::string& key, const std::string& what) const {
-    std::ostringstream s;
-    s << file_;
-    if (!mark.is_null()) s << ':' << mark.line + 1 << ':' << mark.column + 1;
-    s << ": ";
-    if (!key.empty()) s << key << ": ";
-    s << what;
-    throw Error(s.str());
+    io_detail::throw_at(file_, mark, key, what);
   }
   [[noreturn]] void fail(const YAML::Node& n, const std::string& key, const std::string& what) const {
     fail(n.Mark(), key, what);

@@ -8,6 +8,8 @@
 // (jpeg_check.cpp), PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile
 // extents. The post-decode checks (size again, channels, depth, NaN/Inf) catch what a
 // header can hide.
+#include "io/bytes.hpp"
+
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 
@@ -33,13 +35,8 @@
 namespace circlecal {
 namespace {
 
-using Bytes = std::string_view;
-
-std::uint64_t be(Bytes b, std::size_t at, int n) {
-  std::uint64_t v = 0;
-  for (int i = 0; i < n; ++i) v = (v << 8) | static_cast<unsigned char>(b[at + i]);
-  return v;
-}
+using io_detail::Bytes;
+using io_detail::be;
 std::uint64_t le(Bytes b, std::size_t at, int n) {
   std::uint64_t v = 0;
   for (int i = n - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(b[at + i]);

@@ -1,6 +1,8 @@
 // JPEG damage checks (jpeg_check.hpp).
 #include "io/jpeg_check.hpp"
 
+#include "io/bytes.hpp"
+
 #include <algorithm>
 #include <array>
 #include <csetjmp>
@@ -16,13 +18,8 @@
 namespace circlecal {
 namespace {
 
-using Bytes = std::string_view;
-
-std::uint64_t be(Bytes b, std::size_t at, int n) {
-  std::uint64_t v = 0;
-  for (int i = 0; i < n; ++i) v = (v << 8) | static_cast<unsigned char>(b[at + i]);
-  return v;
-}
+using io_detail::Bytes;
+using io_detail::be;
 
 // libjpeg decodes at 1/8 scale (DC only: the work is the Huffman decoding, where damage
 // shows). Nothing is printed: output_message is silent.

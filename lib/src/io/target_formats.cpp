@@ -6,6 +6,8 @@
 
 #include <circlecal/error.hpp>
 
+#include "io/yaml_located.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
@@ -25,13 +27,7 @@ class TargetParser {
   explicit TargetParser(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const YAML::Mark& mark, const std::string& key, const std::string& what) const {
-    std::ostringstream s;
-    s << file_;
-    if (!mark.is_null()) s << ':' << mark.line + 1 << ':' << mark.column + 1;
-    s << ": ";
-    if (!key.empty()) s << key << ": ";
-    s << what;
-    throw Error(s.str());
+    io_detail::throw_at(file_, mark, key, what);
   }
 
   // n[key], failing at `parent` when it is missing.
@@ -44,23 +40,17 @@ class TargetParser {
   int get_int(const YAML::Node& n, const std::string& key, int min) const {
     int v = 0;
     if (!n.IsScalar() || !YAML::convert<int>::decode(n, v) || v < min)
-      fail(n.Mark(), key, "expected an integer >= " + std::to_string(min) + ", got " + shown(n));
+      fail(n.Mark(), key, "expected an integer >= " + std::to_string(min) + ", got " + io_detail::describe(n));
     return v;
   }
 
   double get_positive(const YAML::Node& n, const std::string& key) const {
     double v = 0.0;
     if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v) || !(v > 0.0))
-      fail(n.Mark(), key, "expected a positive number, got " + shown(n));
+      fail(n.Mark(), key, "expected a positive number, got " + io_detail::describe(n));
     return v;
   }
 
-  static std::string shown(const YAML::Node& n) {
-    if (n.IsScalar()) return "'" + n.Scalar() + "'";
-    if (n.IsSequence()) return "a list";
-    if (n.IsMap()) return "a mapping";
-    return "nothing";
-  }
 
   TargetFile parse(const std::string& text) const {
     YAML::Node root;
@@ -70,7 +60,7 @@ class TargetParser {
       fail(e.mark, "", "YAML syntax error: " + e.msg);
     }
     if (!root.IsMap())
-      fail(root.Mark(), "", "expected a BoofCV calibration_target.yaml or a Kalibr target YAML (a mapping), got " + shown(root));
+      fail(root.Mark(), "", "expected a BoofCV calibration_target.yaml or a Kalibr target YAML (a mapping), got " + io_detail::describe(root));
     if (root[kBoofcvKey]) return parse_boofcv(root[kBoofcvKey]);
     if (root["target_type"]) return parse_kalibr(root);
     fail(root.Mark(), "",
@@ -81,14 +71,14 @@ class TargetParser {
  private:
   TargetFile parse_boofcv(const YAML::Node& cfg) const {
     const std::string base = kBoofcvKey;
-    if (!cfg.IsMap()) fail(cfg.Mark(), base, "expected a mapping, got " + shown(cfg));
+    if (!cfg.IsMap()) fail(cfg.Mark(), base, "expected a mapping, got " + io_detail::describe(cfg));
     const YAML::Node type = require(cfg, "type", base + ".type");
     const YAML::Node grid = require(cfg, "grid", base + ".grid");
-    if (!grid.IsMap()) fail(grid.Mark(), base + ".grid", "expected a mapping, got " + shown(grid));
+    if (!grid.IsMap()) fail(grid.Mark(), base + ".grid", "expected a mapping, got " + io_detail::describe(grid));
     const std::string t = type.IsScalar() ? type.Scalar() : "";
     if (t != "CIRCLE_GRID" && t != "CIRCLE_HEXAGONAL")
       fail(type.Mark(), base + ".type",
-           "expected CIRCLE_GRID or CIRCLE_HEXAGONAL (the circle targets circlecal reads), got " + shown(type));
+           "expected CIRCLE_GRID or CIRCLE_HEXAGONAL (the circle targets circlecal reads), got " + io_detail::describe(type));
     const std::string g = base + ".grid.";
     const int num_rows = get_int(require(grid, "numRows", g + "numRows"), g + "numRows", 2);
     const int num_cols = get_int(require(grid, "numCols", g + "numCols"), g + "numCols", 2);
@@ -132,7 +122,7 @@ class TargetParser {
     if (!type.IsScalar() || type.Scalar() != "circlegrid")
       fail(type.Mark(), "target_type",
            "expected 'circlegrid' (the Kalibr target circlecal reads; aprilgrid and checkerboard are not circle grids), got " +
-               shown(type));
+               io_detail::describe(type));
     TargetFile out;
     out.format = TargetFormat::kalibr;
     out.metric = true;
@@ -142,7 +132,7 @@ class TargetParser {
     bool asymmetric = false;
     if (const YAML::Node a = root["asymmetricGrid"]; a && !a.IsNull()) {
       if (!a.IsScalar() || !YAML::convert<bool>::decode(a, asymmetric))
-        fail(a.Mark(), "asymmetricGrid", "expected True or False, got " + shown(a));
+        fail(a.Mark(), "asymmetricGrid", "expected True or False, got " + io_detail::describe(a));
     }
     out.grid.kind = asymmetric ? GridKind::asymmetric : GridKind::symmetric;
     out.grid.cols = cols;
