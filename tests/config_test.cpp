@@ -464,8 +464,8 @@ TEST(ConfigTargetFile, BoofcvNotationInGridText) {
 // The real BoofCV files beside the project, used as they are: every photograph of each set
 // shows the complete grid the file describes.
 TEST(ConfigTargetFile, RealBoofcvTargetsDetectEveryPhotograph) {
-  const std::string sony = std::string(CIRCLECAL_SHARED_DIR) + "/data/real/boofcv-sony-hx5v";
-  if (!std::filesystem::is_directory(sony)) GTEST_SKIP() << "no shared data at " << sony;
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
+  const std::string sony = *test::real_data_dir() + "boofcv-sony-hx5v";
   struct Set {
     const char* dir;
     GridKind kind;

@@ -12,8 +12,10 @@ import pytest
 import circlecal
 
 SOURCE = Path(os.environ.get("CIRCLECAL_SOURCE_DIR", Path(__file__).resolve().parents[2]))
-SHARED = Path(os.environ.get("CIRCLECAL_SHARED_DIR", SOURCE.parent / "shared"))
-SONY = SHARED / "data" / "real" / "boofcv-sony-hx5v"
+# As in the C++ tests (tests/test_util.hpp): CIRCLECAL_DATA_DIR names the folder that holds
+# real/ (what ../shared/data is); by default ../shared/data beside the project.
+DATA = Path(os.environ.get("CIRCLECAL_DATA_DIR") or SOURCE.parent / "shared" / "data")
+SONY = DATA / "real" / "boofcv-sony-hx5v"
 
 # Tolerances, stated once.
 NOISELESS_CENTRE_PX = 1e-3   # default locator on an exact, noise-free disk (measured ~1e-8 float, ~1e-4 uint8)
