@@ -2,9 +2,10 @@
 # Installs every Debian package circlecal needs to build, test and run its benchmarks.
 # Idempotent: packages already present are skipped, and apt is only touched when
 # something is missing. Run as root on Debian 12 (bookworm).
-#   scripts/install_deps.sh          build + test dependencies
-#   scripts/install_deps.sh --extra  also mrcal's Python tools and clang (cross-checks, fuzzing)
-#                                    and chromium (opens report.html in a headless browser)
+#   scripts/install_deps.sh          build + test dependencies, mrcal's tools (the mrcal
+#                                    cross-checks) and chromium (opens report.html in a
+#                                    headless browser), so that every test runs on a new machine
+#   scripts/install_deps.sh --extra  also clang (fuzzing, the clang ordering run)
 set -euo pipefail
 
 pkgs=(
@@ -14,9 +15,10 @@ pkgs=(
   libjpeg-dev python3-opencv
   libcairo2-dev poppler-utils librsvg2-bin
   pybind11-dev python3-dev python3-numpy python3-pytest
+  mrcal python3-mrcal chromium
 )
 if [[ "${1:-}" == "--extra" ]]; then
-  pkgs+=(mrcal python3-mrcal clang libclang-rt-14-dev chromium)
+  pkgs+=(clang libclang-rt-14-dev)
 fi
 
 missing=()
