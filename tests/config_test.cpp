@@ -355,7 +355,8 @@ TEST(ConfigTargetFile, ErrorsNameTheFileLineAndKey) {
             std::string::npos);
   // A missing target file: named, with the config line that names it.
   const std::string missing = with_grid("grid: {from: nothere.yaml, unit_m: 0.01}");
-  EXPECT_NE(missing.find(dir.file("nothere.yaml") + ": cannot open target file (grid.from in " + cfg + ":2:"), std::string::npos)
+  EXPECT_EQ(missing.rfind(cfg + ":2:", 0), 0u) << missing;
+  EXPECT_NE(missing.find(": grid.from: " + dir.file("nothere.yaml") + ": cannot open target file"), std::string::npos)
       << missing;
   // Not a regular file (a config could name /dev/zero): refused before reading.
   EXPECT_NE(with_grid("grid: {from: /dev/zero, unit_m: 0.01}").find("/dev/zero: cannot read target file: not a regular file"),

@@ -292,9 +292,9 @@ class Parser {
     try {
       target = read_target_file(c.grid_file);
     } catch (const Error& e) {
-      const YAML::Mark m = grid["from"].Mark();
-      throw Error(std::string(e.what()) + " (grid.from in " + file_ + ":" + std::to_string(m.line + 1) + ":" +
-                  std::to_string(m.column + 1) + ")");
+      // Like every config error: the config, its line and the key first, then the target
+      // file's own message (which names that file, and its line where it has one).
+      fail(grid["from"], "grid.from", e.what());
     }
     c.grid = target.grid;
     const YAML::Node unit = grid["unit_m"], spacing = grid["spacing_m"], radius = grid["radius_m"];
