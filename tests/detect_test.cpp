@@ -122,29 +122,6 @@ std::vector<int> truth_index(const GridObservation& obs, const RenderedView& vie
 
 // The permutations of the canonical order that map the pattern onto itself by an in-plane
 // rotation, computed from the object points (independently of the detector).
-std::vector<std::vector<int>> symmetries(const GridSpec& grid) {
-  const auto obj = grid_object_points(grid);
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : obj) mean += p;
-  mean /= static_cast<double>(obj.size());
-  std::vector<std::vector<int>> out;
-  for (int step = 0; step < 12; ++step) {  // multiples of 30 degrees
-    const double a = step * M_PI / 6.0;
-    std::vector<int> perm;
-    for (const auto& p : obj) {
-      const Eigen::Vector3d d = p - mean;
-      const Eigen::Vector3d q = mean + Eigen::Vector3d(std::cos(a) * d.x() - std::sin(a) * d.y(),
-                                                       std::sin(a) * d.x() + std::cos(a) * d.y(), 0.0);
-      int hit = -1;
-      for (std::size_t k = 0; k < obj.size(); ++k)
-        if ((obj[k] - q).norm() < 1e-6 * grid.spacing_m) hit = static_cast<int>(k);
-      if (hit < 0) break;
-      perm.push_back(hit);
-    }
-    if (perm.size() == obj.size()) out.push_back(perm);
-  }
-  return out;
-}
 
 struct SetCase {
   const char* label;
@@ -173,7 +150,7 @@ TEST(DetectRendered, EveryKindPolarityTiltAndDistortionOrderedAsTheTruth) {
     const CameraIntrinsics cam = test_camera(c.model);
     const auto poses = sample_board_poses(cam, c.grid, po);
     ASSERT_EQ(poses.size(), 5u) << c.label;
-    const auto allowed = symmetries(c.grid);
+    const auto allowed = test::grid_symmetries(c.grid);
     ASSERT_FALSE(allowed.empty());
     for (std::size_t v = 0; v < poses.size(); ++v) {
       ViewRenderOptions ro;
@@ -327,7 +304,7 @@ TEST(DetectRendered, BigAndSmallDots) {
     ASSERT_TRUE(obs.found()) << c.expect_radius_px << " px dots: " << to_string(obs.status) << ": " << obs.message;
     EXPECT_NEAR(obs.located.front().radius_px, c.expect_radius_px, 0.25 * c.expect_radius_px);
     const std::vector<int> t = truth_index(obs, view);
-    const auto allowed = symmetries(c.grid);
+    const auto allowed = test::grid_symmetries(c.grid);
     EXPECT_NE(std::find(allowed.begin(), allowed.end(), t), allowed.end());
     for (std::size_t k = 0; k < t.size(); ++k)
       EXPECT_LT((obs.points_px[k] - view.dots[static_cast<std::size_t>(t[k])].region_centroid_px).norm(), 0.05);

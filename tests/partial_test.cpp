@@ -60,29 +60,6 @@ std::vector<Pose> poses_by_distance_from_centre(const CameraIntrinsics& cam) {
   return poses;
 }
 
-// The pattern's rotational symmetries as permutations of the canonical points.
-std::vector<std::vector<int>> symmetries(const GridSpec& grid) {
-  const auto obj = grid_object_points(grid);
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : obj) mean += p / static_cast<double>(obj.size());
-  std::vector<std::vector<int>> out;
-  for (int step = 0; step < 4; ++step) {
-    const double a = step * M_PI / 2.0;
-    std::vector<int> perm;
-    for (const auto& p : obj) {
-      const Eigen::Vector3d d = p - mean;
-      const Eigen::Vector3d q = mean + Eigen::Vector3d(std::cos(a) * d.x() - std::sin(a) * d.y(),
-                                                       std::sin(a) * d.x() + std::cos(a) * d.y(), 0.0);
-      int hit = -1;
-      for (std::size_t k = 0; k < obj.size(); ++k)
-        if ((obj[k] - q).norm() < 1e-6 * grid.spacing_m) hit = static_cast<int>(k);
-      if (hit < 0) break;
-      perm.push_back(hit);
-    }
-    if (perm.size() == obj.size()) out.push_back(perm);
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -91,7 +68,7 @@ TEST(PartialRendered, PeripheryViewsOfAStrongBarrelLensAreUsedWithEveryDotAtItsI
   const std::vector<Pose> sorted = poses_by_distance_from_centre(cam);
   ASSERT_GE(sorted.size(), 200u);
   const std::vector<Pose> poses(sorted.begin(), sorted.begin() + 12);
-  const auto syms = symmetries(kGrid);
+  const auto syms = test::grid_symmetries(kGrid);
   ASSERT_EQ(syms.size(), 2u);
   constexpr double kMaxCentreErrorPx = 0.25;  // far below the 20+ px between neighbours
   int used = 0, complete = 0, partial = 0, strict_used = 0, misordered = 0, found_dots = 0;

@@ -24,15 +24,7 @@ CameraIntrinsics true_camera() {
   return CameraIntrinsics{CameraModel::opencv5, 1280, 1024, {910.0, 905.0, 645.0, 478.0, -0.2, 0.08, 0.001, -0.0005, -0.01}};
 }
 
-GridSpec board() {
-  GridSpec g;
-  g.kind = GridKind::symmetric;
-  g.cols = 10;
-  g.rows = 8;
-  g.spacing_m = 0.03;
-  g.radius_m = 0.009;
-  return g;
-}
+GridSpec board() { return GridSpec{GridKind::symmetric, 10, 8, 0.03, 0.009}; }
 
 // Where the estimated calibration puts the point that the true camera sees at pixel q:
 // the point, at `range_m` (0: infinity) along the true ray, in every true board frame,

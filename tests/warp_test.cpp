@@ -18,15 +18,7 @@ CameraIntrinsics camera() {
   return CameraIntrinsics{CameraModel::opencv5, 1280, 1024, {910.0, 905.0, 645.0, 478.0, -0.2, 0.08, 0.001, -0.0005, -0.01}};
 }
 
-GridSpec board() {
-  GridSpec g;
-  g.kind = GridKind::symmetric;
-  g.cols = 10;
-  g.rows = 8;
-  g.spacing_m = 0.03;
-  g.radius_m = 0.009;
-  return g;
-}
+GridSpec board() { return GridSpec{GridKind::symmetric, 10, 8, 0.03, 0.009}; }
 
 // The board's points bent by dz = w0 (1 - u^2) + w1 (1 - v^2) (u, v in [-1, 1] over its
 // extent), projected, plus N(0, noise^2) per coordinate.
