@@ -43,12 +43,14 @@ inline constexpr const char* kNoRealData = "../shared/data/real not found (set C
     if (!::circlecal::test::real_data_dir()) GTEST_SKIP() << ::circlecal::test::kNoRealData; \
   } while (0)
 
-// The true projected centres of the board in each pose, plus N(0, noise_px^2) per
-// coordinate; empty when a point does not project.
-inline std::vector<ViewObservation> project_views(const CameraIntrinsics& camera, const GridSpec& grid,
+// The projections of board points `object` in each pose, plus N(0, noise_px^2) per
+// coordinate; empty when a point does not project. The y noise is drawn before the x noise,
+// by name, so that the data is the same on every compiler (as gcc evaluated the former
+// `Vector2d(noise(rng), noise(rng))`).
+inline std::vector<ViewObservation> project_views(const CameraIntrinsics& camera,
+                                                  const std::vector<Eigen::Vector3d>& object,
                                                   const std::vector<Pose>& poses, double noise_px,
                                                   std::uint64_t seed) {
-  const auto object = grid_object_points(grid);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_px);
   std::vector<ViewObservation> views;
@@ -57,11 +59,20 @@ inline std::vector<ViewObservation> project_views(const CameraIntrinsics& camera
     for (const auto& p : object) {
       const auto uv = project(camera, transform(pose, p));
       if (!uv) return {};
-      v.points_px.push_back(*uv + Eigen::Vector2d(noise(rng), noise(rng)));
+      const double ny = noise(rng);
+      const double nx = noise(rng);
+      v.points_px.push_back(*uv + Eigen::Vector2d(nx, ny));
     }
     views.push_back(v);
   }
   return views;
+}
+
+// The same for the grid's true centres.
+inline std::vector<ViewObservation> project_views(const CameraIntrinsics& camera, const GridSpec& grid,
+                                                  const std::vector<Pose>& poses, double noise_px,
+                                                  std::uint64_t seed) {
+  return project_views(camera, grid_object_points(grid), poses, noise_px, seed);
 }
 
 // A fresh directory under the system temp dir, removed when the object goes away.

@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <random>
 
+#include "test_util.hpp"
+
 namespace circlecal {
 namespace {
 
@@ -31,22 +33,13 @@ std::vector<ViewObservation> warped_views(const std::vector<Pose>& poses, double
     lo = lo.cwiseMin(o.head<2>());
     hi = hi.cwiseMax(o.head<2>());
   }
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> n(0.0, noise);
-  std::vector<ViewObservation> views;
-  for (const Pose& pose : poses) {
-    ViewObservation v;
-    for (const auto& o : object) {
-      const double u = 2.0 * (o.x() - lo.x()) / (hi.x() - lo.x()) - 1.0;
-      const double w = 2.0 * (o.y() - lo.y()) / (hi.y() - lo.y()) - 1.0;
-      const Eigen::Vector3d p(o.x(), o.y(), w0 * (1 - u * u) + w1 * (1 - w * w));
-      const auto q = project(camera(), transform(pose, p));
-      if (!q) return {};
-      v.points_px.push_back(*q + Eigen::Vector2d(n(rng), n(rng)));
-    }
-    views.push_back(v);
+  std::vector<Eigen::Vector3d> bent;
+  for (const auto& o : object) {
+    const double u = 2.0 * (o.x() - lo.x()) / (hi.x() - lo.x()) - 1.0;
+    const double w = 2.0 * (o.y() - lo.y()) / (hi.y() - lo.y()) - 1.0;
+    bent.emplace_back(o.x(), o.y(), w0 * (1 - u * u) + w1 * (1 - w * w));
   }
-  return views;
+  return test::project_views(camera(), bent, poses, noise, seed);
 }
 
 TEST(BoardWarp, RecoversAKnownWarpWithinItsSigma) {
