@@ -1,0 +1,70 @@
+#pragma once
+// Calibration of a camera rig: N >= 2 cameras that observe the same board at the same
+// instants, solved as one problem (every camera's intrinsics, each camera's pose in the
+// reference frame, one board pose per instant, the bias model in every camera).
+//
+// Frames: the reference frame is camera 0's. cam_from_ref maps a point in the reference
+// frame into camera c's frame (x_c = R x_ref + t), which is mrcal's rt_cam_ref; camera 0's
+// is the identity. ref_from_board is the board's pose at an instant, so camera c sees the
+// board through cam_from_ref[c] * ref_from_board[instant]. The library prints nothing.
+
+#include <circlecal/calibrate.hpp>
+#include <circlecal/camera.hpp>
+#include <circlecal/grid.hpp>
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace circlecal {
+
+// One camera's input. views has one entry per instant, the same count for every camera;
+// a view with no points (points_px empty) means the camera did not see the grid then. A
+// partial view marks its missing points in ViewObservation::present.
+struct RigCameraInput {
+  std::string name;
+  int width = 0;   // image size, pixels
+  int height = 0;
+  // This camera's lens model and what it holds fixed (model, fixed_params, fix_*). The
+  // solve settings (loss, outliers, iterations, covariance, bias, warp) come from
+  // RigOptions::solve.
+  CalibrationOptions options;
+  std::vector<ViewObservation> views;
+};
+
+struct RigOptions {
+  CalibrationOptions solve;  // its model and fix_* fields are ignored (per camera instead)
+  bool IsValid(std::string* error) const;
+};
+
+struct RigCameraResult {
+  std::string name;
+  // This camera's part of the joint solution: intrinsics and their sigma, cam_from_board
+  // per instant (cam_from_ref * ref_from_board; a zero pose where the camera did not see
+  // the grid), view_used per instant, residuals, bias_px, outliers, per-view RMS.
+  CalibrationResult calibration;
+  Pose cam_from_ref;  // identity for camera 0
+  // sigma of cam_from_ref: rotation_rad x y z, then translation_m x y z; zeros for camera 0.
+  std::array<double, 6> cam_from_ref_stddev{};
+};
+
+struct RigResult {
+  CalibrationStatus status = CalibrationStatus::invalid_input;
+  std::string message;
+  bool converged = false;
+  std::vector<RigCameraResult> cameras;  // input order
+  std::vector<Pose> ref_from_board;      // per instant; zero pose where unused
+  std::vector<bool> instant_used;        // some camera's view of it is in the solve
+  double rms_reprojection_error_px = 0.0;  // over every inlier point of every camera
+  double observation_sigma_px = 0.0;
+  std::string solver_summary;
+  int iterations = 0;
+  bool ok() const { return status == CalibrationStatus::converged; }
+};
+
+// Calibrates the rig. Needs >= 2 cameras, the same number of instants in each, each
+// camera with >= 3 usable views, and every camera linked to camera 0 by at least one
+// instant both see (directly or through other cameras).
+RigResult calibrate_rig(const std::vector<RigCameraInput>& cameras, const GridSpec& grid, const RigOptions& options);
+
+}  // namespace circlecal
