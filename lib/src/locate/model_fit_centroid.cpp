@@ -6,10 +6,117 @@
 namespace circlecal::model_fit_detail {
 
 constexpr double kRelitMinSemiAxisPx = 11.0;
+
+namespace {
+
+// The box of cells around the fitted ellipse, each cell's squared radius in the ellipse's
+// unit frame (1 on the boundary) and the blurred coverage B = K ⊛ C: the coverage is exact
+// on the boundary cells only (0 or 1 elsewhere), the blur separable with the box's edge
+// replicated. Buffers are per thread (no allocation per dot).
+struct CoverageBox {
+  int x0 = 0, y0 = 0, w = 0, h = 0;
+  std::vector<double> unit2, blurred;
+  double unit2_at(int px, int py) const { return unit2[static_cast<std::size_t>(py - y0) * w + (px - x0)]; }
+  bool contains(int px, int py) const { return px >= x0 && px < x0 + w && py >= y0 && py < y0 + h; }
+};
+
+void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Kernel& K, double cell_u, CoverageBox* box) {
+  const Eigen::Matrix2d M = A.inverse();
+  const int w = box->w, h = box->h;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  thread_local std::vector<double> cov, tmp;
+  if (cov.size() < n) cov.resize(n), tmp.resize(n);
+  box->unit2.resize(n);
+  box->blurred.resize(n);
+  const double in2 = cell_u < 1.0 ? (1.0 - cell_u) * (1.0 - cell_u) : -1.0;
+  const double out2 = (1.0 + cell_u) * (1.0 + cell_u);
+  for (int r = 0; r < h; ++r) {
+    const int y = box->y0 + r;
+    for (int q = 0; q < w; ++q) {
+      const std::size_t i = static_cast<std::size_t>(r) * w + q;
+      const double u2 = box->unit2[i] = (M * (Eigen::Vector2d(box->x0 + q, y) - c)).squaredNorm();
+      double v = 0.0;
+      if (u2 < in2) v = 1.0;
+      else if (u2 <= out2) v = coverage::ellipse_pixel_coverage(c, A, box->x0 + q, y);
+      cov[i] = v;
+    }
+  }
+  const int R = K.radius;
+  const auto pass = [&](const double* src, double* dst, std::ptrdiff_t step, int len, int lines, std::ptrdiff_t line_step) {
+    for (int l = 0; l < lines; ++l) {
+      const double* s = src + l * line_step;
+      double* d = dst + l * line_step;
+      for (int j = 0; j < len; ++j) {
+        double sum = 0.0;
+        for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, len - 1) * step];
+        d[j * step] = sum;
+      }
+    }
+  };
+  pass(cov.data(), tmp.data(), 1, w, h, w);                 // along the rows
+  pass(tmp.data(), box->blurred.data(), w, h, w, 1);        // along the columns
+}
+
+// The light, refitted (affine background and contrast, as in the fit) by least squares on
+// the fit pixels off the band [inner_u, outer_u]: phi = (1, B, u, v, B u, B v). Per row v
+// is constant, so the normal equations are assembled from per-row sums. *interior counts
+// the pixels inside the band.
+Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vector<Span>& fit_spans,
+                                        const CoverageBox& box, const Light& fitted, double inner_u, double outer_u,
+                                        int* interior) {
+  const double in2 = inner_u * inner_u, out2 = outer_u * outer_u;
+  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+  *interior = 0;
+  for (const Span& sp : fit_spans) {
+    const float* row = image.pixels.data() + static_cast<std::size_t>(sp.y) * image.width;
+    const bool row_in_box = sp.y >= box.y0 && sp.y < box.y0 + box.h;
+    double s1 = 0, sb = 0, sbb = 0, su = 0, sbu = 0, sbbu = 0, suu = 0, sbuu = 0, sbbuu = 0;
+    double si = 0, sib = 0, siu = 0, sibu = 0;
+    for (int px = sp.x_begin; px < sp.x_end; ++px) {
+      double B = 0.0;
+      if (row_in_box && px >= box.x0 && px < box.x0 + box.w) {
+        const double u2 = box.unit2_at(px, sp.y);
+        if (u2 >= in2 && u2 <= out2) continue;
+        *interior += u2 < in2;
+        B = box.blurred[static_cast<std::size_t>(sp.y - box.y0) * box.w + (px - box.x0)];
+      }
+      const double du = (px - fitted.cx) * fitted.inv_s;
+      const double I = row[px];
+      s1 += 1.0;
+      sb += B;
+      sbb += B * B;
+      su += du;
+      sbu += B * du;
+      sbbu += B * B * du;
+      suu += du * du;
+      sbuu += B * du * du;
+      sbbuu += B * B * du * du;
+      si += I;
+      sib += I * B;
+      siu += I * du;
+      sibu += I * B * du;
+    }
+    const double v = (sp.y - fitted.cy) * fitted.inv_s, v2 = v * v;
+    const double n[6][6] = {{s1, sb, su, v * s1, sbu, v * sb},
+                            {0, sbb, sbu, v * sb, sbbu, v * sbb},
+                            {0, 0, suu, v * su, sbuu, v * sbu},
+                            {0, 0, 0, v2 * s1, v * sbu, v2 * sb},
+                            {0, 0, 0, 0, sbbuu, v * sbbu},
+                            {0, 0, 0, 0, 0, v2 * sbb}};
+    for (int a = 0; a < 6; ++a)
+      for (int b = a; b < 6; ++b) N(a, b) += n[a][b];
+    rhs += Eigen::Matrix<double, 6, 1>(si, sib, siu, v * si, sibu, v * sib);
+  }
+  N.triangularView<Eigen::StrictlyLower>() = N.transpose();
+  return N.ldlt().solve(rhs);
+}
+
+}  // namespace
+
 bool centroid_correction(const GrayImage& image, const Params& x, const Window& fit_window,
                          const std::vector<Span>& fit_spans, Eigen::Vector2d* delta) {
   const Eigen::Matrix2d A = matrix_of(x);
-  const Eigen::Matrix2d M = A.inverse();
   const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
   const double sigma = sigma_of_t(x[kT]);
   const Kernel K = make_kernel(x[kT]);
@@ -26,88 +133,51 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   const int y0 = static_cast<int>(std::floor(c.y() - A.row(1).norm())) - pad;
   const int y1 = static_cast<int>(std::ceil(c.y() + A.row(1).norm())) + pad;
   if (x0 < 0 || y0 < 0 || x1 >= image.width || y1 >= image.height) return false;
-  const int w = x1 - x0 + 1, h = y1 - y0 + 1;
-  // Coverage, exact on the boundary cells only, then the separable blur.
-  // u: each cell's radius in the ellipse's unit frame (1 on the boundary).
-  std::vector<double> cov(static_cast<std::size_t>(w) * h), tmp(cov.size()), unit(cov.size());
-  for (int y = y0; y <= y1; ++y)
-    for (int xx = x0; xx <= x1; ++xx) {
-      const std::size_t i = static_cast<std::size_t>(y - y0) * w + (xx - x0);
-      const double u = unit[i] = (M * (Eigen::Vector2d(xx, y) - c)).norm();
-      double v = 0.0;
-      if (u < 1.0 - cell_u) v = 1.0;
-      else if (u <= 1.0 + cell_u) v = coverage::ellipse_pixel_coverage(c, A, xx, y);
-      cov[i] = v;
-    }
-  const int R = K.radius;
-  for (int r = 0; r < h; ++r)
-    for (int q = 0; q < w; ++q) {
-      double sum = 0.0;
-      for (int m = -R; m <= R; ++m) {
-        const int qq = std::clamp(q + m, 0, w - 1);
-        sum += K.w[m + R] * cov[static_cast<std::size_t>(r) * w + qq];
-      }
-      tmp[static_cast<std::size_t>(r) * w + q] = sum;
-    }
-  // The light, refitted (affine background and contrast, as in the fit) on the fit pixels
-  // off the band only: the dot's interior and the background beyond the band. A dot that distortion
-  // bends is not an ellipse; part of its bend (the odd harmonics of the boundary) looks like
-  // a light gradient to the fit, which then takes it out of the band's residual. The
-  // interior and the ring do not see the bend, so this light leaves it in the residual.
+  thread_local CoverageBox box;
+  box.x0 = x0;
+  box.y0 = y0;
+  box.w = x1 - x0 + 1;
+  box.h = y1 - y0 + 1;
+  blur_coverage(c, A, K, cell_u, &box);
+  // The light, refitted on the fit pixels off the band only: the dot's interior and the
+  // background beyond the band. A dot that distortion bends is not an ellipse; part of its
+  // bend (the odd harmonics of the boundary) looks like a light gradient to the fit, which
+  // then takes it out of the band's residual. The interior and the ring do not see the
+  // bend, so this light leaves it in the residual.
   const Light fitted(x, fit_window);
-  const auto blurred_at = [&](int r, int q) {
-    double sum = 0.0;
-    for (int m = -R; m <= R; ++m) {
-      const int rr = std::clamp(r + m, 0, h - 1);
-      sum += K.w[m + R] * tmp[static_cast<std::size_t>(rr) * w + q];
-    }
-    return sum;
-  };
-  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
-  Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
   int interior = 0;
-  for (const Span& sp : fit_spans) {
-    for (int px = sp.x_begin; px < sp.x_end; ++px) {
-      const double u = (M * (Eigen::Vector2d(px, sp.y) - c)).norm();
-      if (u >= inner_u && u <= outer_u) continue;
-      const int q = px - x0, r = sp.y - y0;
-      const double B = q >= 0 && q < w && r >= 0 && r < h ? blurred_at(r, q) : 0.0;
-      interior += u < inner_u;
-      const double du = (px - fitted.cx) * fitted.inv_s, dv = (sp.y - fitted.cy) * fitted.inv_s;
-      Eigen::Matrix<double, 6, 1> phi;
-      phi << 1.0, B, du, dv, B * du, B * dv;
-      N += phi * phi.transpose();
-      rhs += phi * static_cast<double>(image.at(px, sp.y));
-    }
-  }
+  const Eigen::Matrix<double, 6, 1> l = relit_light(image, fit_spans, box, fitted, inner_u, outer_u, &interior);
   Params relit = x;
-  const Eigen::Matrix<double, 6, 1> l = N.ldlt().solve(rhs);
   // A narrow interior makes the contrast's slopes noise (they then cost more than the bend
   // they recover, which is small on small dots anyway): the fit's light is kept there.
   if (interior >= 30 && e.small >= kRelitMinSemiAxisPx && l.allFinite()) relit.segment<kNumLight>(kH) = l;
   const Light light(relit, fit_window);
   const double k = light.contrast(c.x(), c.y());
   if (!(std::abs(k) > 0.0)) return false;
+  const double in2 = inner_u * inner_u, out2 = outer_u * outer_u, ring2 = ring_u * ring_u;
   Eigen::Vector2d moment(0.0, 0.0);
-  for (int r = 0; r < h; ++r)
-    for (int q = 0; q < w; ++q) {
-      const Eigen::Vector2d p(x0 + q, y0 + r);
-      const double background = light.background(p.x(), p.y()), kp = light.contrast(p.x(), p.y());
-      const double u = unit[static_cast<std::size_t>(r) * w + q];
-      if (u > outer_u && u <= ring_u) {
-        if (!(std::abs(image.at(x0 + q, y0 + r) - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
+  for (int r = 0; r < box.h; ++r) {
+    const int py = y0 + r;
+    const float* row = image.pixels.data() + static_cast<std::size_t>(py) * image.width;
+    for (int q = 0; q < box.w; ++q) {
+      const int px = x0 + q;
+      const std::size_t i = static_cast<std::size_t>(r) * box.w + q;
+      const double u2 = box.unit2[i];
+      if (u2 < in2 || u2 > ring2) continue;
+      const double background = light.background(px, py);
+      if (u2 > out2) {
+        if (!(std::abs(row[px] - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
         continue;
       }
-      if (u < inner_u || u > outer_u) continue;
       // In units of the centre's contrast: the residual over the local contrast k(p).
-      const double residual = (image.at(x0 + q, y0 + r) - (background + kp * blurred_at(r, q))) * (k / kp);
+      const double kp = light.contrast(px, py);
+      const double residual = (row[px] - (background + kp * box.blurred[i])) * (k / kp);
       if (!std::isfinite(residual) || std::abs(residual) > 0.25 * std::abs(k)) return false;  // clutter
-      moment += (p - c) * residual;
+      moment += Eigen::Vector2d(px - c.x(), py - c.y()) * residual;
     }
+  }
   *delta = moment / (k * kPi * e.large * e.small);
   return delta->allFinite();
 }
-
-
 
 }  // namespace circlecal::model_fit_detail
