@@ -360,10 +360,12 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   ev->g = g;
   ev->has_normal = full;
   if (full) {
-    // J^T J of the output cells: dot products of float rows, in float blocks of 256 summed
-    // in double (H is only needed to ~1e-5).
+    // J^T J of the output cells: dot products of float rows, in float blocks of 256 (eight
+    // independent lanes, which the compiler vectorises) summed in double (H is only needed
+    // to ~1e-5).
     ParamMatrix H;
     const std::size_t n = n_model;
+    constexpr std::size_t kLanes = 8;
     for (int a = 0; a < kNumParams; ++a) {
       for (int b = a; b < kNumParams; ++b) {
         const float* ja = J_[a].data();
@@ -371,8 +373,14 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
         double sum = 0.0;
         for (std::size_t i0 = 0; i0 < n; i0 += 256) {
           const std::size_t i1 = std::min(n, i0 + 256);
+          float lane[kLanes] = {};
+          std::size_t i = i0;
+          for (; i + kLanes <= i1; i += kLanes) {
+            for (std::size_t l = 0; l < kLanes; ++l) lane[l] += ja[i + l] * jb[i + l];
+          }
+          for (; i < i1; ++i) lane[0] += ja[i] * jb[i];
           float block = 0.0f;
-          for (std::size_t i = i0; i < i1; ++i) block += ja[i] * jb[i];
+          for (std::size_t l = 0; l < kLanes; ++l) block += lane[l];
           sum += block;
         }
         H(a, b) = H(b, a) = sum;
