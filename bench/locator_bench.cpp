@@ -3,7 +3,7 @@
 // from the exact renderer, and goes past them: 16-bit images, other radii, lens blur, and
 // an RMS-versus-SNR sweep plotted against the bound.
 //
-//   locator_bench [--trials N] [--md FILE] [--plot FILE.png] [--quick]
+//   locator_bench [--trials N] [--md FILE] [--plot FILE.png] [--quick] [--speed]
 //
 // Protocol: disk of radius 20 px, grey 50 on 150, exact area sampling; centres on a 10x10
 // grid of sub-pixel offsets; ideal, 50 dB and 40 dB with N noise trials per offset. Error is
@@ -11,6 +11,12 @@
 // same hint (true centre + (0.31, -0.23) px, radius x 1.05, polarity automatic), as a
 // candidate detector would give it. Times are wall-clock per locate() call, and are printed
 // as a ratio to OpenCV's SimpleBlobDetector (the "blob" locator) in the same run.
+//
+// Speed per dot against the radius (--speed: that table only): 1 thread, 10 dots per
+// radius (40 dB, 8-bit), each locator's mean CPU time per dot (the thread's CPU clock: the
+// machine may be shared), the best of 5 repeats, beside two OpenCV peers timed on the same images in the same
+// run: cv::fitEllipse on the dot's contour (Otsu threshold, findContours) and
+// SimpleBlobDetector ("blob"), and the ratio to the same locator at r = 20.
 #include "bench_util.hpp"
 #include "plot.hpp"
 
@@ -18,11 +24,13 @@
 #include <circlecal/synth.hpp>
 
 #include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <limits>
 #include <map>
 #include <memory>
@@ -171,20 +179,116 @@ std::string fmt(double v, const char* f = "%.4f") {
   return b;
 }
 
+// OpenCV's peer of a sub-pixel ellipse centre: Otsu's threshold of the crop, the largest
+// external contour, cv::fitEllipse.
+Eigen::Vector2d opencv_fit_ellipse_centre(const cv::Mat& crop) {
+  cv::Mat binary;
+  cv::threshold(crop, binary, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(binary, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < contours.size(); ++i)
+    if (contours[i].size() > contours[best].size()) best = i;
+  if (contours.empty() || contours[best].size() < 5) return {kInf, kInf};
+  const cv::RotatedRect e = cv::fitEllipse(contours[best]);
+  return {e.center.x, e.center.y};
+}
+
+// This thread's CPU time in seconds: on a shared machine, wall time counts other processes.
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// Mean CPU seconds per call of f over the dots, the best of 5 repeats of `reps` rounds.
+template <typename F>
+double best_seconds_per_dot(std::size_t dots, int reps, const F& f) {
+  double best = kInf;
+  for (int rep = 0; rep < 5; ++rep) {
+    const double t0 = thread_cpu_seconds();
+    for (int q = 0; q < reps; ++q)
+      for (std::size_t i = 0; i < dots; ++i) f(i);
+    best = std::min(best, (thread_cpu_seconds() - t0) / (static_cast<double>(reps) * dots));
+  }
+  return best;
+}
+
+// Speed per dot against the radius (see the file comment).
+std::string speed_table(const std::vector<Method>& methods) {
+  const std::vector<std::string> timed = {"model_centroid", "model_fit", "spatial_moment", "edge_centroid"};
+  const std::vector<double> radii = {5, 10, 20, 40, 60, 100};
+  std::map<std::string, std::vector<double>> us;  // per locator (and peer), per radius
+  for (double r : radii) {
+    std::vector<GrayImage> images;
+    std::vector<cv::Mat> crops;
+    std::vector<DotHint> hints;
+    for (int i = 0; i < 10; ++i) {
+      Condition cond;
+      cond.radius_px = r;
+      const Eigen::Vector2d truth = offset_centre(r, i, (3 * i) % 10);
+      GrayImage img = render_disk(disk_options(cond, truth));
+      add_gaussian_noise(&img, noise_sigma(40, 100.0), 7919ULL * i + 3);
+      quantize(&img, SampleDepth::u8);
+      DotHint hint;
+      hint.center_px = truth + Eigen::Vector2d(0.31, -0.23);
+      hint.radius_px = 1.05 * r;
+      crops.push_back(bench::to_cv(img));
+      images.push_back(std::move(img));
+      hints.push_back(hint);
+    }
+    const int reps = std::max(1, static_cast<int>(4000.0 / (r * r)));
+    for (const Method& m : methods) {
+      if (std::find(timed.begin(), timed.end(), m.name) == timed.end() && m.name != "blob") continue;
+      us[m.name].push_back(1e6 * best_seconds_per_dot(images.size(), reps, [&](std::size_t i) {
+        (void)m.locator->locate(images[i], hints[i]);
+      }));
+    }
+    us["cv::fitEllipse"].push_back(1e6 * best_seconds_per_dot(crops.size(), reps, [&](std::size_t i) {
+      (void)opencv_fit_ellipse_centre(crops[i]);
+    }));
+  }
+  const std::size_t r20 = 2;
+  std::string out = "## Speed per dot against the radius (1 thread, 40 dB, 8-bit)\n\n";
+  out += "CPU us per dot (the thread's clock), the best of 5 repeats; in brackets the ratio to the same method at r = 20. "
+         "Peers on the same images in the same run: `cv::fitEllipse` on the dot's contour "
+         "(Otsu threshold, `findContours`) and `blob` (SimpleBlobDetector).\n\n| method |";
+  for (double r : radii) out += " r=" + fmt(r, "%.0f") + " |";
+  out += " r=20 / fitEllipse |\n|---|";
+  for (std::size_t k = 0; k <= radii.size(); ++k) out += "---|";
+  out += "\n";
+  std::vector<std::string> rows = timed;
+  rows.push_back("blob");
+  rows.push_back("cv::fitEllipse");
+  for (const std::string& name : rows) {
+    const std::vector<double>& v = us[name];
+    out += "| " + name + " |";
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      out += " " + fmt(v[k], "%.1f");
+      if (k != r20) out += " (" + fmt(v[k] / v[r20], "%.2f") + ")";
+      out += " |";
+    }
+    out += " " + fmt(v[r20] / us["cv::fitEllipse"][r20], "%.2f") + " |\n";
+  }
+  return out + "\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int trials = 30;
   int grid_n = 10;
   std::string md_path, plot_path;
+  bool speed_only = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--trials" && a + 1 < argc) trials = std::max(1, std::atoi(argv[++a]));
     else if (arg == "--md" && a + 1 < argc) md_path = argv[++a];
     else if (arg == "--plot" && a + 1 < argc) plot_path = argv[++a];
     else if (arg == "--quick") { trials = 4; grid_n = 5; }
+    else if (arg == "--speed") speed_only = true;
     else {
-      std::fprintf(stderr, "usage: locator_bench [--trials N] [--md FILE] [--plot FILE.png] [--quick]\n");
+      std::fprintf(stderr, "usage: locator_bench [--trials N] [--md FILE] [--plot FILE.png] [--quick] [--speed]\n");
       return 2;
     }
   }
@@ -200,6 +304,10 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     md << s;
   };
+  if (speed_only) {
+    both(speed_table(methods));
+    return bench::write_report(md_path, md.str());
+  }
   both("# Locator benchmark: the seed's Tables 1-2 and beyond\n\n");
   both("Generated by `bench/locator_bench` (" + std::to_string(trials) + " noise trials per offset, " +
        std::to_string(grid_n * grid_n) +
@@ -234,6 +342,7 @@ int main(int argc, char** argv) {
     }
   }
   both("| *CRB (radial)* | 0 | " + fmt(crb50, "%.5f") + " | " + fmt(crb40, "%.5f") + " | | | |\n\n");
+  both(speed_table(methods));
 
   // 16-bit: against the bound.
   Condition h50 = db50, h40 = db40;
