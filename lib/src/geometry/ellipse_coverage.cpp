@@ -108,10 +108,11 @@ inline void add_sector(const Frame& f, const Vector2d& p, const Vector2d& ep, co
   }
 }
 
-// Adds the edge a -> b (absolute a, b; local ea, eb) against the unit circle.
-template <bool kArcs>
-inline void add_edge(const Frame& f, const Vector2d& a, const Vector2d& ea, const Vector2d& b, const Vector2d& eb,
-                     ArcSums* s) {
+// Splits the edge a -> b (absolute a, b; local ea, eb) at the unit circle, in order: each
+// piece outside it to outside(p, ep, q, eq), the piece inside to inside(la, lb) (local).
+template <typename Outside, typename Inside>
+inline void split_edge(const Frame& f, const Vector2d& a, const Vector2d& ea, const Vector2d& b, const Vector2d& eb,
+                       const Outside& outside, const Inside& inside) {
   const Vector2d d = eb - ea;
   const double dd = d.squaredNorm();
   if (!(dd > 0.0)) return;
@@ -120,7 +121,7 @@ inline void add_edge(const Frame& f, const Vector2d& a, const Vector2d& ea, cons
   const double aa1 = f.oo1 + 2.0 * f.o.dot(ea) + ea.squaredNorm();  // |a|^2 - 1
   const double disc = ad * ad / dd - aa1;
   if (!(disc > 0.0)) {
-    add_sector<kArcs>(f, a, ea, b, eb, s);
+    outside(a, ea, b, eb);
     return;
   }
   const double t0 = -ad / dd;
@@ -128,7 +129,7 @@ inline void add_edge(const Frame& f, const Vector2d& a, const Vector2d& ea, cons
   const double t1 = t0 - w;
   const double t2 = t0 + w;
   if (t2 <= 0.0 || t1 >= 1.0) {
-    add_sector<kArcs>(f, a, ea, b, eb, s);
+    outside(a, ea, b, eb);
     return;
   }
   Vector2d pa = a, la = ea;
@@ -136,15 +137,74 @@ inline void add_edge(const Frame& f, const Vector2d& a, const Vector2d& ea, cons
   if (t1 > 0.0) {
     pa = a + t1 * d;
     la = ea + t1 * d;
-    add_sector<kArcs>(f, a, ea, pa, la, s);
+    outside(a, ea, pa, la);
   }
   if (t2 < 1.0) {
     pb = a + t2 * d;
     lb = ea + t2 * d;
   }
-  s->area2 += cross2(la, lb);
-  if (t2 < 1.0) add_sector<kArcs>(f, pb, lb, b, eb, s);
+  inside(la, lb);
+  if (t2 < 1.0) outside(pb, lb, b, eb);
 }
+
+// Each outside piece as its own sector.
+template <bool kArcs>
+inline void add_edge(const Frame& f, const Vector2d& a, const Vector2d& ea, const Vector2d& b, const Vector2d& eb,
+                     ArcSums* s) {
+  split_edge(
+      f, a, ea, b, eb,
+      [&](const Vector2d& p, const Vector2d& ep, const Vector2d& q, const Vector2d& eq) {
+        add_sector<kArcs>(f, p, ep, q, eq, s);
+      },
+      [&](const Vector2d& la, const Vector2d& lb) { s->area2 += cross2(la, lb); });
+}
+
+// The polygon's runs of consecutive outside pieces, each summed as one sector from the
+// run's first point to its last (the sector areas and the arc sums of the pieces add up
+// to exactly that). Valid while a run sweeps less than pi about the origin: for polygons
+// small against the circle. A run may wrap from the last edge to the first.
+struct SectorRuns {
+  bool open = false;          // a run is open: from (s, es) to (e, ee) so far
+  bool leading = true;        // no inside piece yet: the open run may continue at the end
+  bool has_lead = false;      // the first run ended before the first inside piece, at (l, el)
+  Vector2d s{0.0, 0.0}, es{0.0, 0.0}, e{0.0, 0.0}, ee{0.0, 0.0}, l{0.0, 0.0}, el{0.0, 0.0};
+  void piece(const Vector2d& p, const Vector2d& ep, const Vector2d& q, const Vector2d& eq) {
+    if (!open) {
+      open = true;
+      s = p;
+      es = ep;
+    }
+    e = q;
+    ee = eq;
+  }
+  // Before an inside piece: closes the open run (the leading one is kept for the end).
+  template <bool kArcs>
+  void inside(const Frame& f, ArcSums* sums) {
+    if (open) {
+      if (leading) {
+        has_lead = true;
+        l = e;
+        el = ee;
+      } else {
+        add_sector<kArcs>(f, s, es, e, ee, sums);
+      }
+      open = false;
+    }
+    leading = false;
+  }
+  // After the last edge: the open run, continued by the leading one. Without an inside
+  // piece no edge met the circle, and nothing is added.
+  template <bool kArcs>
+  void finish(const Frame& f, const Vector2d& first, const Vector2d& efirst, ArcSums* sums) {
+    if (leading) return;
+    if (open) {
+      if (has_lead) add_sector<kArcs>(f, s, es, l, el, sums);
+      else add_sector<kArcs>(f, s, es, e, ee, sums);
+    } else if (has_lead) {
+      add_sector<kArcs>(f, first, efirst, l, el, sums);
+    }
+  }
+};
 
 }  // namespace
 
@@ -168,6 +228,37 @@ double disk_convex_polygon_area(const Eigen::Vector2d& c, double r, const std::v
   return std::isfinite(area) ? area : 0.0;
 }
 
+namespace {
+
+// The sums of the mapped pixel (corners p, and relative to the frame's origin e) against
+// the unit circle. A pixel small against the circle (bounding radius below 0.35: where it
+// reaches the circle it lies beyond 0.3 of the centre, so a run of outside pieces sweeps
+// well under pi) has each run of outside pieces summed as one sector; one that no edge
+// meets lies outside the circle (the caller handles the pixel inside it) and sums to 0.
+// Larger pixels go piece by piece.
+template <bool kArcs>
+void pixel_arc_sums(const Frame& f, const Vector2d (&p)[4], const Vector2d (&e)[4], ArcSums* s) {
+  constexpr double kSmall = 0.35;
+  const bool small = std::max((e[2] - e[0]).squaredNorm(), (e[3] - e[1]).squaredNorm()) < 4.0 * kSmall * kSmall;
+  if (!small) {
+    for (int i = 0; i < 4; ++i) add_edge<kArcs>(f, p[i], e[i], p[(i + 1) & 3], e[(i + 1) & 3], s);
+    return;
+  }
+  SectorRuns runs;
+  for (int i = 0; i < 4; ++i) {
+    split_edge(
+        f, p[i], e[i], p[(i + 1) & 3], e[(i + 1) & 3],
+        [&](const Vector2d& a, const Vector2d& ea, const Vector2d& b, const Vector2d& eb) { runs.piece(a, ea, b, eb); },
+        [&](const Vector2d& la, const Vector2d& lb) {
+          runs.inside<kArcs>(f, s);
+          s->area2 += cross2(la, lb);
+        });
+  }
+  runs.finish<kArcs>(f, p[0], e[0], s);
+}
+
+}  // namespace
+
 namespace detail {
 
 double ellipse_coverage_unit_frame(const Eigen::Vector2d& q, const Eigen::Matrix2d& M, const Eigen::Matrix2d& A,
@@ -190,9 +281,9 @@ double ellipse_coverage_unit_frame(const Eigen::Vector2d& q, const Eigen::Matrix
   const Vector2d e[4] = {-hx - hy, hx - hy, hx + hy, hy - hx};
   ArcSums s;
   if (want_gradient) {
-    for (int i = 0; i < 4; ++i) add_edge<true>(f, p[i], e[i], p[(i + 1) & 3], e[(i + 1) & 3], &s);
+    pixel_arc_sums<true>(f, p, e, &s);
   } else {
-    for (int i = 0; i < 4; ++i) add_edge<false>(f, p[i], e[i], p[(i + 1) & 3], e[(i + 1) & 3], &s);
+    pixel_arc_sums<false>(f, p, e, &s);
   }
   // The raw signed area has the sign of det M = sign of det A, so detA * raw = |detA| * area.
   const double value = std::clamp(0.5 * A.determinant() * s.area2, 0.0, 1.0);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace circlecal::locate_detail {
 
@@ -52,9 +53,12 @@ std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& h
     return fail(LocateStatus::touches_border, "the hinted dot is cut by the image border");
   Window w{std::max(0, cx - half), std::max(0, cy - half), std::min(image.width - 1, cx + half),
            std::min(image.height - 1, cy + half)};
-  for (int y = w.y0; y <= w.y1; ++y)
-    for (int x = w.x0; x <= w.x1; ++x)
-      if (!std::isfinite(image.at(x, y))) return fail(LocateStatus::invalid_input, "non-finite pixel near the dot");
+  bool finite = true;  // no early exit: the test vectorises
+  for (int y = w.y0; y <= w.y1; ++y) {
+    const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width;
+    for (int x = w.x0; x <= w.x1; ++x) finite &= std::abs(row[x]) <= std::numeric_limits<float>::max();
+  }
+  if (!finite) return fail(LocateStatus::invalid_input, "non-finite pixel near the dot");
   *window = w;
   return std::nullopt;
 }
@@ -150,33 +154,47 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
       om[i] = sx * sx + sy * sy;
     }
   }
-  constexpr float kTan22_5 = 0.41421356f;
-  const double outward = polarity == Polarity::light ? -1.0 : 1.0;
-  struct Candidate {
-    EdgePixel e;
-    float mag2;
-  };
-  std::vector<Candidate> maxima;
-  float max_mag2 = 0.0f;
-  for (int j = 1; j < h - 1; ++j) {
+  // The annulus's rows: [i0, i1] holds the row's pixels within r_out (the exact test
+  // follows per pixel).
+  const auto row_range = [&](int j, int* i0, int* i1) {
     const double dy = y0 + j - hint.center_px.y();
     const double half = r_out2 - dy * dy;
-    if (half < 0.0) continue;
+    if (half < 0.0) return false;
     const double s = std::sqrt(half);
-    const int i0 = std::max(1, static_cast<int>(std::floor(hint.center_px.x() - s)) - x0);
-    const int i1 = std::min(w - 2, static_cast<int>(std::ceil(hint.center_px.x() + s)) - x0);
+    *i0 = std::max(1, static_cast<int>(std::floor(hint.center_px.x() - s)) - x0);
+    *i1 = std::min(w - 2, static_cast<int>(std::ceil(hint.center_px.x() + s)) - x0);
+    return true;
+  };
+  // The strongest magnitude in the annulus, then the pixels above a quarter of it.
+  float max_mag2 = 0.0f;
+  for (int j = 1; j < h - 1; ++j) {
+    int i0, i1;
+    if (!row_range(j, &i0, &i1)) continue;
+    const double dy = y0 + j - hint.center_px.y();
+    const float* m0 = &mag2[static_cast<std::size_t>(j) * w];
+    for (int i = i0; i <= i1; ++i) {
+      const double dx = x0 + i - hint.center_px.x();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= r_in2 && d2 <= r_out2) max_mag2 = std::max(max_mag2, m0[i]);
+    }
+  }
+  const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
+  constexpr float kTan22_5 = 0.41421356f;
+  const double outward = polarity == Polarity::light ? -1.0 : 1.0;
+  for (int j = 1; j < h - 1; ++j) {
+    int i0, i1;
+    if (!row_range(j, &i0, &i1)) continue;
+    const double dy = y0 + j - hint.center_px.y();
     const std::size_t row = static_cast<std::size_t>(j) * w;
     const float* m0 = &mag2[row];
     const float* mu = m0 - w;
     const float* md = m0 + w;
     for (int i = i0; i <= i1; ++i) {
+      const float m = m0[i];
+      if (m < threshold2) continue;
       const double dx = x0 + i - hint.center_px.x();
       const double d2 = dx * dx + dy * dy;
       if (d2 < r_in2 || d2 > r_out2) continue;
-      const float m = m0[i];
-      max_mag2 = std::max(max_mag2, m);
-      // Below the final threshold against the running maximum: below it against the final one.
-      if (m < 0.0625f * max_mag2) continue;
       const float sx = gx[row + i], sy = gy[row + i];
       // Gradient towards the bright side (outward for a dark dot, inward for a light one),
       // within 60 degrees of the radial direction: cos > 0.5.
@@ -195,12 +213,9 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
       } else {
         a = mu[i + 1], b = md[i - 1];
       }
-      if (m >= a && m >= b && m > 0.0f) maxima.push_back({{x0 + i, y0 + j, sx, sy}, m});
+      if (m >= a && m >= b && m > 0.0f) edges.push_back({x0 + i, y0 + j, sx, sy});
     }
   }
-  const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
-  for (const Candidate& c : maxima)
-    if (c.mag2 >= threshold2) edges.push_back(c.e);
   return edges;
 }
 
