@@ -46,11 +46,19 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
     for (int l = 0; l < lines; ++l) {
       const double* s = src + l * line_step;
       double* d = dst + l * line_step;
-      for (int j = 0; j < len; ++j) {
+      const auto clamped = [&](int j) {
         double sum = 0.0;
         for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, len - 1) * step];
         d[j * step] = sum;
+      };
+      // The taps leave the line only within R of its ends.
+      for (int j = 0; j < std::min(R, len); ++j) clamped(j);
+      for (int j = R; j < len - R; ++j) {
+        double sum = 0.0;
+        for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[(j + m) * step];
+        d[j * step] = sum;
       }
+      for (int j = std::max(R, len - R); j < len; ++j) clamped(j);
     }
   };
   pass(cov.data(), tmp.data(), 1, w, h, w);                 // along the rows
