@@ -76,6 +76,20 @@ std::optional<LocateResult> check_outline_inside(const GrayImage& image, const E
 }
 
 namespace {
+// The 3x3 Sobel operator on pixels [ia, ib] of a row (up, mid, down: the rows above, at
+// and below it): gradient and squared magnitude. A function of its own so that the loop
+// vectorises (inline in sobel_edge_pixels, it does not).
+void sobel_row(const float* up, const float* mid, const float* down, float* __restrict__ ox, float* __restrict__ oy,
+               float* __restrict__ om, int ia, int ib) {
+  for (int i = ia; i <= ib; ++i) {
+    const float sx = (up[i + 1] + 2.0f * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2.0f * mid[i - 1] + down[i - 1]);
+    const float sy = (down[i - 1] + 2.0f * down[i] + down[i + 1]) - (up[i - 1] + 2.0f * up[i] + up[i + 1]);
+    ox[i] = sx;
+    oy[i] = sy;
+    om[i] = sx * sx + sy * sy;
+  }
+}
+
 double median(std::vector<float>* v) {
   if (v->empty()) return 0.0;
   auto mid = v->begin() + static_cast<std::ptrdiff_t>(v->size() / 2);
@@ -140,19 +154,9 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     const double sq = std::sqrt(half);
     const int ia = std::max(0, static_cast<int>(std::floor(hint.center_px.x() - sq)) - x0);
     const int ib = std::min(w - 1, static_cast<int>(std::ceil(hint.center_px.x() + sq)) - x0);
-    const float* __restrict__ up = &image.pixels[static_cast<std::size_t>(y0 + j - 1) * image.width + x0];
-    const float* __restrict__ mid = up + image.width;
-    const float* __restrict__ down = mid + image.width;
-    float* __restrict__ ox = &gx[static_cast<std::size_t>(j) * w];
-    float* __restrict__ oy = &gy[static_cast<std::size_t>(j) * w];
-    float* __restrict__ om = &mag2[static_cast<std::size_t>(j) * w];
-    for (int i = ia; i <= ib; ++i) {
-      const float sx = (up[i + 1] + 2.0f * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2.0f * mid[i - 1] + down[i - 1]);
-      const float sy = (down[i - 1] + 2.0f * down[i] + down[i + 1]) - (up[i - 1] + 2.0f * up[i] + up[i + 1]);
-      ox[i] = sx;
-      oy[i] = sy;
-      om[i] = sx * sx + sy * sy;
-    }
+    const float* up = &image.pixels[static_cast<std::size_t>(y0 + j - 1) * image.width + x0];
+    const std::size_t row = static_cast<std::size_t>(j) * w;
+    sobel_row(up, up + image.width, up + 2 * image.width, &gx[row], &gy[row], &mag2[row], ia, ib);
   }
   // The annulus's rows: [i0, i1] holds the row's pixels within r_out (the exact test
   // follows per pixel).
