@@ -28,8 +28,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   const int gx0 = ox0 - R, gy0 = oy0 - R;
   const int gw = any ? ox1 - ox0 + 1 + 2 * R : 0;
   const int gh = any ? oy1 - oy0 + 1 + 2 * R : 0;
-  band_cells_.clear();
-  for (auto& d : dC_) d.clear();
+  n_band_ = 0;
   band_row_.assign(1, 0);
   fit_runs_.clear();
   oact_.reset(0);
@@ -79,22 +78,23 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
         const auto band_run = [&](int a, int b) {  // [a, b)
           if (a >= b) return;
           band_.runs.push_back({a, b});
+          reserve_band(n_band_ + static_cast<std::size_t>(b - a));
           Eigen::Vector2d q = q0 + static_cast<double>(a) * m1;
-          for (int lx = a; lx < b; ++lx, q += m1) {
+          for (int lx = a; lx < b; ++lx, q += m1, ++n_band_) {
             Crow[lx] = coverage::detail::ellipse_coverage_unit_frame(q, M, A, &dc, &dA);
-            band_cells_.push_back(row + lx);
-            dC_[0].push_back(static_cast<float>(dc.x()));
-            dC_[1].push_back(static_cast<float>(dc.y()));
-            dC_[2].push_back(static_cast<float>(dA(0, 0)));
-            dC_[3].push_back(static_cast<float>(dA(0, 1) + dA(1, 0)));
-            dC_[4].push_back(static_cast<float>(dA(1, 1)));
+            band_cells_[n_band_] = row + lx;
+            dC_[0][n_band_] = static_cast<float>(dc.x());
+            dC_[1][n_band_] = static_cast<float>(dc.y());
+            dC_[2][n_band_] = static_cast<float>(dA(0, 0));
+            dC_[3][n_band_] = static_cast<float>(dA(0, 1) + dA(1, 0));
+            dC_[4][n_band_] = static_cast<float>(dA(1, 1));
           }
         };
         band_run(o_first, i_first);
         band_run(std::max(i_first, i_last + 1), o_last + 1);
       }
       band_.end_row();
-      band_row_.push_back(static_cast<int>(band_cells_.size()));
+      band_row_.push_back(static_cast<int>(n_band_));
     }
 
     // ---- Row pass on the output columns [R, gw - R), every grid row: on the band dilated
@@ -302,7 +302,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   // band dilated by R along the column, then (K ⊛ r)(q) = Σ_n w_n U(q + n rows) at the band
   // cells q whose footprint lies in the grid (the others are > R from every fit pixel).
   Eigen::Matrix<double, 5, 1> g_geo = Eigen::Matrix<double, 5, 1>::Zero();
-  if (any && !band_cells_.empty() && n_model > 0) {
+  if (any && n_band_ > 0 && n_model > 0) {
     RowRuns& inner = inner_;
     inner.reset(gh);
     for (int ly = 0; ly < gh; ++ly) {

@@ -315,7 +315,15 @@ class Model {
   // returning.
   std::vector<double> C_, T0_, T1_, Rg_, U_;
   std::array<std::vector<float>, 5> TJ_;  // Jacobian channels after the row pass (full)
-  // The band cells (grid indices, in row order) and their coverage derivatives.
+  // Room for n band cells (the buffers only grow: no allocation or clearing per evaluation).
+  void reserve_band(std::size_t n) {
+    if (band_cells_.size() >= n) return;
+    band_cells_.resize(2 * n);
+    for (auto& d : dC_) d.resize(2 * n);
+  }
+  // The band cells (grid indices, in row order; the first n_band_ of the buffers) and their
+  // coverage derivatives.
+  std::size_t n_band_ = 0;
   std::vector<std::size_t> band_cells_;
   std::array<std::vector<float>, 5> dC_;  // float: they feed H (~1e-5 suffices) and g (~1e-7)
   std::vector<int> band_row_;             // band cells of grid row r: [band_row_[r], band_row_[r + 1])
