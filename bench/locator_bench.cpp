@@ -9,8 +9,9 @@
 // grid of sub-pixel offsets; ideal, 50 dB and 40 dB with N noise trials per offset. Error is
 // the Euclidean distance from the true centre. Each locator gets the same images and the
 // same hint (true centre + (0.31, -0.23) px, radius x 1.05, polarity automatic), as a
-// candidate detector would give it. Times are wall-clock per locate() call, and are printed
-// as a ratio to OpenCV's SimpleBlobDetector (the "blob" locator) in the same run.
+// candidate detector would give it. Times are this thread's CPU time per locate() call (on a
+// shared machine wall time counts other processes), printed as a ratio to OpenCV's
+// SimpleBlobDetector (the "blob" locator) in the same run.
 //
 // Speed per dot against the radius (--speed: that table only): 1 thread, 10 dots per
 // radius (40 dB, 8-bit), each locator's mean CPU time per dot (the thread's CPU clock: the
@@ -26,7 +27,6 @@
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -80,6 +80,13 @@ DiskRenderOptions disk_options(const Condition& cond, const Eigen::Vector2d& cen
   return o;
 }
 
+// This thread's CPU time in seconds: on a shared machine, wall time counts other processes.
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 // Runs every method on the same images: offsets x trials.
 std::vector<Stats> run_condition(const std::vector<Method>& methods, const Condition& cond, int grid_n) {
   std::vector<Stats> stats(methods.size());
@@ -98,9 +105,9 @@ std::vector<Stats> run_condition(const std::vector<Method>& methods, const Condi
         hint.center_px = truth + Eigen::Vector2d(0.31, -0.23);
         hint.radius_px = 1.05 * cond.radius_px;
         for (std::size_t m = 0; m < methods.size(); ++m) {
-          const auto t0 = std::chrono::steady_clock::now();
+          const double t0 = thread_cpu_seconds();
           const LocateResult r = methods[m].locator->locate(img, hint);
-          seconds[m] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          seconds[m] += thread_cpu_seconds() - t0;
           if (!r.ok()) {
             ++stats[m].failures;
             continue;
@@ -192,13 +199,6 @@ Eigen::Vector2d opencv_fit_ellipse_centre(const cv::Mat& crop) {
   if (contours.empty() || contours[best].size() < 5) return {kInf, kInf};
   const cv::RotatedRect e = cv::fitEllipse(contours[best]);
   return {e.center.x, e.center.y};
-}
-
-// This thread's CPU time in seconds: on a shared machine, wall time counts other processes.
-double thread_cpu_seconds() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 // Mean CPU seconds per call of f over the dots, the best of 5 repeats of `reps` rounds.
