@@ -32,9 +32,16 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
   const double out2 = (1.0 + cell_u) * (1.0 + cell_u);
   for (int r = 0; r < h; ++r) {
     const int y = box->y0 + r;
+    // The unit-frame position along the row: q0 + q M e_x.
+    const Eigen::Vector2d q0 = M * (Eigen::Vector2d(box->x0, y) - c);
+    double* u2row = box->unit2.data() + static_cast<std::size_t>(r) * w;
+    for (int q = 0; q < w; ++q) {
+      const double ux = q0.x() + q * M(0, 0), uy = q0.y() + q * M(1, 0);
+      u2row[q] = ux * ux + uy * uy;
+    }
     for (int q = 0; q < w; ++q) {
       const std::size_t i = static_cast<std::size_t>(r) * w + q;
-      const double u2 = box->unit2[i] = (M * (Eigen::Vector2d(box->x0 + q, y) - c)).squaredNorm();
+      const double u2 = u2row[q];
       double v = 0.0;
       if (u2 < in2) v = 1.0;
       else if (u2 <= out2) v = coverage::ellipse_pixel_coverage(c, A, box->x0 + q, y);
@@ -81,14 +88,26 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
     const bool row_in_box = sp.y >= box.y0 && sp.y < box.y0 + box.h;
     double s1 = 0, sb = 0, sbb = 0, su = 0, sbu = 0, sbbu = 0, suu = 0, sbuu = 0, sbbuu = 0;
     double si = 0, sib = 0, siu = 0, sibu = 0;
-    for (int px = sp.x_begin; px < sp.x_end; ++px) {
-      double B = 0.0;
-      if (row_in_box && px >= box.x0 && px < box.x0 + box.w) {
-        const double u2 = box.unit2_at(px, sp.y);
-        if (u2 >= in2 && u2 <= out2) continue;
-        *interior += u2 < in2;
-        B = box.blurred[static_cast<std::size_t>(sp.y - box.y0) * box.w + (px - box.x0)];
+    // Outside the box B = 0: only the sums without B.
+    const auto outside = [&](int xa, int xb) {
+      for (int px = xa; px < xb; ++px) {
+        const double du = (px - fitted.cx) * fitted.inv_s;
+        const double I = row[px];
+        s1 += 1.0;
+        su += du;
+        suu += du * du;
+        si += I;
+        siu += I * du;
       }
+    };
+    const int bx0 = row_in_box ? std::clamp(box.x0, sp.x_begin, sp.x_end) : sp.x_end;
+    const int bx1 = row_in_box ? std::clamp(box.x0 + box.w, bx0, sp.x_end) : sp.x_end;
+    outside(sp.x_begin, bx0);
+    for (int px = bx0; px < bx1; ++px) {
+      const double u2 = box.unit2_at(px, sp.y);
+      if (u2 >= in2 && u2 <= out2) continue;
+      *interior += u2 < in2;
+      const double B = box.blurred[static_cast<std::size_t>(sp.y - box.y0) * box.w + (px - box.x0)];
       const double du = (px - fitted.cx) * fitted.inv_s;
       const double I = row[px];
       s1 += 1.0;
@@ -105,6 +124,7 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
       siu += I * du;
       sibu += I * B * du;
     }
+    outside(bx1, sp.x_end);
     const double v = (sp.y - fitted.cy) * fitted.inv_s, v2 = v * v;
     const double n[6][6] = {{s1, sb, su, v * s1, sbu, v * sb},
                             {0, sbb, sbu, v * sb, sbbu, v * sbb},
