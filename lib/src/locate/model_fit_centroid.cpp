@@ -88,17 +88,19 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
     const bool row_in_box = sp.y >= box.y0 && sp.y < box.y0 + box.h;
     double s1 = 0, sb = 0, sbb = 0, su = 0, sbu = 0, sbbu = 0, suu = 0, sbuu = 0, sbbuu = 0;
     double si = 0, sib = 0, siu = 0, sibu = 0;
-    // Outside the box B = 0: only the sums without B.
+    // The sums without B (all a pixel outside the box, where B = 0, adds); du and I out.
+    const auto add_light = [&](int px, double* du, double* I) {
+      *du = (px - fitted.cx) * fitted.inv_s;
+      *I = row[px];
+      s1 += 1.0;
+      su += *du;
+      suu += *du * *du;
+      si += *I;
+      siu += *I * *du;
+    };
     const auto outside = [&](int xa, int xb) {
-      for (int px = xa; px < xb; ++px) {
-        const double du = (px - fitted.cx) * fitted.inv_s;
-        const double I = row[px];
-        s1 += 1.0;
-        su += du;
-        suu += du * du;
-        si += I;
-        siu += I * du;
-      }
+      double du, I;
+      for (int px = xa; px < xb; ++px) add_light(px, &du, &I);
     };
     const int bx0 = row_in_box ? std::clamp(box.x0, sp.x_begin, sp.x_end) : sp.x_end;
     const int bx1 = row_in_box ? std::clamp(box.x0 + box.w, bx0, sp.x_end) : sp.x_end;
@@ -108,20 +110,15 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
       if (u2 >= in2 && u2 <= out2) continue;
       *interior += u2 < in2;
       const double B = box.blurred[static_cast<std::size_t>(sp.y - box.y0) * box.w + (px - box.x0)];
-      const double du = (px - fitted.cx) * fitted.inv_s;
-      const double I = row[px];
-      s1 += 1.0;
+      double du, I;
+      add_light(px, &du, &I);
       sb += B;
       sbb += B * B;
-      su += du;
       sbu += B * du;
       sbbu += B * B * du;
-      suu += du * du;
       sbuu += B * du * du;
       sbbuu += B * B * du * du;
-      si += I;
       sib += I * B;
-      siu += I * du;
       sibu += I * B * du;
     }
     outside(bx1, sp.x_end);
