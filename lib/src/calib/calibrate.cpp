@@ -1,13 +1,11 @@
-// calibrate(): validation, closed-form start (calib/init.*), Ceres refinement with
-// outlier rounds, covariance.
+// calibrate() in its stages: prepare the views, the closed-form start (calib/init.*), the
+// starting solves, the refinement with outlier rounds and covariance (calib/stages.*), the
+// result.
 
 #include <circlecal/calibrate.hpp>
 
-#include <circlecal/circle_image.hpp>
-#include <circlecal/projection_diff.hpp>
-
 #include "calib/init.hpp"
-#include "calib/reprojection_cost.hpp"
+#include "calib/stages.hpp"
 
 #include <ceres/ceres.h>
 
@@ -15,9 +13,7 @@
 
 #include <algorithm>
 #include <array>
-#include <limits>
 #include <cmath>
-#include <memory>
 #include <set>
 #include <sstream>
 
@@ -58,81 +54,26 @@ bool CalibrationOptions::IsValid(std::string* error) const {
 namespace {
 
 constexpr double kMinCollinearity = 1e-3;  // minor/major spread of points below which they form a line
-constexpr int kMinViews = 3;
+using calib::kMinViews;
 
+// The parameters of calibrate()'s problem.
 struct Problem {
   std::vector<double> intrinsics;
-  std::vector<std::array<double, 6>> poses;  // per used view: angle-axis, translation
-  std::array<double, 2> warp{0.0, 0.0};      // calobject_warp (CostSpec::warp), metres
+  std::vector<calib::Pose6> poses;       // per used view: cam_from_board
+  std::array<double, 2> warp{0.0, 0.0};  // calobject_warp (CostSpec::warp), metres
 };
 
-ceres::LossFunction* make_loss(const CalibrationOptions& o) {
-  switch (o.loss) {
-    case RobustLoss::none: return nullptr;
-    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
-    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
-  }
-  return nullptr;
-}
-
-// What each residual predicts: the camera model, the aspect-ratio tie and the bias model.
-struct CostSpec {
-  CameraModel model = CameraModel::opencv5;
-  double aspect = 0.0;       // > 0: fy = fx * aspect
-  bool bias_model = false;   // predict the measured centre (circle_image.hpp), not the projected one
-  double radius_m = 0.0;
-  bool warp = false;                  // calobject_warp: a third parameter block (Problem::warp)
-  Eigen::Vector2d board_lo{0.0, 0.0}, board_hi{1.0, 1.0};  // the board's extent, for the warp's u, v
-};
-
-ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object) {
-  return calib::with_model(spec.model, [&](auto m) -> ceres::CostFunction* {
-    using Model = decltype(m);
-    if (spec.warp) {
-      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
-      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
-      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
-      if (spec.bias_model) {
-        using Cost = calib::WarpedCost<calib::CircleCentreCost<Model>>;
-        return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6, 2>(new Cost(
-            new calib::CircleCentreCost<Model>(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v));
-      }
-      using Cost = calib::WarpedCost<calib::ReprojectionCost<Model>>;
-      return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6, 2>(
-          new Cost(new calib::ReprojectionCost<Model>(observed, object, spec.aspect), u, v));
-    }
-    if (spec.bias_model) {
-      using Cost = calib::CircleCentreCost<Model>;
-      return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(
-          new Cost(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples));
-    }
-    using Cost = calib::ReprojectionCost<Model>;
-    return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, 6>(new Cost(observed, object, spec.aspect));
-  });
-}
-
-struct Residuals {
-  std::vector<std::vector<Eigen::Vector2d>> per_point;  // per used view
-  bool ok = true;
-};
-
-Residuals compute_residuals(const CostSpec& spec, const Problem& p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
-                            const std::vector<Eigen::Vector3d>& object) {
-  Residuals r;
-  r.per_point.resize(obs.size());
-  for (size_t v = 0; v < obs.size(); ++v) {
-    for (size_t i = 0; i < object.size(); ++i) {
-      std::unique_ptr<ceres::CostFunction> cost(make_cost(spec, obs[v][i], object[i]));
-      const double* blocks[3] = {p.intrinsics.data(), p.poses[v].data(), p.warp.data()};
-      double res[2] = {0.0, 0.0};
-      if (!cost->Evaluate(blocks, res, nullptr)) {
-        r.ok = false;
-        res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
-      }
-      r.per_point[v].emplace_back(res[0], res[1]);
-    }
-  }
-  return r;
+// The views of a problem over `obs` (per used view) with `spec`.
+calib::Observations observations_of(const calib::CostSpec& spec, Problem* p,
+                                    const std::vector<std::vector<Eigen::Vector2d>>& obs,
+                                    const std::vector<std::vector<bool>>& inlier,
+                                    const std::vector<Eigen::Vector3d>& object) {
+  calib::Observations o;
+  for (size_t v = 0; v < obs.size(); ++v) o.groups.push_back({&spec, p->intrinsics.data(), nullptr, p->poses[v].data(), &obs[v]});
+  o.inlier = inlier;
+  o.object = &object;
+  o.warp = p->warp.data();
+  return o;
 }
 
 struct SolveOutput {
@@ -143,127 +84,51 @@ struct SolveOutput {
   double observation_sigma_px = 0.0;    // sqrt(sum r^2 / dof)
 };
 
-enum class Precision { start, full };
-
-// The residuals of the inliers and the held parameters, on `problem`; returns the residual count.
-int build_problem(const CostSpec& spec, Problem* p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
-                  const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
-                  const std::set<int>& fixed, const CalibrationOptions& options, ceres::Problem* problem) {
-  const int n = static_cast<int>(p->intrinsics.size());
-  int residual_count = 0;
-  for (size_t v = 0; v < obs.size(); ++v) {
-    for (size_t i = 0; i < object.size(); ++i) {
-      if (!inlier[v][i]) continue;
-      if (spec.warp)
-        problem->AddResidualBlock(make_cost(spec, obs[v][i], object[i]), make_loss(options), p->intrinsics.data(),
-                                  p->poses[v].data(), p->warp.data());
-      else
-        problem->AddResidualBlock(make_cost(spec, obs[v][i], object[i]), make_loss(options), p->intrinsics.data(),
-                                  p->poses[v].data());
-      residual_count += 2;
-    }
-  }
-  if (static_cast<int>(fixed.size()) >= n) {
-    problem->SetParameterBlockConstant(p->intrinsics.data());
-  } else if (!fixed.empty()) {
-    problem->SetManifold(p->intrinsics.data(), new ceres::SubsetManifold(n, std::vector<int>(fixed.begin(), fixed.end())));
-  }
-  return residual_count;
-}
-
 // One Ceres solve over the inliers with the given parameters held constant; with
 // `covariance`, the parameters' standard deviations at the solution.
-SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vector<Eigen::Vector2d>>& obs,
-                  const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
-                  const std::set<int>& fixed, const CalibrationOptions& options, bool covariance,
-                  Precision precision = Precision::full) {
+SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>& fixed,
+                  const CalibrationOptions& options, bool covariance, calib::Precision precision = calib::Precision::full) {
+  const calib::CostSpec& spec = *o.groups.front().spec;
   ceres::Problem problem;
   const int n = static_cast<int>(p->intrinsics.size());
-  const int residual_count = build_problem(spec, p, obs, inlier, object, fixed, options, &problem);
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_SCHUR;
-  so.max_num_iterations = options.max_iterations;
-  // The plain problem is solved to the last digits (it is cross-checked against OpenCV to
-  // sigma/10). The bias model starts at the fixed point of the cheap problem, within a few
-  // thousandths of a pixel: 1e-9 relative steps (1e-6 px on fx ~ 1000) end it. A starting
-  // stage (distortion held at zero, or the bias model's fixed-point rounds) only needs to
-  // land near the solution.
-  const double tol = precision == Precision::start ? 1e-8 : spec.bias_model ? 1e-9 : 1e-14;
-  so.function_tolerance = tol;
-  so.gradient_tolerance = 1e-2 * tol;
-  so.parameter_tolerance = tol;
-  so.num_threads = 1;
-  so.logging_type = ceres::SILENT;
+  const int residual_count = calib::add_residuals(o, options, false, &problem);
+  calib::hold_params(p->intrinsics.data(), n, fixed, &problem);
   SolveOutput out;
-  ceres::Solve(so, &problem, &out.summary);
+  ceres::Solve(calib::solver_options(options, spec.bias_model, precision), &problem, &out.summary);
   if (!covariance) return out;
 
-  // The covariance over [intrinsics, poses, warp] (CalibrationResult::full_covariance):
-  // inverse(J^T J) over the free parameters, J the (loss-weighted) Jacobian in that column
-  // order, from a copy of the problem without manifolds (every column there; held ones are
-  // then left out). Computed here, densely, rather than by ceres::Covariance, whose
-  // elimination order over many blocks follows their heap addresses: its last bits changed
-  // from run to run. Rank deficiency (reciprocal condition of the Jacobi-scaled J^T J below
-  // 1e-14, as ceres's DENSE_SVD) means no covariance. With the bias model, the plain
-  // residuals' Jacobian at the same parameters: the bias changes it by ~1e-4 of itself (its
-  // derivatives are the bias's, a fraction of a pixel, against the projection's), which
-  // leaves sigma the same to ~1e-4, for a third of the cost.
-  CostSpec jacobian_spec = spec;
-  jacobian_spec.bias_model = false;
+  // The covariance over [intrinsics, poses, warp] (CalibrationResult::full_covariance),
+  // from a copy of the problem without manifolds (every column there; held ones are then
+  // left out). With the bias model, the plain residuals' Jacobian at the same parameters:
+  // the bias changes it by ~1e-4 of itself (its derivatives are the bias's, a fraction of a
+  // pixel, against the projection's), which leaves sigma the same to ~1e-4, for a third of
+  // the cost.
   ceres::Problem jacobian_problem;
-  build_problem(jacobian_spec, p, obs, inlier, object, {}, options, &jacobian_problem);
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = {p->intrinsics.data()};
-  for (auto& pose : p->poses) eo.parameter_blocks.push_back(pose.data());
-  if (spec.warp) eo.parameter_blocks.push_back(p->warp.data());
-  eo.num_threads = 1;
+  calib::add_residuals(o, options, true, &jacobian_problem);
+  std::vector<double*> blocks = {p->intrinsics.data()};
+  for (auto& pose : p->poses) blocks.push_back(pose.data());
+  if (spec.warp) blocks.push_back(p->warp.data());
   const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
-  ceres::CRSMatrix jac;
-  if (!jacobian_problem.Evaluate(eo, nullptr, nullptr, nullptr, &jac) || jac.num_cols != total) return out;
-  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(total, total);
-  for (int row = 0; row < jac.num_rows; ++row)
-    for (int a = jac.rows[row]; a < jac.rows[row + 1]; ++a)
-      for (int b = jac.rows[row]; b < jac.rows[row + 1]; ++b)
-        jtj(jac.cols[a], jac.cols[b]) += jac.values[a] * jac.values[b];
-  std::vector<int> free_index;
-  for (int i = 0; i < total; ++i)
-    if (i >= n || !fixed.count(i)) free_index.push_back(i);
-  const int m = static_cast<int>(free_index.size());
-  Eigen::MatrixXd a(m, m);
-  Eigen::VectorXd scale(m);
-  for (int i = 0; i < m; ++i) scale[i] = jtj(free_index[i], free_index[i]) > 0.0 ? 1.0 / std::sqrt(jtj(free_index[i], free_index[i])) : 0.0;
-  for (int i = 0; i < m; ++i)
-    for (int k = 0; k < m; ++k) a(i, k) = jtj(free_index[i], free_index[k]) * scale[i] * scale[k];
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(a);
-  if (eig.info() != Eigen::Success || m == 0) return out;
-  const Eigen::VectorXd lambda = eig.eigenvalues();
-  if (!(lambda.minCoeff() > 1e-14 * lambda.maxCoeff())) return out;
-  const Eigen::MatrixXd inv = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
-  std::vector<double> full(static_cast<size_t>(total) * total, 0.0);
-  for (int i = 0; i < m; ++i)
-    for (int k = 0; k < m; ++k)
-      full[static_cast<size_t>(free_index[i]) * total + free_index[k]] = inv(i, k) * scale[i] * scale[k];
+  std::vector<bool> held(total, false);
+  for (int i : fixed) held[i] = true;
+  const Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
+  if (full.size() == 0) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).
-  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(obs.size()) +
+  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(p->poses.size()) +
                           (spec.warp ? 2 : 0);
   const int dof = residual_count - free_params;
   if (dof <= 0) return out;
-  double sum_sq = 0.0;
-  const Residuals r = compute_residuals(spec, *p, obs, object);
-  for (size_t v = 0; v < obs.size(); ++v)
-    for (size_t i = 0; i < object.size(); ++i)
-      if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm();
-  const double variance = sum_sq / dof;
+  const double variance = calib::inlier_sum_sq(calib::evaluate_residuals(o), o.inlier) / dof;
   out.observation_sigma_px = std::sqrt(variance);
-  // fy = aspect * fx under fix_aspect_ratio: fy's row and column are fx's, scaled.
-  if (spec.aspect > 0.0)
-    for (int i = 0; i < total; ++i) {
-      full[static_cast<size_t>(1) * total + i] = spec.aspect * full[static_cast<size_t>(0) * total + i];
-      full[static_cast<size_t>(i) * total + 1] = spec.aspect * full[static_cast<size_t>(i) * total + 0];
+  out.full_covariance.resize(static_cast<size_t>(total) * total);
+  for (int i = 0; i < total; ++i)
+    for (int k = 0; k < total; ++k) {
+      // fy = aspect * fx under fix_aspect_ratio: fy's row and column are fx's, scaled.
+      const int a = spec.aspect > 0.0 && i == 1 ? 0 : i, b = spec.aspect > 0.0 && k == 1 ? 0 : k;
+      const double s = (a != i ? spec.aspect : 1.0) * (b != k ? spec.aspect : 1.0);
+      out.full_covariance[static_cast<size_t>(i) * total + k] = s * full(a, b) * variance;
     }
-  out.full_covariance.resize(full.size());
-  for (size_t i = 0; i < full.size(); ++i) out.full_covariance[i] = full[i] * variance;
   out.covariance.resize(static_cast<size_t>(n) * n);
   for (int i = 0; i < n; ++i)
     for (int k = 0; k < n; ++k) out.covariance[i * n + k] = out.full_covariance[static_cast<size_t>(i) * total + k];
@@ -272,38 +137,35 @@ SolveOutput solve(const CostSpec& spec, Problem* p, const std::vector<std::vecto
   return out;
 }
 
-Pose pose_of(const std::array<double, 6>& x) {
-  Pose pose;
-  pose.rotation_rad = Eigen::Vector3d(x[0], x[1], x[2]);
-  pose.translation_m = Eigen::Vector3d(x[3], x[4], x[5]);
-  return pose;
-}
-
-// Per point: predicted measured centre minus projected centre (zero where either fails).
-std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, const Pose& cam_from_board,
-                                            const std::vector<Eigen::Vector3d>& object, double radius_m) {
-  std::vector<Eigen::Vector2d> bias(object.size(), Eigen::Vector2d::Zero());
-  if (!(radius_m > 0.0)) return bias;
-  for (size_t i = 0; i < object.size(); ++i) {
-    const auto measured = predicted_circle_centre(camera, cam_from_board, object[i].head<2>(), radius_m);
-    const auto projected = project(camera, transform(cam_from_board, object[i]));
-    if (measured && projected) bias[i] = *measured - *projected;
+// Stage 1, prepare the views: the options, grid and size checked; the usable views (right
+// size, finite, not on a line; a partial view counts by its observed points) listed.
+struct PreparedViews {
+  std::vector<Eigen::Vector3d> object;
+  std::vector<int> used;                          // input index of each usable view
+  std::vector<std::vector<Eigen::Vector2d>> obs;  // per used view, every point
+  std::vector<std::vector<bool>> inlier;          // per used view: observed (points a partial view lacks are never inliers)
+  std::vector<Eigen::Vector3d> observed_object(size_t k) const {
+    std::vector<Eigen::Vector3d> o;
+    for (size_t i = 0; i < object.size(); ++i)
+      if (inlier[k][i]) o.push_back(object[i]);
+    return o;
   }
-  return bias;
-}
+  std::vector<Eigen::Vector2d> observed_image(size_t k) const {
+    std::vector<Eigen::Vector2d> o;
+    for (size_t i = 0; i < object.size(); ++i)
+      if (inlier[k][i]) o.push_back(obs[k][i]);
+    return o;
+  }
+  bool complete(size_t k) const { return observed_image(k).size() == object.size(); }
+};
 
-}  // namespace
-
-CalibrationResult calibrate(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
-                            const CalibrationOptions& options) {
-  CalibrationResult result;
-  result.intrinsics.model = options.model;
-  result.intrinsics.width = width;
-  result.intrinsics.height = height;
+// false with result's status and message set.
+bool prepare_views(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
+                   const CalibrationOptions& options, PreparedViews* pv, CalibrationResult* result) {
   auto fail = [&](CalibrationStatus s, const std::string& m) {
-    result.status = s;
-    result.message = m;
-    return result;
+    result->status = s;
+    result->message = m;
+    return false;
   };
   std::string error;
   if (!options.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid options: " + error);
@@ -311,32 +173,14 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   if (width <= 0 || height <= 0) return fail(CalibrationStatus::invalid_input, "image size must be positive");
   if (options.bias == BiasCorrection::model && !(grid.radius_m > 0.0))
     return fail(CalibrationStatus::invalid_input, "the bias model needs the grid's dot radius (radius_m > 0)");
-  const std::vector<Eigen::Vector3d> object = grid_object_points(grid);
+  pv->object = grid_object_points(grid);
   {
     std::vector<Eigen::Vector2d> xy;
-    for (const auto& p : object) xy.emplace_back(p.x(), p.y());
+    for (const auto& p : pv->object) xy.emplace_back(p.x(), p.y());
     if (calib::collinearity(xy) < kMinCollinearity)
       return fail(CalibrationStatus::collinear_points, "the grid's object points lie on a line");
   }
-  result.cam_from_board.assign(views.size(), Pose{});
-  result.view_used.assign(views.size(), false);
-
-  // Usable views: right size, finite, not on a line. A partial view counts by its observed
-  // points (ViewObservation::present): the subsets below.
-  std::vector<int> used;
   int collinear_views = 0;
-  auto observed_object = [&](int v) {
-    std::vector<Eigen::Vector3d> o;
-    for (size_t i = 0; i < object.size(); ++i)
-      if (views[v].observed(i)) o.push_back(object[i]);
-    return o;
-  };
-  auto observed_image = [&](int v) {
-    std::vector<Eigen::Vector2d> o;
-    for (size_t i = 0; i < object.size(); ++i)
-      if (views[v].observed(i)) o.push_back(views[v].points_px[i]);
-    return o;
-  };
   for (size_t v = 0; v < views.size(); ++v) {
     const auto& pts = views[v].points_px;
     if (static_cast<int>(pts.size()) != grid.num_points())
@@ -349,36 +193,50 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     bool finite = true;
     for (size_t i = 0; i < pts.size(); ++i) finite = finite && (!views[v].observed(i) || pts[i].allFinite());
     if (!finite) return fail(CalibrationStatus::invalid_input, "view " + std::to_string(v) + " has non-finite points");
-    const std::vector<Eigen::Vector2d> seen = observed_image(static_cast<int>(v));
+    std::vector<bool> observed(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) observed[i] = views[v].observed(i);
+    pv->obs.push_back(pts);
+    pv->inlier.push_back(observed);
+    const std::vector<Eigen::Vector2d> seen = pv->observed_image(pv->obs.size() - 1);
     if (seen.size() < 6 || calib::collinearity(seen) < kMinCollinearity) {
       ++collinear_views;
+      pv->obs.pop_back();
+      pv->inlier.pop_back();
       continue;
     }
-    used.push_back(static_cast<int>(v));
+    pv->used.push_back(static_cast<int>(v));
   }
-  if (static_cast<int>(used.size()) < kMinViews) {
-    std::string m = std::to_string(used.size()) + " usable views, calibration needs at least " + std::to_string(kMinViews);
+  if (static_cast<int>(pv->used.size()) < kMinViews) {
+    std::string m = std::to_string(pv->used.size()) + " usable views, calibration needs at least " + std::to_string(kMinViews);
     if (collinear_views > 0) {
       return fail(CalibrationStatus::collinear_points,
                   m + " (" + std::to_string(collinear_views) + " views have their image points on a line)");
     }
     return fail(CalibrationStatus::too_few_views, m);
   }
+  return true;
+}
 
-  // Closed-form start: Zhang with the principal point at the image centre.
+// Stage 2, the closed-form start: Zhang with the principal point at the image centre and
+// PnP poses, distortion zero. Zhang on raw pixels fails for wide fisheye lenses
+// (opencv#23962), so fisheye4 takes its focal length and poses from a search over the
+// equidistant focal length (calib::fisheye_start, calib/init.cpp).
+bool start_values(const PreparedViews& pv, int width, int height, const CalibrationOptions& options, Problem* p,
+                  CalibrationResult* result) {
+  auto fail = [&](CalibrationStatus s, const std::string& m) {
+    result->status = s;
+    result->message = m;
+    return false;
+  };
+  const std::vector<int>& used = pv.used;
   const double cx0 = 0.5 * (width - 1), cy0 = 0.5 * (height - 1);
   std::vector<Eigen::Matrix3d> homographies;
-  for (int v : used) {
+  for (size_t k = 0; k < used.size(); ++k) {
     Eigen::Matrix3d h;
-    if (!calib::board_homography(observed_object(v), observed_image(v), &h))
-      return fail(CalibrationStatus::solver_failed, "no homography for view " + std::to_string(v));
+    if (!calib::board_homography(pv.observed_object(k), pv.observed_image(k), &h))
+      return fail(CalibrationStatus::solver_failed, "no homography for view " + std::to_string(used[k]));
     homographies.push_back(h);
   }
-  // -- begin fisheye4 start (calib::fisheye_start, calib/init.cpp): Zhang on raw pixels fails
-  // for wide fisheye lenses (opencv#23962), so fisheye4 takes its focal length and poses from
-  // a search over the equidistant focal length; the other models take Zhang + PnP.
-  std::vector<std::vector<Eigen::Vector2d>> obs;
-  for (int v : used) obs.push_back(views[v].points_px);
   calib::FocalInit focal;
   std::vector<Pose> start_poses;
   if (options.model == CameraModel::fisheye4) {
@@ -386,32 +244,32 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     // pose is PnP on its points undistorted through the equidistant lens found.
     std::vector<std::vector<Eigen::Vector2d>> complete;
     for (size_t k = 0; k < used.size(); ++k)
-      if (observed_image(used[k]).size() == object.size()) complete.push_back(obs[k]);
+      if (pv.complete(k)) complete.push_back(pv.obs[k]);
     if (static_cast<int>(complete.size()) < kMinViews)
       return fail(CalibrationStatus::too_few_views,
                   "the fisheye4 start needs " + std::to_string(kMinViews) + " complete views, got " +
                       std::to_string(complete.size()) + " (and " + std::to_string(used.size() - complete.size()) +
                       " partial ones)");
-    const calib::StartValues start = calib::fisheye_start(object, complete, cx0, cy0, width, height);
+    const calib::StartValues start = calib::fisheye_start(pv.object, complete, cx0, cy0, width, height);
     if (!start.ok) return fail(CalibrationStatus::degenerate_views, start.message);
     focal.ok = true;
     focal.fx = start.fx;
     focal.fy = start.fy;
     std::size_t next_complete = 0;
     for (size_t k = 0; k < used.size(); ++k) {
-      if (observed_image(used[k]).size() == object.size()) {
+      if (pv.complete(k)) {
         start_poses.push_back(start.cam_from_board[next_complete++]);
         continue;
       }
       std::vector<Eigen::Vector2d> normalised;
-      for (const Eigen::Vector2d& p : observed_image(used[k])) {
-        const Eigen::Vector2d d((p.x() - cx0) / start.fx, (p.y() - cy0) / start.fy);
+      for (const Eigen::Vector2d& q : pv.observed_image(k)) {
+        const Eigen::Vector2d d((q.x() - cx0) / start.fx, (q.y() - cy0) / start.fy);
         const double theta = d.norm();
         if (!(theta < 1.5)) return fail(CalibrationStatus::solver_failed, "no start pose for view " + std::to_string(used[k]));
         normalised.push_back(theta > 0.0 ? Eigen::Vector2d(d * std::tan(theta) / theta) : d);
       }
       Pose pose;
-      if (!calib::pnp_pose(observed_object(used[k]), normalised, 1.0, 1.0, 0.0, 0.0, &pose))
+      if (!calib::pnp_pose(pv.observed_object(k), normalised, 1.0, 1.0, 0.0, 0.0, &pose))
         return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(used[k]));
       start_poses.push_back(pose);
     }
@@ -419,106 +277,96 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
     focal = calib::zhang_focal(homographies, cx0, cy0, std::max(width, height));
     if (!focal.ok) return fail(CalibrationStatus::degenerate_views, focal.message);
   }
-  const double aspect = options.fix_aspect_ratio ? 1.0 : 0.0;
   const double f_mean = 0.5 * (focal.fx + focal.fy);
-
-  Problem p;
-  p.intrinsics.assign(num_params(options.model), 0.0);
-  p.intrinsics[0] = options.fix_aspect_ratio ? f_mean : focal.fx;
-  p.intrinsics[1] = options.fix_aspect_ratio ? f_mean : focal.fy;
-  p.intrinsics[2] = cx0;
-  p.intrinsics[3] = cy0;
+  p->intrinsics.assign(num_params(options.model), 0.0);
+  p->intrinsics[0] = options.fix_aspect_ratio ? f_mean : focal.fx;
+  p->intrinsics[1] = options.fix_aspect_ratio ? f_mean : focal.fy;
+  p->intrinsics[2] = cx0;
+  p->intrinsics[3] = cy0;
   for (size_t k = 0; k < used.size(); ++k) {
     Pose pose;
     if (!start_poses.empty()) {
       pose = start_poses[k];
-    } else if (!calib::pnp_pose(observed_object(used[k]), observed_image(used[k]), p.intrinsics[0], p.intrinsics[1],
-                                cx0, cy0, &pose)) {
+    } else if (!calib::pnp_pose(pv.observed_object(k), pv.observed_image(k), p->intrinsics[0], p->intrinsics[1], cx0,
+                                cy0, &pose)) {
       return fail(CalibrationStatus::solver_failed, "PnP failed for view " + std::to_string(used[k]));
     }
-    p.poses.push_back({pose.rotation_rad.x(), pose.rotation_rad.y(), pose.rotation_rad.z(), pose.translation_m.x(),
-                       pose.translation_m.y(), pose.translation_m.z()});
+    p->poses.push_back(calib::pose6_of(pose));
   }
-  // -- end fisheye4 start
+  return true;
+}
 
+// Stage 3, the starting solves. The first holds the distortion at zero, so that a strongly
+// distorting lens (fisheye) first gets a sensible focal length and poses. With the bias
+// model, cheap plain solves on bias-shifted observations follow: they leave the expensive
+// model only the last few iterations.
+void starting_solves(const PreparedViews& pv, const calib::CostSpec& plain, const std::set<int>& fixed, int width,
+                     int height, const CalibrationOptions& options, Problem* p) {
+  const int n = num_params(options.model);
+  if (n > 4) {
+    std::set<int> stage1 = fixed;
+    for (int i = 4; i < n; ++i) stage1.insert(i);
+    solve(observations_of(plain, p, pv.obs, pv.inlier, pv.object), p, stage1, options, false, calib::Precision::start);
+  }
+  if (options.bias != BiasCorrection::model) return;
+  // Fixed-point start for the bias model: solve the cheap problem with the observations
+  // shifted by the bias predicted at the current estimate, twice (from the stage-1
+  // estimate, then from that solution). The autodiff solve through the model then starts
+  // within a few thousandths of a pixel of its optimum.
+  for (int round = 0; round < 2; ++round) {
+    CameraIntrinsics current{options.model, width, height, p->intrinsics};
+    if (plain.aspect > 0.0) current.params[1] = current.params[0] * plain.aspect;
+    std::vector<std::vector<Eigen::Vector2d>> shifted = pv.obs;
+    for (size_t v = 0; v < pv.obs.size(); ++v) {
+      const std::vector<Eigen::Vector2d> bias =
+          calib::predicted_bias(current, calib::pose_of(p->poses[v]), pv.object, plain.radius_m);
+      for (size_t i = 0; i < pv.object.size(); ++i) shifted[v][i] -= bias[i];
+    }
+    solve(observations_of(plain, p, shifted, pv.inlier, pv.object), p, fixed, options, false, calib::Precision::start);
+  }
+}
+
+// The parameters calibrate() holds: fixed_params and the fix_* switches.
+std::set<int> held_params(const CalibrationOptions& options) {
   std::set<int> fixed(options.fixed_params.begin(), options.fixed_params.end());
   if (options.fix_principal_point) fixed.insert({2, 3});
   if (options.fix_aspect_ratio) fixed.insert(1);
   if (options.fix_k3) fixed.insert(8);  // k3 is parameter 8 in opencv5 and opencv8
-  const int n = num_params(options.model);
+  return fixed;
+}
 
-  // Stage 1 holds the distortion at zero, so that a strongly distorting lens (fisheye)
-  // first gets a sensible focal length and poses; stage 2 frees everything. With the bias
-  // model, cheap plain solves on bias-shifted observations run first: they leave the
-  // expensive model only the last few iterations.
-  CostSpec plain{options.model, aspect, false, grid.radius_m};
-  if (options.board_warp) {
-    plain.warp = true;
-    plain.board_lo = plain.board_hi = object.front().head<2>();
-    for (const Eigen::Vector3d& o : object) {
-      plain.board_lo = plain.board_lo.cwiseMin(o.head<2>());
-      plain.board_hi = plain.board_hi.cwiseMax(o.head<2>());
-    }
-  }
-  CostSpec spec = plain;
+}  // namespace
+
+CalibrationResult calibrate(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
+                            const CalibrationOptions& options) {
+  CalibrationResult result;
+  result.intrinsics.model = options.model;
+  result.intrinsics.width = width;
+  result.intrinsics.height = height;
+  result.cam_from_board.assign(views.size(), Pose{});
+  result.view_used.assign(views.size(), false);
+  PreparedViews pv;
+  if (!prepare_views(views, grid, width, height, options, &pv, &result)) return result;
+  Problem p;
+  if (!start_values(pv, width, height, options, &p, &result)) return result;
+  const std::set<int> fixed = held_params(options);
+  const calib::CostSpec plain = calib::plain_cost_spec(options, grid, pv.object);
+  starting_solves(pv, plain, fixed, width, height, options, &p);
+
+  // Stage 4, refine with the outlier rounds.
+  calib::CostSpec spec = plain;
   spec.bias_model = options.bias == BiasCorrection::model;
-  // Points a partial view did not observe are never inliers.
-  std::vector<std::vector<bool>> inlier(obs.size(), std::vector<bool>(object.size(), true));
-  for (size_t k = 0; k < used.size(); ++k)
-    for (size_t i = 0; i < object.size(); ++i) inlier[k][i] = views[used[k]].observed(i);
-  if (n > 4) {
-    std::set<int> stage1 = fixed;
-    for (int i = 4; i < n; ++i) stage1.insert(i);
-    solve(plain, &p, obs, inlier, object, stage1, options, false, Precision::start);
-  }
-  if (spec.bias_model) {
-    // Fixed-point start for the bias model: solve the cheap problem with the observations
-    // shifted by the bias predicted at the current estimate, twice (from the stage-1
-    // estimate, then from that solution). The autodiff solve through the model then starts
-    // within a few thousandths of a pixel of its optimum.
-    for (int round = 0; round < 2; ++round) {
-      CameraIntrinsics current{options.model, width, height, p.intrinsics};
-      if (aspect > 0.0) current.params[1] = current.params[0] * aspect;
-      std::vector<std::vector<Eigen::Vector2d>> shifted = obs;
-      for (size_t v = 0; v < obs.size(); ++v) {
-        const std::vector<Eigen::Vector2d> bias = predicted_bias(current, pose_of(p.poses[v]), object, grid.radius_m);
-        for (size_t i = 0; i < object.size(); ++i) shifted[v][i] -= bias[i];
-      }
-      solve(plain, &p, shifted, inlier, object, fixed, options, false, Precision::start);
-    }
-  }
+  calib::Observations o = observations_of(spec, &p, pv.obs, pv.inlier, pv.object);
   SolveOutput out;
-  int rounds = 0;
-  for (;;) {
-    const bool last = options.outlier_k_sigma <= 0.0 || rounds >= options.max_outlier_rounds;
-    out = solve(spec, &p, obs, inlier, object, fixed, options, last && options.compute_covariance);
-    if (last) break;
-    // k-sigma rejection per coordinate, sigma from the inliers' RMS.
-    const Residuals r = compute_residuals(spec, p, obs, object);
-    double sum_sq = 0.0;
-    int count = 0;
-    for (size_t v = 0; v < obs.size(); ++v)
-      for (size_t i = 0; i < object.size(); ++i)
-        if (inlier[v][i]) sum_sq += r.per_point[v][i].squaredNorm(), count += 2;
-    const double sigma = std::sqrt(sum_sq / std::max(count, 1));
-    const double limit = std::max(options.outlier_k_sigma * sigma, options.outlier_min_px);
-    int rejected = 0;
-    for (size_t v = 0; v < obs.size(); ++v)
-      for (size_t i = 0; i < object.size(); ++i)
-        if (inlier[v][i] && r.per_point[v][i].cwiseAbs().maxCoeff() > limit) {
-          inlier[v][i] = false;
-          result.outliers.push_back({used[v], static_cast<int>(i)});
-          ++rejected;
-        }
-    ++rounds;
-    if (rejected == 0) {
-      if (options.compute_covariance) out = solve(spec, &p, obs, inlier, object, fixed, options, true);
-      break;
-    }
-  }
+  const std::vector<PointIndex> rejected = calib::refine_with_outlier_rounds(options, &o, [&](bool covariance) {
+    out = solve(o, &p, fixed, options, covariance);
+    return out.summary;
+  });
+  for (const PointIndex& r : rejected) result.outliers.push_back({pv.used[r.view], r.point});
 
-  // Results.
-  if (aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * aspect;
+  // Stage 5, the result.
+  const int n = num_params(options.model);
+  if (spec.aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * spec.aspect;
   result.intrinsics.params = p.intrinsics;
   result.param_stddev = out.stddev;
   result.param_covariance = out.covariance;
@@ -526,63 +374,21 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.observation_sigma_px = out.observation_sigma_px;
   if (options.board_warp) {
     result.calobject_warp_m = {p.warp[0], p.warp[1]};
-    const std::size_t total = static_cast<std::size_t>(n) + 6 * used.size() + 2;
+    const std::size_t total = static_cast<std::size_t>(n) + 6 * pv.used.size() + 2;
     if (result.full_covariance.size() == total * total)
       for (std::size_t k = total - 2; k < total; ++k)
         result.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, result.full_covariance[k * total + k])));
   }
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
-  const Residuals r = compute_residuals(spec, p, obs, object);
-  result.residuals_px.assign(views.size(), {});
-  result.bias_px.assign(views.size(), {});
-  result.view_rms_px.assign(views.size(), 0.0);
-  double total_sq = 0.0;
-  int total_n = 0;
-  for (size_t k = 0; k < used.size(); ++k) {
-    const int v = used[k];
-    result.view_used[v] = true;
-    result.cam_from_board[v] = pose_of(p.poses[k]);
-    result.residuals_px[v] = r.per_point[k];
-    for (size_t i = 0; i < object.size(); ++i)
-      if (!views[v].observed(i)) result.residuals_px[v][i].setConstant(std::numeric_limits<double>::quiet_NaN());
-    result.bias_px[v] = predicted_bias(result.intrinsics, result.cam_from_board[v], object, grid.radius_m);
-    double sq = 0.0;
-    int cnt = 0;
-    for (size_t i = 0; i < object.size(); ++i)
-      if (inlier[k][i]) sq += r.per_point[k][i].squaredNorm(), ++cnt;
-    result.view_rms_px[v] = cnt > 0 ? std::sqrt(sq / cnt) : 0.0;
-    total_sq += sq;
-    total_n += cnt;
-  }
-  result.rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
-  if (!result.full_covariance.empty()) {
-    std::vector<Eigen::Vector2d> region;
-    for (size_t k = 0; k < used.size(); ++k)
-      for (size_t i = 0; i < object.size(); ++i)
-        if (inlier[k][i]) region.push_back(obs[k][i]);
-    const ProjectionUncertainty u = projection_uncertainty(result, region_samples(region, 16.0), UncertaintyOptions{});
-    result.projection_sigma_rms_px = u.rms_px;
-    result.projection_sigma_max_px = u.max_px;
-  }
-
+  std::vector<Pose> poses;
+  for (const calib::Pose6& x : p.poses) poses.push_back(calib::pose_of(x));
+  calib::fill_view_results(views, pv.used, poses, calib::evaluate_residuals(o), o.inlier, pv.object, grid.radius_m,
+                           &result);
   std::ostringstream msg;
-  switch (out.summary.termination_type) {
-    case ceres::CONVERGENCE:
-      result.status = CalibrationStatus::converged;
-      result.converged = true;
-      msg << "converged";
-      break;
-    case ceres::NO_CONVERGENCE:
-      result.status = CalibrationStatus::not_converged;
-      msg << "did not converge in " << options.max_iterations << " iterations";
-      break;
-    default:
-      result.status = CalibrationStatus::solver_failed;
-      msg << "solver failed: " << out.summary.message;
-      break;
-  }
-  msg << "; " << used.size() << " of " << views.size() << " views, RMS " << result.rms_reprojection_error_px
+  result.status = calib::status_of(out.summary, options.max_iterations, &msg);
+  result.converged = result.status == CalibrationStatus::converged;
+  msg << "; " << pv.used.size() << " of " << views.size() << " views, RMS " << result.rms_reprojection_error_px
       << " px, " << result.outliers.size() << " outliers";
   if (options.compute_covariance && out.covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
   result.message = msg.str();

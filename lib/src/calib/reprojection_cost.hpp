@@ -112,6 +112,39 @@ struct WarpedCost {
   double u_, v_;
 };
 
+// a_from_c = a_from_b * b_from_c for angle-axis + translation poses (6 values each).
+template <typename T>
+void compose_poses(const T* a_from_b, const T* b_from_c, T* a_from_c) {
+  T qa[4], qb[4], q[4];
+  ceres::AngleAxisToQuaternion(a_from_b, qa);
+  ceres::AngleAxisToQuaternion(b_from_c, qb);
+  ceres::QuaternionProduct(qa, qb, q);
+  ceres::QuaternionToAngleAxis(q, a_from_c);
+  ceres::AngleAxisRotatePoint(a_from_b, b_from_c + 3, a_from_c + 3);
+  for (int i = 0; i < 3; ++i) a_from_c[3 + i] += a_from_b[3 + i];
+}
+
+// A rig's camera c > 0: any cost above with its cam_from_board block replaced by two,
+// cam_from_ref and ref_from_board (the rest, e.g. the warp block, passed on).
+template <typename Inner>
+struct ComposedPoseCost {
+  static constexpr int kNumParams = Inner::kNumParams;
+
+  explicit ComposedPoseCost(Inner* inner) : inner_(inner) {}
+  ~ComposedPoseCost() { delete inner_; }
+  ComposedPoseCost(const ComposedPoseCost&) = delete;
+  ComposedPoseCost& operator=(const ComposedPoseCost&) = delete;
+
+  template <typename T, typename... Rest>
+  bool operator()(const T* intrinsics, const T* cam_from_ref, const T* ref_from_board, Rest... rest) const {
+    T pose[6];
+    compose_poses(cam_from_ref, ref_from_board, pose);
+    return (*inner_)(intrinsics, pose, rest...);
+  }
+
+  Inner* inner_;
+};
+
 // The one run-time switch on the model: calls f(Model{}) with the model's struct.
 template <typename F>
 decltype(auto) with_model(CameraModel model, F&& f) {

@@ -1,0 +1,309 @@
+// The stages shared by calibrate() and calibrate_rig() (stages.hpp).
+
+#include "calib/stages.hpp"
+
+#include <circlecal/circle_image.hpp>
+#include <circlecal/projection_diff.hpp>
+
+#include "calib/reprojection_cost.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+namespace circlecal::calib {
+
+namespace {
+
+template <typename Cost, int... Blocks>
+ceres::CostFunction* autodiff(Cost* cost) {
+  return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, Blocks...>(cost);
+}
+
+// The cost with its pose blocks: one (cam_from_board) or two (cam_from_ref, ref_from_board),
+// then Warp... (2: the warp block; none).
+template <int... Warp, typename Inner>
+ceres::CostFunction* with_pose_blocks(Inner* inner, bool composed) {
+  if (composed) return autodiff<ComposedPoseCost<Inner>, 6, 6, Warp...>(new ComposedPoseCost<Inner>(inner));
+  return autodiff<Inner, 6, Warp...>(inner);
+}
+
+}  // namespace
+
+CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid,
+                         const std::vector<Eigen::Vector3d>& object) {
+  CostSpec spec;
+  spec.model = options.model;
+  spec.aspect = options.fix_aspect_ratio ? 1.0 : 0.0;
+  spec.radius_m = grid.radius_m;
+  if (options.board_warp) {
+    spec.warp = true;
+    spec.board_lo = spec.board_hi = object.front().head<2>();
+    for (const Eigen::Vector3d& o : object) {
+      spec.board_lo = spec.board_lo.cwiseMin(o.head<2>());
+      spec.board_hi = spec.board_hi.cwiseMax(o.head<2>());
+    }
+  }
+  return spec;
+}
+
+ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
+                               bool composed) {
+  return with_model(spec.model, [&](auto m) -> ceres::CostFunction* {
+    using Model = decltype(m);
+    using Plain = ReprojectionCost<Model>;
+    using Bias = CircleCentreCost<Model>;
+    if (spec.warp) {
+      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
+      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
+      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
+      if (spec.bias_model)
+        return with_pose_blocks<2>(
+            new WarpedCost<Bias>(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v),
+            composed);
+      return with_pose_blocks<2>(new WarpedCost<Plain>(new Plain(observed, object, spec.aspect), u, v), composed);
+    }
+    if (spec.bias_model)
+      return with_pose_blocks(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), composed);
+    return with_pose_blocks(new Plain(observed, object, spec.aspect), composed);
+  });
+}
+
+ceres::LossFunction* make_loss(const CalibrationOptions& o) {
+  switch (o.loss) {
+    case RobustLoss::none: return nullptr;
+    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
+    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
+  }
+  return nullptr;
+}
+
+Pose pose_of(const Pose6& x) {
+  Pose pose;
+  pose.rotation_rad = Eigen::Vector3d(x[0], x[1], x[2]);
+  pose.translation_m = Eigen::Vector3d(x[3], x[4], x[5]);
+  return pose;
+}
+
+Pose6 pose6_of(const Pose& p) {
+  return {p.rotation_rad.x(), p.rotation_rad.y(), p.rotation_rad.z(),
+          p.translation_m.x(), p.translation_m.y(), p.translation_m.z()};
+}
+
+namespace {
+
+// The parameter blocks of group g's residuals, in the cost's order.
+std::vector<double*> blocks_of(const Observations& obs, const ObservationGroup& g) {
+  std::vector<double*> b = {g.intrinsics};
+  if (g.cam_from_ref) b.push_back(g.cam_from_ref);
+  b.push_back(g.pose);
+  if (g.spec->warp) b.push_back(obs.warp);
+  return b;
+}
+
+}  // namespace
+
+int add_residuals(const Observations& obs, const CalibrationOptions& options, bool plain, ceres::Problem* problem) {
+  int residual_count = 0;
+  const std::vector<Eigen::Vector3d>& object = *obs.object;
+  for (size_t g = 0; g < obs.groups.size(); ++g) {
+    const ObservationGroup& group = obs.groups[g];
+    CostSpec spec = *group.spec;
+    if (plain) spec.bias_model = false;
+    const std::vector<double*> blocks = blocks_of(obs, group);
+    for (size_t i = 0; i < object.size(); ++i) {
+      if (!obs.inlier[g][i]) continue;
+      problem->AddResidualBlock(make_cost(spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr),
+                                make_loss(options), blocks);
+      residual_count += 2;
+    }
+  }
+  return residual_count;
+}
+
+void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Problem* problem) {
+  if (!problem->HasParameterBlock(block)) return;
+  if (static_cast<int>(fixed.size()) >= n) {
+    problem->SetParameterBlockConstant(block);
+  } else if (!fixed.empty()) {
+    problem->SetManifold(block, new ceres::SubsetManifold(n, std::vector<int>(fixed.begin(), fixed.end())));
+  }
+}
+
+std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations& obs) {
+  const std::vector<Eigen::Vector3d>& object = *obs.object;
+  std::vector<std::vector<Eigen::Vector2d>> out(obs.groups.size());
+  for (size_t g = 0; g < obs.groups.size(); ++g) {
+    const ObservationGroup& group = obs.groups[g];
+    const std::vector<double*> blocks = blocks_of(obs, group);
+    for (size_t i = 0; i < object.size(); ++i) {
+      std::unique_ptr<ceres::CostFunction> cost(
+          make_cost(*group.spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr));
+      double res[2] = {0.0, 0.0};
+      if (!cost->Evaluate(blocks.data(), res, nullptr)) res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
+      out[g].emplace_back(res[0], res[1]);
+    }
+  }
+  return out;
+}
+
+double inlier_sum_sq(const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                     const std::vector<std::vector<bool>>& inlier) {
+  double sum_sq = 0.0;
+  for (size_t g = 0; g < residuals.size(); ++g)
+    for (size_t i = 0; i < residuals[g].size(); ++i)
+      if (inlier[g][i]) sum_sq += residuals[g][i].squaredNorm();
+  return sum_sq;
+}
+
+ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.max_num_iterations = options.max_iterations;
+  // The plain problem is solved to the last digits (it is cross-checked against OpenCV to
+  // sigma/10). The bias model starts at the fixed point of the cheap problem, within a few
+  // thousandths of a pixel: 1e-9 relative steps (1e-6 px on fx ~ 1000) end it. A starting
+  // stage (distortion held at zero, or the bias model's fixed-point rounds) only needs to
+  // land near the solution.
+  const double tol = precision == Precision::start ? 1e-8 : bias_model ? 1e-9 : 1e-14;
+  so.function_tolerance = tol;
+  so.gradient_tolerance = 1e-2 * tol;
+  so.parameter_tolerance = tol;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  return so;
+}
+
+Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
+                                  const std::vector<bool>& held) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = blocks;
+  eo.num_threads = 1;
+  const int total = static_cast<int>(held.size());
+  ceres::CRSMatrix jac;
+  if (!problem->Evaluate(eo, nullptr, nullptr, nullptr, &jac) || jac.num_cols != total) return {};
+  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(total, total);
+  for (int row = 0; row < jac.num_rows; ++row)
+    for (int a = jac.rows[row]; a < jac.rows[row + 1]; ++a)
+      for (int b = jac.rows[row]; b < jac.rows[row + 1]; ++b)
+        jtj(jac.cols[a], jac.cols[b]) += jac.values[a] * jac.values[b];
+  std::vector<int> free_index;
+  for (int i = 0; i < total; ++i)
+    if (!held[i]) free_index.push_back(i);
+  const int m = static_cast<int>(free_index.size());
+  Eigen::MatrixXd a(m, m);
+  Eigen::VectorXd scale(m);
+  for (int i = 0; i < m; ++i) scale[i] = jtj(free_index[i], free_index[i]) > 0.0 ? 1.0 / std::sqrt(jtj(free_index[i], free_index[i])) : 0.0;
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k) a(i, k) = jtj(free_index[i], free_index[k]) * scale[i] * scale[k];
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(a);
+  if (eig.info() != Eigen::Success || m == 0) return {};
+  const Eigen::VectorXd lambda = eig.eigenvalues();
+  if (!(lambda.minCoeff() > 1e-14 * lambda.maxCoeff())) return {};
+  const Eigen::MatrixXd inv = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  Eigen::MatrixXd full = Eigen::MatrixXd::Zero(total, total);
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k) full(free_index[i], free_index[k]) = inv(i, k) * scale[i] * scale[k];
+  return full;
+}
+
+std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
+                                                   const std::function<ceres::Solver::Summary(bool covariance)>& solve) {
+  std::vector<PointIndex> outliers;
+  int rounds = 0;
+  for (;;) {
+    const bool last = options.outlier_k_sigma <= 0.0 || rounds >= options.max_outlier_rounds;
+    solve(last && options.compute_covariance);
+    if (last) break;
+    // k-sigma rejection per coordinate, sigma from the inliers' RMS.
+    const auto r = evaluate_residuals(*obs);
+    double sum_sq = 0.0;
+    int count = 0;
+    for (size_t g = 0; g < r.size(); ++g)
+      for (size_t i = 0; i < r[g].size(); ++i)
+        if (obs->inlier[g][i]) sum_sq += r[g][i].squaredNorm(), count += 2;
+    const double sigma = std::sqrt(sum_sq / std::max(count, 1));
+    const double limit = std::max(options.outlier_k_sigma * sigma, options.outlier_min_px);
+    int rejected = 0;
+    for (size_t g = 0; g < r.size(); ++g)
+      for (size_t i = 0; i < r[g].size(); ++i)
+        if (obs->inlier[g][i] && r[g][i].cwiseAbs().maxCoeff() > limit) {
+          obs->inlier[g][i] = false;
+          outliers.push_back({static_cast<int>(g), static_cast<int>(i)});
+          ++rejected;
+        }
+    ++rounds;
+    if (rejected == 0) {
+      if (options.compute_covariance) solve(true);
+      break;
+    }
+  }
+  return outliers;
+}
+
+std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, const Pose& cam_from_board,
+                                            const std::vector<Eigen::Vector3d>& object, double radius_m) {
+  std::vector<Eigen::Vector2d> bias(object.size(), Eigen::Vector2d::Zero());
+  if (!(radius_m > 0.0)) return bias;
+  for (size_t i = 0; i < object.size(); ++i) {
+    const auto measured = predicted_circle_centre(camera, cam_from_board, object[i].head<2>(), radius_m);
+    const auto projected = project(camera, transform(cam_from_board, object[i]));
+    if (measured && projected) bias[i] = *measured - *projected;
+  }
+  return bias;
+}
+
+void fill_view_results(const std::vector<ViewObservation>& views, const std::vector<int>& used,
+                       const std::vector<Pose>& cam_from_board, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                       const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
+                       double radius_m, CalibrationResult* result) {
+  result->cam_from_board.assign(views.size(), Pose{});
+  result->view_used.assign(views.size(), false);
+  result->residuals_px.assign(views.size(), {});
+  result->bias_px.assign(views.size(), {});
+  result->view_rms_px.assign(views.size(), 0.0);
+  double total_sq = 0.0;
+  int total_n = 0;
+  std::vector<Eigen::Vector2d> region;
+  for (size_t k = 0; k < used.size(); ++k) {
+    const int v = used[k];
+    result->view_used[v] = true;
+    result->cam_from_board[v] = cam_from_board[k];
+    result->residuals_px[v] = residuals[k];
+    for (size_t i = 0; i < object.size(); ++i)
+      if (!views[v].observed(i)) result->residuals_px[v][i].setConstant(std::numeric_limits<double>::quiet_NaN());
+    result->bias_px[v] = predicted_bias(result->intrinsics, result->cam_from_board[v], object, radius_m);
+    double sq = 0.0;
+    int cnt = 0;
+    for (size_t i = 0; i < object.size(); ++i)
+      if (inlier[k][i]) sq += residuals[k][i].squaredNorm(), ++cnt, region.push_back(views[v].points_px[i]);
+    result->view_rms_px[v] = cnt > 0 ? std::sqrt(sq / cnt) : 0.0;
+    total_sq += sq;
+    total_n += cnt;
+  }
+  result->rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
+  if (!result->full_covariance.empty()) {
+    const ProjectionUncertainty u = projection_uncertainty(*result, region_samples(region, 16.0), UncertaintyOptions{});
+    result->projection_sigma_rms_px = u.rms_px;
+    result->projection_sigma_max_px = u.max_px;
+  }
+}
+
+CalibrationStatus status_of(const ceres::Solver::Summary& summary, int max_iterations, std::ostringstream* msg) {
+  switch (summary.termination_type) {
+    case ceres::CONVERGENCE:
+      *msg << "converged";
+      return CalibrationStatus::converged;
+    case ceres::NO_CONVERGENCE:
+      *msg << "did not converge in " << max_iterations << " iterations";
+      return CalibrationStatus::not_converged;
+    default:
+      *msg << "solver failed: " << summary.message;
+      return CalibrationStatus::solver_failed;
+  }
+}
+
+}  // namespace circlecal::calib

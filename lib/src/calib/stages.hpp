@@ -1,0 +1,113 @@
+#pragma once
+// The stages calibrate() and calibrate_rig() share: the residuals of a set of views, one
+// Ceres solve over them, the k-sigma outlier rounds, the dense covariance from J^T J, the
+// per-view figures of a CalibrationResult and its status. A view is an ObservationGroup:
+// its camera's cost spec and intrinsics block, and its pose, either cam_from_board itself
+// or (a rig's camera c > 0) cam_from_ref composed with ref_from_board.
+
+#include <circlecal/calibrate.hpp>
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <functional>
+#include <set>
+#include <sstream>
+#include <vector>
+
+namespace circlecal::calib {
+
+constexpr int kMinViews = 3;
+
+// What each residual predicts: the camera model, the aspect-ratio tie and the bias model.
+struct CostSpec {
+  CameraModel model = CameraModel::opencv5;
+  double aspect = 0.0;       // > 0: fy = fx * aspect
+  bool bias_model = false;   // predict the measured centre (circle_image.hpp), not the projected one
+  double radius_m = 0.0;
+  bool warp = false;         // calobject_warp: one more parameter block (2 values, metres)
+  Eigen::Vector2d board_lo{0.0, 0.0}, board_hi{1.0, 1.0};  // the board's extent, for the warp's u, v
+};
+
+// The plain spec for a camera: model, fix_aspect_ratio's tie and the warp's board extent.
+CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid,
+                         const std::vector<Eigen::Vector3d>& object);
+
+// The residual of one observed point. composed: the pose is two blocks, cam_from_ref then
+// ref_from_board (x_cam = cam_from_ref(ref_from_board(x_board))).
+ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
+                               bool composed);
+ceres::LossFunction* make_loss(const CalibrationOptions& options);
+
+using Pose6 = std::array<double, 6>;  // angle-axis (rad), translation (m)
+Pose pose_of(const Pose6& x);
+Pose6 pose6_of(const Pose& pose);
+
+// One view of one camera in a problem.
+struct ObservationGroup {
+  const CostSpec* spec = nullptr;
+  double* intrinsics = nullptr;
+  double* cam_from_ref = nullptr;  // nullptr: `pose` is cam_from_board
+  double* pose = nullptr;          // cam_from_board, or ref_from_board when cam_from_ref is set
+  const std::vector<Eigen::Vector2d>* observed = nullptr;  // per grid point
+};
+
+// A problem's views and shared data. inlier[g][i]: point i of group g is a residual.
+struct Observations {
+  std::vector<ObservationGroup> groups;
+  std::vector<std::vector<bool>> inlier;
+  const std::vector<Eigen::Vector3d>* object = nullptr;
+  double* warp = nullptr;  // the warp block when the specs have warp
+};
+
+// Adds the inliers' residuals (plain: the bias model off) to `problem`; returns the residual count.
+int add_residuals(const Observations& obs, const CalibrationOptions& options, bool plain, ceres::Problem* problem);
+
+// Holds the listed parameters of an intrinsics block of n (all of them: constant).
+void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Problem* problem);
+
+// Residuals (predicted - observed, px) of every point of every group at the current
+// parameters; NaN where a point cannot be evaluated.
+std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations& obs);
+
+// Sum of |r|^2 over the inliers.
+double inlier_sum_sq(const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                     const std::vector<std::vector<bool>>& inlier);
+
+enum class Precision { start, full };
+
+// Solver settings: tolerances by precision and model (calibrate.cpp's note), dense Schur.
+ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision);
+
+// inverse(J^T J) over `blocks` (in that column order) of `problem`, J its Jacobian; columns
+// with held[c] are left out (zero rows and columns). Empty when rank-deficient (reciprocal
+// condition of the Jacobi-scaled J^T J below 1e-14, as ceres's DENSE_SVD). Dense, so that
+// the result does not depend on heap addresses as ceres::Covariance's elimination order does.
+Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
+                                  const std::vector<bool>& held);
+
+// The k-sigma outlier rounds: solve(false) then, while options ask for it, reject every
+// inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again;
+// the last solve is solve(compute_covariance). Returns the rejected (group, point) pairs and
+// the last solve's summary in *summary.
+std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
+                                                   const std::function<ceres::Solver::Summary(bool covariance)>& solve);
+
+// Per point: predicted measured centre minus projected centre (zero where either fails).
+std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, const Pose& cam_from_board,
+                                            const std::vector<Eigen::Vector3d>& object, double radius_m);
+
+// One camera's per-view figures: view_used, cam_from_board, residuals_px (NaN where not
+// observed), bias_px, view_rms_px and rms_reprojection_error_px over the inliers, and the
+// projection uncertainty when full_covariance is set. used[k] is the input view of group
+// k, residuals/inlier/observed per group.
+void fill_view_results(const std::vector<ViewObservation>& views, const std::vector<int>& used,
+                       const std::vector<Pose>& cam_from_board, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                       const std::vector<std::vector<bool>>& inlier, const std::vector<Eigen::Vector3d>& object,
+                       double radius_m, CalibrationResult* result);
+
+// Status from the last solve's termination; writes its words ("converged", ...) to msg.
+CalibrationStatus status_of(const ceres::Solver::Summary& summary, int max_iterations, std::ostringstream* msg);
+
+}  // namespace circlecal::calib
