@@ -111,7 +111,7 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
   std::vector<bool> held(total, false);
   for (int i : fixed) held[i] = true;
-  const Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
+  Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
   if (full.size() == 0) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).
@@ -121,14 +121,11 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   if (dof <= 0) return out;
   const double variance = calib::inlier_sum_sq(calib::evaluate_residuals(o), o.inlier) / dof;
   out.observation_sigma_px = std::sqrt(variance);
+  if (spec.aspect > 0.0) calib::tie_aspect(&full, 0, spec.aspect);
+  full *= variance;
   out.full_covariance.resize(static_cast<size_t>(total) * total);
   for (int i = 0; i < total; ++i)
-    for (int k = 0; k < total; ++k) {
-      // fy = aspect * fx under fix_aspect_ratio: fy's row and column are fx's, scaled.
-      const int a = spec.aspect > 0.0 && i == 1 ? 0 : i, b = spec.aspect > 0.0 && k == 1 ? 0 : k;
-      const double s = (a != i ? spec.aspect : 1.0) * (b != k ? spec.aspect : 1.0);
-      out.full_covariance[static_cast<size_t>(i) * total + k] = s * full(a, b) * variance;
-    }
+    for (int k = 0; k < total; ++k) out.full_covariance[static_cast<size_t>(i) * total + k] = full(i, k);
   out.covariance.resize(static_cast<size_t>(n) * n);
   for (int i = 0; i < n; ++i)
     for (int k = 0; k < n; ++k) out.covariance[i * n + k] = out.full_covariance[static_cast<size_t>(i) * total + k];
@@ -326,15 +323,6 @@ void starting_solves(const PreparedViews& pv, const calib::CostSpec& plain, cons
   }
 }
 
-// The parameters calibrate() holds: fixed_params and the fix_* switches.
-std::set<int> held_params(const CalibrationOptions& options) {
-  std::set<int> fixed(options.fixed_params.begin(), options.fixed_params.end());
-  if (options.fix_principal_point) fixed.insert({2, 3});
-  if (options.fix_aspect_ratio) fixed.insert(1);
-  if (options.fix_k3) fixed.insert(8);  // k3 is parameter 8 in opencv5 and opencv8
-  return fixed;
-}
-
 }  // namespace
 
 CalibrationResult calibrate(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
@@ -349,7 +337,7 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   if (!prepare_views(views, grid, width, height, options, &pv, &result)) return result;
   Problem p;
   if (!start_values(pv, width, height, options, &p, &result)) return result;
-  const std::set<int> fixed = held_params(options);
+  const std::set<int> fixed = calib::held_params(options);
   const calib::CostSpec plain = calib::plain_cost_spec(options, grid, pv.object);
   starting_solves(pv, plain, fixed, width, height, options, &p);
 

@@ -124,6 +124,19 @@ int add_residuals(const Observations& obs, const CalibrationOptions& options, bo
   return residual_count;
 }
 
+std::set<int> held_params(const CalibrationOptions& options) {
+  std::set<int> fixed(options.fixed_params.begin(), options.fixed_params.end());
+  if (options.fix_principal_point) fixed.insert({2, 3});
+  if (options.fix_aspect_ratio) fixed.insert(1);
+  if (options.fix_k3) fixed.insert(8);  // k3 is parameter 8 in opencv5 and opencv8
+  return fixed;
+}
+
+void tie_aspect(Eigen::MatrixXd* covariance, int offset, double aspect) {
+  covariance->row(offset + 1) = aspect * covariance->row(offset);
+  covariance->col(offset + 1) = aspect * covariance->col(offset);
+}
+
 void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Problem* problem) {
   if (!problem->HasParameterBlock(block)) return;
   if (static_cast<int>(fixed.size()) >= n) {

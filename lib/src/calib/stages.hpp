@@ -64,6 +64,13 @@ struct Observations {
 // Adds the inliers' residuals (plain: the bias model off) to `problem`; returns the residual count.
 int add_residuals(const Observations& obs, const CalibrationOptions& options, bool plain, ceres::Problem* problem);
 
+// The intrinsics a camera's options hold: fixed_params and the fix_* switches.
+std::set<int> held_params(const CalibrationOptions& options);
+
+// fix_aspect_ratio in a covariance: fy (column offset + 1) = aspect * fx (offset), so fy's
+// row and column are fx's, scaled.
+void tie_aspect(Eigen::MatrixXd* covariance, int offset, double aspect);
+
 // Holds the listed parameters of an intrinsics block of n (all of them: constant).
 void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Problem* problem);
 

@@ -1,0 +1,285 @@
+// calibrate_rig(): synthetic rigs whose points are the bias model's predicted centres
+// (circle_image.hpp: what a centroid-type locator measures) plus Gaussian noise, checked
+// against the true extrinsics and intrinsics with the solve's own sigma.
+
+#include <circlecal/circle_image.hpp>
+#include <circlecal/rig.hpp>
+#include <circlecal/synth.hpp>
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+
+namespace circlecal {
+namespace {
+
+GridSpec rig_grid() { return {GridKind::symmetric, 8, 6, 0.03, 0.009}; }
+
+CameraIntrinsics camera_of(CameraModel model, int w, int h, std::vector<double> params) {
+  CameraIntrinsics c;
+  c.model = model;
+  c.width = w;
+  c.height = h;
+  c.params = std::move(params);
+  return c;
+}
+
+CameraIntrinsics rgb() {
+  return camera_of(CameraModel::opencv5, 1280, 1024, {1100.0, 1098.0, 641.0, 510.0, -0.12, 0.05, 0.0008, -0.0004, 0.0});
+}
+CameraIntrinsics thermal() {
+  return camera_of(CameraModel::opencv4, 640, 512, {560.0, 561.0, 322.0, 254.0, -0.2, 0.1, 0.0005, 0.0003});
+}
+CameraIntrinsics fisheye() {
+  return camera_of(CameraModel::fisheye4, 1024, 1024, {520.0, 519.0, 513.0, 510.0, 0.02, -0.01, 0.003, -0.0008});
+}
+
+// cam_from_ref of a camera at `centre_m` in the reference frame, turned by `yaw_deg` about y.
+Pose mounted(const Eigen::Vector3d& centre_m, double yaw_deg, double pitch_deg = 0.0) {
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(pitch_deg * M_PI / 180.0, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  const Eigen::AngleAxisd aa(r);
+  return {aa.angle() * aa.axis(), -r * centre_m};
+}
+
+Pose compose(const Pose& a_from_b, const Pose& b_from_c) {
+  const Eigen::Matrix3d r = rotation_matrix(a_from_b.rotation_rad) * rotation_matrix(b_from_c.rotation_rad);
+  const Eigen::AngleAxisd aa(r);
+  return {aa.angle() * aa.axis(), rotation_matrix(a_from_b.rotation_rad) * b_from_c.translation_m + a_from_b.translation_m};
+}
+
+struct Rig {
+  std::vector<CameraIntrinsics> cameras;
+  std::vector<Pose> cam_from_ref;  // truth; camera 0's is the identity
+  std::vector<Pose> ref_from_board;
+};
+
+// Board poses that camera 0 sees whole.
+Rig make_rig(std::vector<CameraIntrinsics> cameras, std::vector<Pose> cam_from_ref, int instants, std::uint64_t seed) {
+  PoseSamplingOptions po;
+  po.count = instants;
+  po.seed = seed;
+  po.max_tilt_deg = 40.0;
+  po.min_fill = 0.3;
+  po.max_fill = 0.55;
+  po.border_margin_px = 60.0;
+  Rig rig{std::move(cameras), std::move(cam_from_ref), {}};
+  rig.ref_from_board = sample_board_poses(rig.cameras[0], rig_grid(), po);
+  return rig;
+}
+
+// Each camera's views: the predicted measured centres + N(0, noise^2); a camera does not
+// see an instant (empty view) when a dot falls within 10 px of its image border.
+std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64_t seed) {
+  const GridSpec grid = rig_grid();
+  const auto object = grid_object_points(grid);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::vector<RigCameraInput> out;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const CameraIntrinsics& cam = rig.cameras[c];
+    RigCameraInput in;
+    in.name = "cam" + std::to_string(c);
+    in.width = cam.width;
+    in.height = cam.height;
+    in.options.model = cam.model;
+    for (const Pose& ref_from_board : rig.ref_from_board) {
+      const Pose cam_from_board = compose(rig.cam_from_ref[c], ref_from_board);
+      ViewObservation v;
+      for (const auto& p : object) {
+        const auto uv = predicted_circle_centre(cam, cam_from_board, p.head<2>(), grid.radius_m);
+        if (!uv || uv->x() < 10 || uv->y() < 10 || uv->x() > cam.width - 11 || uv->y() > cam.height - 11) {
+          v.points_px.clear();
+          break;
+        }
+        const double nx = noise(rng);
+        const double ny = noise(rng);
+        v.points_px.push_back(*uv + Eigen::Vector2d(nx, ny));
+      }
+      in.views.push_back(v);
+    }
+    out.push_back(in);
+  }
+  return out;
+}
+
+RigOptions bias_options() {
+  RigOptions o;
+  o.solve.bias = BiasCorrection::model;
+  return o;
+}
+
+// Per extrinsic parameter of camera c: (estimate - truth) / sigma.
+std::array<double, 6> normalised_errors(const RigResult& r, const Rig& rig, size_t c) {
+  const Pose& est = r.cameras[c].cam_from_ref;
+  const Pose& truth = rig.cam_from_ref[c];
+  std::array<double, 6> z{};
+  for (int k = 0; k < 3; ++k) {
+    z[k] = (est.rotation_rad[k] - truth.rotation_rad[k]) / r.cameras[c].cam_from_ref_stddev[k];
+    z[3 + k] = (est.translation_m[k] - truth.translation_m[k]) / r.cameras[c].cam_from_ref_stddev[3 + k];
+  }
+  return z;
+}
+
+void expect_extrinsics_within(const RigResult& r, const Rig& rig, double k_sigma) {
+  for (size_t c = 1; c < rig.cameras.size(); ++c) {
+    const auto z = normalised_errors(r, rig, c);
+    for (int k = 0; k < 6; ++k) {
+      EXPECT_GT(r.cameras[c].cam_from_ref_stddev[k], 0.0);
+      EXPECT_LT(std::abs(z[k]), k_sigma) << "camera " << c << " extrinsic " << k;
+    }
+  }
+}
+
+void expect_intrinsics_within(const RigResult& r, const Rig& rig, double k_sigma) {
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const CalibrationResult& cal = r.cameras[c].calibration;
+    ASSERT_EQ(cal.param_stddev.size(), rig.cameras[c].params.size());
+    for (int i = 0; i < 4; ++i)
+      EXPECT_LT(std::abs(cal.intrinsics.params[i] - rig.cameras[c].params[i]), k_sigma * cal.param_stddev[i])
+          << "camera " << c << " param " << i;
+  }
+}
+
+TEST(Rig, TwoCamerasRgbAndThermal) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 3);
+  const auto inputs = observe(rig, 0.05, 4);
+  const RigResult r = calibrate_rig(inputs, rig_grid(), bias_options());
+  ASSERT_TRUE(r.ok()) << r.message;
+  ASSERT_EQ(r.cameras.size(), 2u);
+  EXPECT_EQ(r.cameras[1].name, "cam1");
+  expect_extrinsics_within(r, rig, 4.0);
+  expect_intrinsics_within(r, rig, 4.0);
+  // The noise is 0.05 px per coordinate: the fit's estimate of it is close.
+  EXPECT_NEAR(r.observation_sigma_px, 0.05, 0.01);
+  for (double s : r.cameras[0].cam_from_ref_stddev) EXPECT_EQ(s, 0.0);
+  // Each camera's calibration is the joint solution seen from it.
+  for (size_t c = 0; c < 2; ++c) {
+    const CalibrationResult& cal = r.cameras[c].calibration;
+    EXPECT_TRUE(cal.ok());
+    EXPECT_GT(cal.projection_sigma_rms_px, 0.0);
+    for (size_t i = 0; i < inputs[c].views.size(); ++i) {
+      EXPECT_EQ(cal.view_used[i], !inputs[c].views[i].points_px.empty());
+      if (!cal.view_used[i]) continue;
+      const Pose want = compose(r.cameras[c].cam_from_ref, r.ref_from_board[i]);
+      EXPECT_LT((cal.cam_from_board[i].translation_m - want.translation_m).norm(), 1e-9);
+    }
+  }
+}
+
+// The extrinsics' sigma means what it says: over seeds, (error / sigma) has an RMS near 1.
+TEST(Rig, ExtrinsicSigmaIsPlausible) {
+  double sum_sq = 0.0;
+  int n = 0;
+  for (std::uint64_t seed = 10; seed < 16; ++seed) {
+    const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.1, 0.01, 0.0}, 3.0)}, 8, seed);
+    const RigResult r = calibrate_rig(observe(rig, 0.1, seed * 7), rig_grid(), bias_options());
+    ASSERT_TRUE(r.ok()) << r.message;
+    for (double z : normalised_errors(r, rig, 1)) sum_sq += z * z, ++n;
+  }
+  const double rms_z = std::sqrt(sum_sq / n);
+  RecordProperty("rms_error_over_sigma", std::to_string(rms_z));
+  EXPECT_GT(rms_z, 0.5);
+  EXPECT_LT(rms_z, 1.6);
+}
+
+// Three models and resolutions; instants seen by only some cameras, one not by camera 0.
+TEST(Rig, ThreeCamerasWithPartialInstants) {
+  const Rig rig = make_rig({rgb(), fisheye(), thermal()},
+                           {Pose{}, mounted({-0.06, 0.0, 0.0}, 2.0), mounted({0.05, 0.03, 0.0}, -1.5, 1.0)}, 12, 21);
+  auto inputs = observe(rig, 0.05, 22);
+  for (int i : {0, 1, 2}) inputs[2].views[i] = {};
+  for (int i : {5, 6}) inputs[1].views[i] = {};
+  inputs[0].views[9] = {};  // instant 9: its board pose comes from camera 1 or 2
+  const RigResult r = calibrate_rig(inputs, rig_grid(), bias_options());
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_TRUE(r.instant_used[9]);
+  EXPECT_FALSE(r.cameras[0].calibration.view_used[9]);
+  EXPECT_FALSE(r.cameras[2].calibration.view_used[1]);
+  expect_extrinsics_within(r, rig, 4.0);
+  expect_intrinsics_within(r, rig, 4.0);
+  // Instant 9's board pose, seen only through the other cameras, is right.
+  EXPECT_LT((r.ref_from_board[9].translation_m - rig.ref_from_board[9].translation_m).norm(), 1e-3);
+}
+
+// A camera with a poor start (3 views, 0.3 px noise: its own calibration is far off) is
+// pulled to the truth by the board poses the other camera fixes.
+TEST(Rig, CameraWithPoorStartConverges) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 12, 31);
+  auto inputs = observe(rig, 0.05, 32);
+  const auto noisy = observe(rig, 0.3, 33);
+  int kept = 0;
+  for (size_t i = 0; i < inputs[1].views.size(); ++i) {
+    if (!noisy[1].views[i].points_px.empty() && kept < 3) {
+      inputs[1].views[i] = noisy[1].views[i];
+      ++kept;
+    } else {
+      inputs[1].views[i] = {};
+    }
+  }
+  ASSERT_EQ(kept, 3);
+  std::vector<ViewObservation> alone;
+  for (const auto& v : inputs[1].views)
+    if (!v.points_px.empty()) alone.push_back(v);
+  const CalibrationResult own = calibrate(alone, rig_grid(), 640, 512, inputs[1].options);
+  ASSERT_TRUE(own.ok()) << own.message;
+  const RigResult r = calibrate_rig(inputs, rig_grid(), bias_options());
+  ASSERT_TRUE(r.ok()) << r.message;
+  const double own_error = std::abs(own.intrinsics.params[0] - rig.cameras[1].params[0]);
+  const double rig_error = std::abs(r.cameras[1].calibration.intrinsics.params[0] - rig.cameras[1].params[0]);
+  EXPECT_LT(rig_error, own_error / 3.0) << "fx alone " << own.intrinsics.params[0] << ", in the rig "
+                                        << r.cameras[1].calibration.intrinsics.params[0];
+  expect_extrinsics_within(r, rig, 4.0);
+  expect_intrinsics_within(r, rig, 4.0);
+}
+
+// A view of camera 1 taken at another moment (a synchronisation slip): the median start
+// ignores it and the outlier rounds drop its points.
+TEST(Rig, DesynchronisedViewIsRejected) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 41);
+  auto inputs = observe(rig, 0.05, 42);
+  ASSERT_FALSE(inputs[1].views[3].points_px.empty());
+  ASSERT_FALSE(inputs[1].views[4].points_px.empty());
+  inputs[1].views[3] = inputs[1].views[4];
+  RigOptions o = bias_options();
+  o.solve.outlier_k_sigma = 4.0;
+  o.solve.max_outlier_rounds = 5;
+  const RigResult r = calibrate_rig(inputs, rig_grid(), o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  int rejected_at_3 = 0;
+  for (const PointIndex& p : r.cameras[1].calibration.outliers) rejected_at_3 += p.view == 3 ? 1 : 0;
+  EXPECT_GT(rejected_at_3, rig_grid().num_points() / 2);
+  expect_extrinsics_within(r, rig, 4.0);
+}
+
+TEST(Rig, InvalidInputIsAStatusWithAMessage) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 8, 51);
+  const auto inputs = observe(rig, 0.05, 52);
+  auto expect_invalid = [&](const std::vector<RigCameraInput>& in, const std::string& words) {
+    const RigResult r = calibrate_rig(in, rig_grid(), bias_options());
+    EXPECT_EQ(r.status, CalibrationStatus::invalid_input);
+    EXPECT_NE(r.message.find(words), std::string::npos) << r.message;
+  };
+  expect_invalid({inputs[0]}, "at least 2 cameras");
+  auto fewer = inputs;
+  fewer[1].views.pop_back();
+  expect_invalid(fewer, "instants");
+  auto unlinked = inputs;
+  for (size_t i = 0; i < unlinked[0].views.size(); ++i) (i < 4 ? unlinked[1] : unlinked[0]).views[i] = {};
+  expect_invalid(unlinked, "share no usable instant");
+  auto same_name = inputs;
+  same_name[1].name = same_name[0].name;
+  expect_invalid(same_name, "two cameras are named");
+  auto short_view = inputs;
+  short_view[1].views[2].points_px.resize(5);
+  expect_invalid(short_view, "instant 2");
+  RigOptions bad = bias_options();
+  bad.solve.max_iterations = 0;
+  EXPECT_EQ(calibrate_rig(inputs, rig_grid(), bad).status, CalibrationStatus::invalid_input);
+}
+
+}  // namespace
+}  // namespace circlecal
