@@ -1,5 +1,5 @@
 #pragma once
-// A camera as plain data, and the one place that dispatches on the lens model at run time.
+// A camera as plain data, and the lens models' table at run time (camera_models.hpp).
 
 #include <circlecal/camera_models.hpp>
 
@@ -11,7 +11,21 @@
 
 namespace circlecal {
 
-enum class CameraModel { pinhole, opencv4, opencv5, opencv8, fisheye4 };
+// One lens model's row of the table (camera_models.hpp's struct, at run time).
+struct LensModelInfo {
+  CameraModel model = CameraModel::pinhole;
+  const char* name = "";                  // config, CLI, truth.json: "opencv5"
+  const char* mrcal_name = nullptr;       // "LENSMODEL_OPENCV5"; nullptr: mrcal has none
+  const char* ros_model = "";             // camera_info distortion_model
+  int num_params = 0;
+  std::vector<std::string> param_names;   // fx fy cx cy, then the distortion's, in order
+  int fix_k3_param = -1;                  // what CalibrationOptions::fix_k3 holds; -1: none
+  bool (*project)(const double* params, const double* p_cam, double* uv) = nullptr;
+  int param_index(std::string_view param) const;  // -1 when the model has no such parameter
+};
+
+const std::vector<LensModelInfo>& lens_models();  // every model, in CameraModel's order
+const LensModelInfo& lens_model_info(CameraModel model);
 
 const char* to_string(CameraModel model);
 std::optional<CameraModel> camera_model_from_string(std::string_view name);

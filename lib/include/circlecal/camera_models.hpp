@@ -10,11 +10,27 @@
 //   opencv8   fx fy cx cy k1 k2 p1 p2 k3 k4 k5 k6
 //   fisheye4  fx fy cx cy k1 k2 k3 k4      (cv::fisheye, equidistant Kannala-Brandt)
 // project() maps a point in the camera frame (metres, +z forward) to pixels and returns
-// false for points at or behind the camera.
+// false for points at or behind the camera; unprojection is project()'s numerical inverse
+// (projection_diff.hpp's unproject), the same for every model.
+//
+// Each struct is its model's table row: kModel, kName (config, CLI, truth.json), kMrcalName
+// (nullptr: mrcal has no exact equivalent), kRosModel (camera_info distortion_model),
+// kNumParams and kParamNames, kFixK3Param (the parameter CalibrationOptions::fix_k3 holds,
+// OpenCV's CALIB_FIX_K3; -1: none) and project(). LensModels lists them; camera.hpp's
+// lens_model_info() is the same table at run time. Adding a model = a struct + one entry
+// in LensModels (+ the enum value).
 
 #include <cmath>
+#include <utility>
 
 namespace circlecal {
+
+enum class CameraModel { pinhole, opencv4, opencv5, opencv8, fisheye4 };
+
+// The OpenCV models' parameter names: each model's are the first kNumParams of these.
+inline constexpr const char* kOpenCVParamNames[] = {"fx", "fy", "cx", "cy", "k1", "k2",
+                                                    "p1", "p2", "k3", "k4", "k5", "k6"};
+inline constexpr const char* kFisheye4ParamNames[] = {"fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"};
 
 namespace detail {
 template <typename T>
@@ -47,8 +63,21 @@ void distort_opencv(const T* k, int num_dist, const T& x, const T& y, T* xd, T* 
 
 template <int NumDist>
 struct OpenCVModel {
+  static_assert(NumDist == 0 || NumDist == 4 || NumDist == 5 || NumDist == 8, "OpenCV has 0, 4, 5 or 8 coefficients");
   static constexpr int kNumDistortion = NumDist;
   static constexpr int kNumParams = 4 + NumDist;
+  static constexpr CameraModel kModel = NumDist == 0   ? CameraModel::pinhole
+                                        : NumDist == 4 ? CameraModel::opencv4
+                                        : NumDist == 5 ? CameraModel::opencv5
+                                                       : CameraModel::opencv8;
+  static constexpr const char* kName = NumDist == 0 ? "pinhole" : NumDist == 4 ? "opencv4" : NumDist == 5 ? "opencv5" : "opencv8";
+  static constexpr const char* kMrcalName = NumDist == 0   ? "LENSMODEL_PINHOLE"
+                                            : NumDist == 4 ? "LENSMODEL_OPENCV4"
+                                            : NumDist == 5 ? "LENSMODEL_OPENCV5"
+                                                           : "LENSMODEL_OPENCV8";
+  static constexpr const char* kRosModel = NumDist == 8 ? "rational_polynomial" : "plumb_bob";
+  static constexpr const char* const* kParamNames = kOpenCVParamNames;
+  static constexpr int kFixK3Param = NumDist >= 5 ? 8 : -1;
 
   template <typename T>
   static bool project(const T* params, const T* p_cam, T* uv) {
@@ -72,6 +101,12 @@ using OpenCV8Model = OpenCVModel<8>;
 struct Fisheye4Model {
   static constexpr int kNumDistortion = 4;
   static constexpr int kNumParams = 8;
+  static constexpr CameraModel kModel = CameraModel::fisheye4;
+  static constexpr const char* kName = "fisheye4";
+  static constexpr const char* kMrcalName = nullptr;  // mrcal has no exact equivalent
+  static constexpr const char* kRosModel = "equidistant";
+  static constexpr const char* const* kParamNames = kFisheye4ParamNames;
+  static constexpr int kFixK3Param = -1;
 
   template <typename T>
   static bool project(const T* params, const T* p_cam, T* uv) {
@@ -95,5 +130,29 @@ struct Fisheye4Model {
     return true;
   }
 };
+
+template <typename... Models>
+struct ModelList {};
+
+// Every model, in CameraModel's order.
+using LensModels = ModelList<PinholeModel, OpenCV4Model, OpenCV5Model, OpenCV8Model, Fisheye4Model>;
+
+namespace detail {
+template <typename F, typename First, typename... Rest>
+decltype(auto) dispatch_model(CameraModel model, F&& f, ModelList<First, Rest...>) {
+  if constexpr (sizeof...(Rest) == 0) {
+    return std::forward<F>(f)(First{});  // the last model (an out-of-range value lands here)
+  } else {
+    if (model == First::kModel) return std::forward<F>(f)(First{});
+    return dispatch_model(model, std::forward<F>(f), ModelList<Rest...>{});
+  }
+}
+}  // namespace detail
+
+// The one run-time dispatch on the model: calls f(Model{}) with the model's struct.
+template <typename F>
+decltype(auto) with_model(CameraModel model, F&& f) {
+  return detail::dispatch_model(model, std::forward<F>(f), LensModels{});
+}
 
 }  // namespace circlecal

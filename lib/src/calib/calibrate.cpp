@@ -40,8 +40,8 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   const int n = num_params(model);
   for (int i : fixed_params)
     if (i < 0 || i >= n) return fail("fixed parameter index " + std::to_string(i) + " outside 0.." + std::to_string(n - 1));
-  if (fix_k3 && model != CameraModel::opencv5 && model != CameraModel::opencv8)
-    return fail("fix_k3 needs the opencv5 or opencv8 model");
+  if (fix_k3 && lens_model_info(model).fix_k3_param < 0)
+    return fail(std::string("fix_k3 needs a model with OpenCV's radial k3 (opencv5, opencv8), not ") + to_string(model));
   if (!(loss_scale_px > 0.0) || !std::isfinite(loss_scale_px)) return fail("loss_scale_px must be positive");
   if (!(outlier_k_sigma >= 0.0) || !std::isfinite(outlier_k_sigma)) return fail("outlier_k_sigma must be >= 0");
   if (outlier_k_sigma > 0.0 && outlier_k_sigma < 1.0) return fail("outlier_k_sigma below 1 would reject most points");

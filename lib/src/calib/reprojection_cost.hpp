@@ -145,17 +145,4 @@ struct ComposedPoseCost {
   Inner* inner_;
 };
 
-// The one run-time switch on the model: calls f(Model{}) with the model's struct.
-template <typename F>
-decltype(auto) with_model(CameraModel model, F&& f) {
-  switch (model) {
-    case CameraModel::pinhole: return std::forward<F>(f)(PinholeModel{});
-    case CameraModel::opencv4: return std::forward<F>(f)(OpenCV4Model{});
-    case CameraModel::opencv5: return std::forward<F>(f)(OpenCV5Model{});
-    case CameraModel::opencv8: return std::forward<F>(f)(OpenCV8Model{});
-    case CameraModel::fisheye4: return std::forward<F>(f)(Fisheye4Model{});
-  }
-  return std::forward<F>(f)(PinholeModel{});
-}
-
 }  // namespace circlecal::calib

@@ -128,7 +128,7 @@ std::set<int> held_params(const CalibrationOptions& options) {
   std::set<int> fixed(options.fixed_params.begin(), options.fixed_params.end());
   if (options.fix_principal_point) fixed.insert({2, 3});
   if (options.fix_aspect_ratio) fixed.insert(1);
-  if (options.fix_k3) fixed.insert(8);  // k3 is parameter 8 in opencv5 and opencv8
+  if (options.fix_k3) fixed.insert(lens_model_info(options.model).fix_k3_param);
   return fixed;
 }
 

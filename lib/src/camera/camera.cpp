@@ -5,35 +5,46 @@
 
 namespace circlecal {
 
-const char* to_string(CameraModel model) {
-  switch (model) {
-    case CameraModel::pinhole: return "pinhole";
-    case CameraModel::opencv4: return "opencv4";
-    case CameraModel::opencv5: return "opencv5";
-    case CameraModel::opencv8: return "opencv8";
-    case CameraModel::fisheye4: return "fisheye4";
-  }
-  return "?";
+namespace {
+
+template <typename... Models>
+std::vector<LensModelInfo> table_of(ModelList<Models...>) {
+  return {LensModelInfo{Models::kModel, Models::kName, Models::kMrcalName, Models::kRosModel, Models::kNumParams,
+                        std::vector<std::string>(Models::kParamNames, Models::kParamNames + Models::kNumParams),
+                        Models::kFixK3Param, &Models::template project<double>}...};
 }
 
+}  // namespace
+
+const std::vector<LensModelInfo>& lens_models() {
+  static const std::vector<LensModelInfo> table = table_of(LensModels{});
+  return table;
+}
+
+const LensModelInfo& lens_model_info(CameraModel model) {
+  const std::vector<LensModelInfo>& table = lens_models();
+  const auto i = static_cast<std::size_t>(model);
+  if (i < table.size() && table[i].model == model) return table[i];
+  for (const LensModelInfo& m : table)
+    if (m.model == model) return m;
+  return lens_models().front();
+}
+
+int LensModelInfo::param_index(std::string_view param) const {
+  for (int i = 0; i < num_params; ++i)
+    if (param_names[i] == param) return i;
+  return -1;
+}
+
+const char* to_string(CameraModel model) { return lens_model_info(model).name; }
+
 std::optional<CameraModel> camera_model_from_string(std::string_view name) {
-  for (CameraModel m : {CameraModel::pinhole, CameraModel::opencv4, CameraModel::opencv5, CameraModel::opencv8,
-                        CameraModel::fisheye4}) {
-    if (name == to_string(m)) return m;
-  }
+  for (const LensModelInfo& m : lens_models())
+    if (name == m.name) return m.model;
   return std::nullopt;
 }
 
-int num_params(CameraModel model) {
-  switch (model) {
-    case CameraModel::pinhole: return PinholeModel::kNumParams;
-    case CameraModel::opencv4: return OpenCV4Model::kNumParams;
-    case CameraModel::opencv5: return OpenCV5Model::kNumParams;
-    case CameraModel::opencv8: return OpenCV8Model::kNumParams;
-    case CameraModel::fisheye4: return Fisheye4Model::kNumParams;
-  }
-  return 0;
-}
+int num_params(CameraModel model) { return lens_model_info(model).num_params; }
 
 bool CameraIntrinsics::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
@@ -61,17 +72,9 @@ Eigen::Vector3d transform(const Pose& cam_from_board, const Eigen::Vector3d& p_b
 }
 
 std::optional<Eigen::Vector2d> project(const CameraIntrinsics& camera, const Eigen::Vector3d& p_cam) {
-  Eigen::Vector2d uv;
-  bool ok = false;
-  const double* k = camera.params.data();
   if (static_cast<int>(camera.params.size()) != num_params(camera.model)) return std::nullopt;
-  switch (camera.model) {
-    case CameraModel::pinhole: ok = PinholeModel::project(k, p_cam.data(), uv.data()); break;
-    case CameraModel::opencv4: ok = OpenCV4Model::project(k, p_cam.data(), uv.data()); break;
-    case CameraModel::opencv5: ok = OpenCV5Model::project(k, p_cam.data(), uv.data()); break;
-    case CameraModel::opencv8: ok = OpenCV8Model::project(k, p_cam.data(), uv.data()); break;
-    case CameraModel::fisheye4: ok = Fisheye4Model::project(k, p_cam.data(), uv.data()); break;
-  }
+  Eigen::Vector2d uv;
+  const bool ok = lens_model_info(camera.model).project(camera.params.data(), p_cam.data(), uv.data());
   if (!ok) return std::nullopt;
   return uv;
 }

@@ -15,7 +15,7 @@ std::optional<Eigen::Vector2d> predicted_circle_centre(const CameraIntrinsics& c
                           cam_from_board.rotation_rad.z(),    cam_from_board.translation_m.x(),
                           cam_from_board.translation_m.y(), cam_from_board.translation_m.z()};
   Eigen::Vector2d uv;
-  const bool ok = calib::with_model(camera.model, [&](auto m) {
+  const bool ok = with_model(camera.model, [&](auto m) {
     return calib::predicted_circle_centre<decltype(m)>(camera.params.data(), pose, centre_board_m.x(), centre_board_m.y(),
                                                 radius_m, samples, uv.data());
   });

@@ -36,19 +36,7 @@ std::string format_g17(double v) {
 
 }  // namespace
 
-std::vector<std::string> parameter_names(CameraModel model) {
-  std::vector<std::string> names = {"fx", "fy", "cx", "cy"};
-  switch (model) {
-    case CameraModel::pinhole: break;
-    case CameraModel::opencv4: names.insert(names.end(), {"k1", "k2", "p1", "p2"}); break;
-    case CameraModel::opencv5: names.insert(names.end(), {"k1", "k2", "p1", "p2", "k3"}); break;
-    case CameraModel::opencv8:
-      names.insert(names.end(), {"k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"});
-      break;
-    case CameraModel::fisheye4: names.insert(names.end(), {"k1", "k2", "k3", "k4"}); break;
-  }
-  return names;
-}
+std::vector<std::string> parameter_names(CameraModel model) { return lens_model_info(model).param_names; }
 
 void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
   check_intrinsics(path, r);
@@ -96,16 +84,13 @@ void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
 }
 
 void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r) {
-  const char* lensmodel = nullptr;
-  switch (r.intrinsics.model) {
-    case CameraModel::pinhole: lensmodel = "LENSMODEL_PINHOLE"; break;
-    case CameraModel::opencv4: lensmodel = "LENSMODEL_OPENCV4"; break;
-    case CameraModel::opencv5: lensmodel = "LENSMODEL_OPENCV5"; break;
-    case CameraModel::opencv8: lensmodel = "LENSMODEL_OPENCV8"; break;
-    case CameraModel::fisheye4:
-      throw Error("cannot write '" + path +
-                  "': the fisheye4 model (cv::fisheye Kannala-Brandt) has no exact mrcal lens model; "
-                  "calibrate with pinhole/opencv4/opencv5/opencv8 to export a .cameramodel");
+  const char* lensmodel = lens_model_info(r.intrinsics.model).mrcal_name;
+  if (!lensmodel) {
+    std::string with_mrcal;
+    for (const LensModelInfo& m : lens_models())
+      if (m.mrcal_name) with_mrcal += (with_mrcal.empty() ? "" : "/") + std::string(m.name);
+    throw Error("cannot write '" + path + "': the " + to_string(r.intrinsics.model) +
+                " model has no exact mrcal lens model; calibrate with " + with_mrcal + " to export a .cameramodel");
   }
   check_intrinsics(path, r);
   const CameraIntrinsics& c = r.intrinsics;
@@ -229,15 +214,9 @@ void write_ros_camera_info(const std::string& path, const CalibrationResult& r, 
   check_intrinsics(path, r);
   const CameraIntrinsics& c = r.intrinsics;
   const std::vector<double>& p = c.params;
-  const char* model = "plumb_bob";
+  const std::string model = lens_model_info(c.model).ros_model;
   std::vector<double> dist(p.begin() + 4, p.end());
-  switch (c.model) {
-    case CameraModel::pinhole: dist.assign(5, 0.0); break;
-    case CameraModel::opencv4: dist.push_back(0.0); break;  // k3 = 0: the same lens
-    case CameraModel::opencv5: break;
-    case CameraModel::opencv8: model = "rational_polynomial"; break;
-    case CameraModel::fisheye4: model = "equidistant"; break;
-  }
+  if (model == "plumb_bob") dist.resize(5, 0.0);  // k1 k2 p1 p2 k3: missing ones 0, the same lens
   auto list = [](const std::vector<double>& v) {
     std::string s = "[";
     for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + format_g17(v[i]);

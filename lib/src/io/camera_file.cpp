@@ -123,20 +123,20 @@ CameraIntrinsics read_cameramodel(const std::string& path) {
     throw Error("camera file '" + path +
                 "': not a valid mrcal .cameramodel (libmrcal's parser refused it; its reason, if any, is printed above)");
   CameraIntrinsics c;
-  bool supported = true;
-  switch (m->lensmodel.type) {
-    case MRCAL_LENSMODEL_PINHOLE: c.model = CameraModel::pinhole; break;
-    case MRCAL_LENSMODEL_OPENCV4: c.model = CameraModel::opencv4; break;
-    case MRCAL_LENSMODEL_OPENCV5: c.model = CameraModel::opencv5; break;
-    case MRCAL_LENSMODEL_OPENCV8: c.model = CameraModel::opencv8; break;
-    default: supported = false;
+  // The model whose mrcal name is the file's (lens_models(): the table).
+  const char* name = mrcal_lensmodel_name_unconfigured(&m->lensmodel);
+  const std::string model = name ? name : "?";
+  bool supported = false;
+  std::string readable;
+  for (const LensModelInfo& info : lens_models()) {
+    if (!info.mrcal_name) continue;
+    readable += (readable.empty() ? "" : ", ") + std::string(info.mrcal_name);
+    if (model == info.mrcal_name) c.model = info.model, supported = true;
   }
   if (!supported) {
-    const char* name = mrcal_lensmodel_name_unconfigured(&m->lensmodel);
-    const std::string model = name ? name : "?";
     mrcal_free_cameramodel(&m);
     throw Error("camera file '" + path + "': lens model " + model +
-                " is not supported (circlecal reads LENSMODEL_PINHOLE and LENSMODEL_OPENCV4/5/8)");
+                " is not supported (circlecal reads " + readable + ")");
   }
   c.width = static_cast<int>(m->imagersize[0]);
   c.height = static_cast<int>(m->imagersize[1]);

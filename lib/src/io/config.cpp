@@ -327,14 +327,8 @@ class Parser {
   void parse_fix(const YAML::Node& fix, CameraModel model, CalibrationOptions& opt) const {
     if (!fix.IsSequence()) fail(fix, "camera.fix", "expected a list of parameter names, got " + describe(fix));
     // Distortion names in camera_models.hpp order, per model; index = 4 + position.
-    std::vector<std::string> dist;
-    switch (model) {
-      case CameraModel::pinhole: break;
-      case CameraModel::opencv4: dist = {"k1", "k2", "p1", "p2"}; break;
-      case CameraModel::opencv5: dist = {"k1", "k2", "p1", "p2", "k3"}; break;
-      case CameraModel::opencv8: dist = {"k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"}; break;
-      case CameraModel::fisheye4: dist = {"k1", "k2", "k3", "k4"}; break;
-    }
+    const LensModelInfo& info = lens_model_info(model);
+    const std::vector<std::string> dist(info.param_names.begin() + 4, info.param_names.end());
     const std::vector<std::string> all = {"principal_point", "aspect_ratio", "tangential", "k1", "k2", "k3",
                                           "k4", "k5", "k6", "p1", "p2"};
     const std::string model_name = to_string(model);
@@ -356,7 +350,7 @@ class Parser {
           fail(fix[i], key, "model '" + model_name + "' has no tangential coefficients (p1, p2)");
         add(4 + index_of("p1"));
         add(4 + index_of("p2"));
-      } else if (name == "k3" && (model == CameraModel::opencv5 || model == CameraModel::opencv8)) {
+      } else if (info.fix_k3_param >= 0 && info.param_index(name) == info.fix_k3_param) {
         opt.fix_k3 = true;
       } else {
         const int j = index_of(name);
