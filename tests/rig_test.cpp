@@ -72,8 +72,10 @@ Rig make_rig(std::vector<CameraIntrinsics> cameras, std::vector<Pose> cam_from_r
 }
 
 // Each camera's views: the predicted measured centres + N(0, noise^2); a camera does not
-// see an instant (empty view) when a dot falls within 10 px of its image border.
-std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64_t seed) {
+// see an instant (empty view) when a dot falls within 10 px of its image border. warp_m:
+// the board bent as mrcal's calobject_warp (reprojection_cost.hpp's WarpedCost).
+std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64_t seed,
+                                    const Eigen::Vector2d& warp_m = Eigen::Vector2d::Zero()) {
   const GridSpec grid = rig_grid();
   const auto object = grid_object_points(grid);
   std::mt19937_64 rng(seed);
@@ -90,7 +92,12 @@ std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64
       const Pose cam_from_board = compose(rig.cam_from_ref[c], ref_from_board);
       ViewObservation v;
       for (const auto& p : object) {
-        const auto uv = predicted_circle_centre(cam, cam_from_board, p.head<2>(), grid.radius_m);
+        const double u = 2.0 * p.x() / ((grid.cols - 1) * grid.spacing_m) - 1.0;
+        const double w = 2.0 * p.y() / ((grid.rows - 1) * grid.spacing_m) - 1.0;
+        Pose bent = cam_from_board;  // the board frame moved along its z by the warp here
+        bent.translation_m += rotation_matrix(bent.rotation_rad) *
+                              Eigen::Vector3d(0.0, 0.0, warp_m.x() * (1 - u * u) + warp_m.y() * (1 - w * w));
+        const auto uv = predicted_circle_centre(cam, bent, p.head<2>(), grid.radius_m);
         if (!uv || uv->x() < 10 || uv->y() < 10 || uv->x() > cam.width - 11 || uv->y() > cam.height - 11) {
           v.points_px.clear();
           break;
@@ -252,6 +259,24 @@ TEST(Rig, DesynchronisedViewIsRejected) {
   int rejected_at_3 = 0;
   for (const PointIndex& p : r.cameras[1].calibration.outliers) rejected_at_3 += p.view == 3 ? 1 : 0;
   EXPECT_GT(rejected_at_3, rig_grid().num_points() / 2);
+  expect_extrinsics_within(r, rig, 4.0);
+}
+
+// The board's flex (calobject_warp) is one pair of parameters shared by every camera.
+TEST(Rig, BoardWarpIsRecovered) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 61);
+  const Eigen::Vector2d warp(0.0015, -0.0008);
+  RigOptions o = bias_options();
+  o.solve.board_warp = true;
+  const RigResult r = calibrate_rig(observe(rig, 0.05, 62, warp), rig_grid(), o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  for (size_t c = 0; c < 2; ++c) {
+    const CalibrationResult& cal = r.cameras[c].calibration;
+    ASSERT_EQ(cal.calobject_warp_m.size(), 2u);
+    ASSERT_EQ(cal.calobject_warp_sigma_m.size(), 2u);
+    for (int k = 0; k < 2; ++k)
+      EXPECT_LT(std::abs(cal.calobject_warp_m[k] - warp[k]), 4.0 * cal.calobject_warp_sigma_m[k]) << "warp " << k;
+  }
   expect_extrinsics_within(r, rig, 4.0);
 }
 

@@ -210,8 +210,9 @@ class Parser {
     // camera
     const YAML::Node cam = root["camera"];
     check_map(cam, "camera", {"model", "fix", "max_iterations"}, {"model"});
-    const CameraModel model = *camera_model_from_string(
-        get_choice(cam["model"], "camera.model", {"pinhole", "opencv4", "opencv5", "opencv8", "fisheye4"}));
+    std::vector<std::string> models;
+    for (const LensModelInfo& m : lens_models()) models.push_back(m.name);
+    const CameraModel model = *camera_model_from_string(get_choice(cam["model"], "camera.model", models));
     c.calibration.model = model;
     if (const YAML::Node fix = cam["fix"]; fix && !fix.IsNull()) parse_fix(fix, model, c.calibration);
     if (const YAML::Node it = cam["max_iterations"]; it && !it.IsNull())
