@@ -30,3 +30,8 @@ target_link_libraries(real_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 add_executable(stress_bench stress_bench.cpp)
 target_compile_options(stress_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(stress_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# The stereo rig calibration against ground truth and cv::stereoCalibrate (docs/rig_benchmark.md).
+add_executable(rig_bench rig_bench.cpp)
+target_compile_options(rig_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_link_libraries(rig_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
