@@ -8,6 +8,12 @@
 // k1 k2 p1 p2 k3), and ours the same problem (bias model off: the points are projected
 // centres). A last row times ours with the bias model, for the record (bench/bias_bench
 // compares the two on rendered images).
+//
+// --speed: 200 views x 100 points (the same grid and camera), one repetition by default.
+// Targets: ours with the bias model and sigma <= 3 s; ours without sigma <= 1x
+// cv::calibrateCamera without standard deviations (both the plain problem, and the bias
+// model's row for the record). It prints the figures that must not change with a speed-up
+// (fx, sigma of fx and k1, the projection uncertainty) for a before/after comparison.
 #include <circlecal/calibrate.hpp>
 #include <circlecal/synth.hpp>
 
@@ -83,16 +89,84 @@ Data make_data(int num_views) {
 
 }  // namespace
 
+std::string fmt9(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+
+// Issue 13's speed target: every row on the same points in the same run.
+int speed(const Data& d, int reps) {
+  const cv::Size size(d.truth.width, d.truth.height);
+  struct Variant {
+    const char* label;
+    BiasCorrection bias;
+    bool covariance;
+    std::vector<double> t;
+    CalibrationResult r;
+  };
+  std::vector<Variant> ours = {{"ours, bias model, sigma", BiasCorrection::model, true, {}, {}},
+                               {"ours, bias model, no sigma", BiasCorrection::model, false, {}, {}},
+                               {"ours, plain, sigma", BiasCorrection::none, true, {}, {}},
+                               {"ours, plain, no sigma", BiasCorrection::none, false, {}, {}}};
+  std::vector<double> t_cv;
+  double cv_rms = 0.0;
+  cv::Mat k, dist;
+  for (int rep = 0; rep < reps; ++rep) {
+    for (Variant& v : ours) {
+      CalibrationOptions o;
+      o.bias = v.bias;
+      o.compute_covariance = v.covariance;
+      v.t.push_back(seconds([&] { v.r = calibrate(d.views, d.grid, size.width, size.height, o); }));
+    }
+    t_cv.push_back(seconds([&] {
+      std::vector<cv::Mat> rv, tv;
+      cv_rms = cv::calibrateCamera(d.cv_object, d.cv_image, size, k, dist, rv, tv, 0);
+    }));
+  }
+  const double m_cv = median(t_cv);
+  std::printf("calib_bench --speed: %zu views x %d points, opencv5, noise 0.05 px, %d repetition(s) (medians), one "
+              "thread\n\n",
+              d.views.size(), d.grid.num_points(), reps);
+  std::printf("| solver | time (s) | ratio to cv::calibrateCamera | RMS (px) | fx | sigma fx | sigma k1 | projection "
+              "sigma RMS (px) |\n|---|---|---|---|---|---|---|---|\n");
+  for (const Variant& v : ours) {
+    const bool s = !v.r.param_stddev.empty();
+    std::printf("| %s | %.3f | %.3f | %.9f | %.9f | %s | %s | %s |\n", v.label, median(v.t), median(v.t) / m_cv,
+                v.r.rms_reprojection_error_px, v.r.intrinsics.params[0],
+                s ? fmt9(v.r.param_stddev[0]).c_str() : "", s ? fmt9(v.r.param_stddev[4]).c_str() : "",
+                s ? fmt9(v.r.projection_sigma_rms_px).c_str() : "");
+  }
+  std::printf("| cv::calibrateCamera, no std deviations | %.3f | 1.000 | %.6f | %.6f | | | |\n\n", m_cv, cv_rms,
+              k.at<double>(0, 0));
+  const double t_bias_sigma = median(ours[0].t);
+  const double ratio_plain = median(ours[3].t) / m_cv;
+  std::printf("target: bias model + sigma <= 3 s: %.3f s (%s)\n", t_bias_sigma, t_bias_sigma <= 3.0 ? "met" : "missed");
+  std::printf("target: ours without sigma <= 1x cv::calibrateCamera without: plain %.3f (%s), bias model %.3f\n",
+              ratio_plain, ratio_plain <= 1.0 ? "met" : "missed", median(ours[1].t) / m_cv);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   int reps = 7, num_views = 20;
+  bool speed_mode = false, reps_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--reps" && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    if (a == "--reps" && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i])), reps_given = true;
     else if (a == "--views" && i + 1 < argc) num_views = std::max(3, std::atoi(argv[++i]));
+    else if (a == "--speed") speed_mode = true;
     else {
-      std::fprintf(stderr, "usage: calib_bench [--reps N] [--views N]\n");
+      std::fprintf(stderr, "usage: calib_bench [--reps N] [--views N] | calib_bench --speed [--reps N]\n");
       return 2;
     }
+  }
+  if (speed_mode) {
+    const Data d = make_data(200);
+    if (d.views.size() != 200u) {
+      std::fprintf(stderr, "pose sampling gave %zu views\n", d.views.size());
+      return 1;
+    }
+    return speed(d, reps_given ? reps : 1);
   }
   const Data d = make_data(num_views);
   if (static_cast<int>(d.views.size()) != num_views) {

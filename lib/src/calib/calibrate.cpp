@@ -111,7 +111,10 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
   std::vector<bool> held(total, false);
   for (int i : fixed) held[i] = true;
-  Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
+  std::vector<bool> eliminate(blocks.size(), true);  // the poses
+  eliminate.front() = false;                          // the intrinsics
+  if (spec.warp) eliminate.back() = false;            // the warp
+  Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
   if (full.size() == 0) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -190,8 +191,23 @@ bool UncertaintyOptions::IsValid(std::string* error) const {
   return true;
 }
 
-std::optional<Eigen::Matrix2d> projection_covariance(const CalibrationResult& calibration, const Eigen::Vector2d& q,
-                                                     const UncertaintyOptions& options) {
+namespace {
+
+// What Var(q) needs of a calibration, whatever the pixel. The perturbed mean point is
+//   p' = p + sum_k (dp'/d pose_k) d pose_k,  dp'/d r_kc = E_kc (p - t_k) / U,  dp'/d t_kc = e_c / U
+// with E_kc = (dR/dr_c)(r_k) R_k^T (central differences) and, at infinity, no t_k terms
+// and no translation columns: dp'/d[poses] = sum_j pt_j B_j with pt = (1, p_x, p_y, p_z),
+// B_j constant. So W C W^T = sum_jl pt_j pt_l P_jl and W C_[poses, intrinsics] =
+// sum_j pt_j R_j with P_jl = B_j C B_l^T, R_j = B_j C_[:, intrinsics]: computed once here,
+// each pixel then costs O(n^2) instead of O(columns^2).
+struct UncertaintyBasis {
+  int n = 0;
+  Eigen::MatrixXd c_ii;                          // n x n
+  std::array<Eigen::MatrixXd, 4> r;              // 3 x n
+  std::array<std::array<Eigen::Matrix3d, 4>, 4> p;
+};
+
+std::optional<UncertaintyBasis> uncertainty_basis(const CalibrationResult& calibration, const UncertaintyOptions& options) {
   const CameraIntrinsics& camera = calibration.intrinsics;
   const int n = static_cast<int>(camera.params.size());
   std::vector<const Pose*> poses;
@@ -205,57 +221,89 @@ std::optional<Eigen::Matrix2d> projection_covariance(const CalibrationResult& ca
   if (!options.IsValid(nullptr) || n != num_params(camera.model) || poses.empty() ||
       size != static_cast<std::size_t>(total) * total)
     return std::nullopt;
+  const bool finite = options.range_m > 0.0;
+  const double u = static_cast<double>(poses.size());
+  std::array<Eigen::MatrixXd, 4> b;
+  for (auto& m : b) m = Eigen::MatrixXd::Zero(3, total);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const int col = n + 6 * static_cast<int>(k);
+    const Eigen::Matrix3d rt = rotation_matrix(poses[k]->rotation_rad).transpose();
+    for (int c = 0; c < 3; ++c) {
+      const double h = 1e-7;
+      Eigen::Vector3d plus = poses[k]->rotation_rad, minus = plus;
+      plus[c] += h;
+      minus[c] -= h;
+      const Eigen::Matrix3d e = (rotation_matrix(plus) - rotation_matrix(minus)) / (2.0 * h) * rt / u;
+      for (int j = 0; j < 3; ++j) b[1 + j].col(col + c) = e.col(j);
+      if (finite) {
+        b[0].col(col + c) = -e * poses[k]->translation_m;
+        b[0](c, col + 3 + c) = 1.0 / u;
+      }
+    }
+  }
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> cov(
+      calibration.full_covariance.data(), total, total);
+  UncertaintyBasis basis;
+  basis.n = n;
+  basis.c_ii = cov.topLeftCorner(n, n);
+  std::array<Eigen::MatrixXd, 4> bc;
+  for (int j = 0; j < 4; ++j) {
+    bc[j] = b[j] * cov;
+    basis.r[j] = bc[j].leftCols(n);
+  }
+  for (int j = 0; j < 4; ++j)
+    for (int l = 0; l < 4; ++l) basis.p[j][l] = bc[j] * b[l].transpose();
+  return basis;
+}
+
+std::optional<Eigen::Matrix2d> covariance_at(const UncertaintyBasis& basis, const CameraIntrinsics& camera,
+                                             const Eigen::Vector2d& q, const UncertaintyOptions& options) {
   const auto ray = unproject(camera, q);
   if (!ray) return std::nullopt;
   const bool finite = options.range_m > 0.0;
-  const Eigen::Vector3d p_cam = finite ? Eigen::Vector3d(options.range_m * *ray) : *ray;
-  // The point in every board frame, and back (at infinity: rotations only).
-  auto to_cam = [finite](const Pose& pose, const Eigen::Vector3d& p_board) -> Eigen::Vector3d {
-    return finite ? transform(pose, p_board) : Eigen::Vector3d(rotation_matrix(pose.rotation_rad) * p_board);
-  };
-  const double u = static_cast<double>(poses.size());
-  std::vector<Eigen::Vector3d> p_board;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const Pose* pose : poses) {
-    const Eigen::Matrix3d r = rotation_matrix(pose->rotation_rad);
-    p_board.push_back(finite ? Eigen::Vector3d(r.transpose() * (p_cam - pose->translation_m))
-                             : Eigen::Vector3d(r.transpose() * p_cam));
-    mean += to_cam(*pose, p_board.back()) / u;
-  }
-  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(2, total);
+  // The mean over the frames of T_k T_k^-1 p is p itself.
+  const Eigen::Vector3d p = finite ? Eigen::Vector3d(options.range_m * *ray) : *ray;
+  const int n = basis.n;
+  Eigen::MatrixXd ji(2, n);
   for (int i = 0; i < n; ++i) {
     const double h = 1e-6 * std::max(1.0, std::abs(camera.params[i]));
     CameraIntrinsics plus = camera, minus = camera;
     plus.params[i] += h;
     minus.params[i] -= h;
-    const auto qp = project(plus, mean), qm = project(minus, mean);
+    const auto qp = project(plus, p), qm = project(minus, p);
     if (!qp || !qm) return std::nullopt;
-    j.col(i) = (*qp - *qm) / (2.0 * h);
+    ji.col(i) = (*qp - *qm) / (2.0 * h);
   }
-  for (std::size_t k = 0; k < poses.size(); ++k) {
-    for (int c = 0; c < 6; ++c) {
-      if (!finite && c >= 3) break;  // at infinity the translations do not move q'
-      const double h = c < 3 ? 1e-7 : 1e-7 * std::max(1.0, poses[k]->translation_m.norm());
-      Pose plus = *poses[k], minus = *poses[k];
-      if (c < 3) {
-        plus.rotation_rad[c] += h;
-        minus.rotation_rad[c] -= h;
-      } else {
-        plus.translation_m[c - 3] += h;
-        minus.translation_m[c - 3] -= h;
-      }
-      const Eigen::Vector3d base = to_cam(*poses[k], p_board[k]);
-      const auto qp = project(camera, mean + (to_cam(plus, p_board[k]) - base) / u);
-      const auto qm = project(camera, mean + (to_cam(minus, p_board[k]) - base) / u);
-      if (!qp || !qm) return std::nullopt;
-      j.col(n + 6 * static_cast<int>(k) + c) = (*qp - *qm) / (2.0 * h);
-    }
+  Eigen::Matrix<double, 2, 3> g;  // dq / dp
+  for (int c = 0; c < 3; ++c) {
+    const double h = 1e-7 * std::max(1.0, p.norm());
+    Eigen::Vector3d plus = p, minus = p;
+    plus[c] += h;
+    minus[c] -= h;
+    const auto qp = project(camera, plus), qm = project(camera, minus);
+    if (!qp || !qm) return std::nullopt;
+    g.col(c) = (*qp - *qm) / (2.0 * h);
   }
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> cov(
-      calibration.full_covariance.data(), total, total);
-  const Eigen::Matrix2d var = j * cov * j.transpose();
+  const double pt[4] = {1.0, p.x(), p.y(), p.z()};
+  Eigen::MatrixXd wc = Eigen::MatrixXd::Zero(3, n);  // W C_[poses, intrinsics]
+  Eigen::Matrix3d wcw = Eigen::Matrix3d::Zero();     // W C_[poses, poses] W^T
+  for (int j = 0; j < 4; ++j) {
+    wc += pt[j] * basis.r[j];
+    for (int l = 0; l < 4; ++l) wcw += pt[j] * pt[l] * basis.p[j][l];
+  }
+  const Eigen::Matrix2d cross_term = ji * wc.transpose() * g.transpose();
+  const Eigen::Matrix2d var = ji * basis.c_ii * ji.transpose() + cross_term + cross_term.transpose() + g * wcw * g.transpose();
   if (!var.allFinite()) return std::nullopt;
   return var;
+}
+
+}  // namespace
+
+std::optional<Eigen::Matrix2d> projection_covariance(const CalibrationResult& calibration, const Eigen::Vector2d& q,
+                                                     const UncertaintyOptions& options) {
+  const std::optional<UncertaintyBasis> basis = uncertainty_basis(calibration, options);
+  if (!basis) return std::nullopt;
+  return covariance_at(*basis, calibration.intrinsics, q, options);
 }
 
 ProjectionUncertainty projection_uncertainty(const CalibrationResult& calibration,
@@ -263,8 +311,10 @@ ProjectionUncertainty projection_uncertainty(const CalibrationResult& calibratio
                                              const UncertaintyOptions& options) {
   ProjectionUncertainty result;
   double sum2 = 0.0;
+  const std::optional<UncertaintyBasis> basis = uncertainty_basis(calibration, options);
   for (const Eigen::Vector2d& q : samples_px) {
-    const std::optional<Eigen::Matrix2d> var = projection_covariance(calibration, q, options);
+    const std::optional<Eigen::Matrix2d> var =
+        basis ? covariance_at(*basis, calibration.intrinsics, q, options) : std::nullopt;
     if (!var) {
       result.sigma_px.push_back(std::numeric_limits<double>::quiet_NaN());
       continue;

@@ -234,6 +234,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   // ref_from_board per used instant, the warp.
   std::vector<double*> blocks;
   std::vector<int> block_size;
+  std::vector<bool> eliminate;  // the board poses: Schur-eliminated in the covariance
   std::vector<bool> held;
   std::vector<int> intrinsics_col(inputs.size()), ref_col(inputs.size(), -1), board_col(instants, -1);
   int free_params = 0;
@@ -241,12 +242,14 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     intrinsics_col[c] = static_cast<int>(held.size());
     blocks.push_back(cams[c].intrinsics.data());
     block_size.push_back(static_cast<int>(cams[c].intrinsics.size()));
+    eliminate.push_back(false);
     for (int k = 0; k < static_cast<int>(cams[c].intrinsics.size()); ++k) held.push_back(cams[c].fixed.count(k) > 0);
   }
   for (size_t c = 1; c < inputs.size(); ++c) {
     ref_col[c] = static_cast<int>(held.size());
     blocks.push_back(cams[c].cam_from_ref.data());
     block_size.push_back(6);
+    eliminate.push_back(false);
     held.insert(held.end(), 6, false);
   }
   for (size_t i = 0; i < instants; ++i) {
@@ -254,12 +257,14 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     board_col[i] = static_cast<int>(held.size());
     blocks.push_back(ref_from_board[i].data());
     block_size.push_back(6);
+    eliminate.push_back(true);
     held.insert(held.end(), 6, false);
   }
   const int warp_col = static_cast<int>(held.size());
   if (options.solve.board_warp) {
     blocks.push_back(warp.data());
     block_size.push_back(2);
+    eliminate.push_back(false);
     held.insert(held.end(), 2, false);
   }
   for (bool h : held) free_params += h ? 0 : 1;
@@ -283,7 +288,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     for (size_t b = 0; b < blocks.size(); ++b)
       if (!jacobian_problem.HasParameterBlock(blocks[b]))
         jacobian_problem.AddParameterBlock(blocks[b], block_size[b]);
-    Eigen::MatrixXd inv = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
+    Eigen::MatrixXd inv = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
     const int dof = residual_count - free_params;
     if (inv.size() == 0 || dof <= 0) return summary;
     const double variance = calib::inlier_sum_sq(calib::evaluate_residuals(obs), obs.inlier) / dof;

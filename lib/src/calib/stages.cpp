@@ -190,36 +190,126 @@ ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bi
   return so;
 }
 
+namespace {
+
+// The inverse of a symmetric positive definite matrix by its eigen decomposition; false
+// when its reciprocal condition is below 1e-14 (as ceres's DENSE_SVD).
+bool invert_spd(const Eigen::MatrixXd& a, Eigen::MatrixXd* inverse) {
+  if (a.rows() == 0) {
+    inverse->resize(0, 0);
+    return true;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(a);
+  if (eig.info() != Eigen::Success) return false;
+  const Eigen::VectorXd lambda = eig.eigenvalues();
+  if (!(lambda.minCoeff() > 1e-14 * lambda.maxCoeff())) return false;
+  *inverse = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  return true;
+}
+
+}  // namespace
+
 Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                                  const std::vector<bool>& held) {
+                                  const std::vector<bool>& eliminate, const std::vector<bool>& held) {
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = blocks;
   eo.num_threads = 1;
   const int total = static_cast<int>(held.size());
   ceres::CRSMatrix jac;
   if (!problem->Evaluate(eo, nullptr, nullptr, nullptr, &jac) || jac.num_cols != total) return {};
-  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(total, total);
-  for (int row = 0; row < jac.num_rows; ++row)
-    for (int a = jac.rows[row]; a < jac.rows[row + 1]; ++a)
-      for (int b = jac.rows[row]; b < jac.rows[row + 1]; ++b)
-        jtj(jac.cols[a], jac.cols[b]) += jac.values[a] * jac.values[b];
-  std::vector<int> free_index;
-  for (int i = 0; i < total; ++i)
-    if (!held[i]) free_index.push_back(i);
-  const int m = static_cast<int>(free_index.size());
-  Eigen::MatrixXd a(m, m);
-  Eigen::VectorXd scale(m);
-  for (int i = 0; i < m; ++i) scale[i] = jtj(free_index[i], free_index[i]) > 0.0 ? 1.0 / std::sqrt(jtj(free_index[i], free_index[i])) : 0.0;
-  for (int i = 0; i < m; ++i)
-    for (int k = 0; k < m; ++k) a(i, k) = jtj(free_index[i], free_index[k]) * scale[i] * scale[k];
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(a);
-  if (eig.info() != Eigen::Success || m == 0) return {};
-  const Eigen::VectorXd lambda = eig.eigenvalues();
-  if (!(lambda.minCoeff() > 1e-14 * lambda.maxCoeff())) return {};
-  const Eigen::MatrixXd inv = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  // Columns: the kept ones (free, in no eliminated block) get an index in [0, m); each
+  // eliminated block e its 6-or-so columns.
+  std::vector<int> kept_index(total, -1), block_of(total, -1), offset_in_block(total, 0);
+  std::vector<int> kept_cols;
+  std::vector<int> elim_start, elim_size;  // per eliminated block: first column, size
+  for (int b = 0, col = 0; b < static_cast<int>(blocks.size()); ++b) {
+    const int size = problem->ParameterBlockSize(blocks[b]);
+    if (eliminate[b]) {
+      elim_start.push_back(col);
+      elim_size.push_back(size);
+    }
+    for (int k = 0; k < size; ++k, ++col) {
+      if (eliminate[b]) {
+        block_of[col] = static_cast<int>(elim_start.size()) - 1;
+        offset_in_block[col] = k;
+      } else if (!held[col]) {
+        kept_index[col] = static_cast<int>(kept_cols.size());
+        kept_cols.push_back(col);
+      }
+    }
+  }
+  const int m = static_cast<int>(kept_cols.size());
+  const int ne = static_cast<int>(elim_start.size());
+  // J^T J in blocks: A (kept x kept), B_e (kept x block e), D_e (block e); a row touches at
+  // most one eliminated block.
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(m, m);
+  std::vector<Eigen::MatrixXd> bmat(ne), dmat(ne);
+  for (int e = 0; e < ne; ++e) {
+    bmat[e] = Eigen::MatrixXd::Zero(m, elim_size[e]);
+    dmat[e] = Eigen::MatrixXd::Zero(elim_size[e], elim_size[e]);
+  }
+  for (int row = 0; row < jac.num_rows; ++row) {
+    int e = -1;
+    for (int x = jac.rows[row]; x < jac.rows[row + 1]; ++x) {
+      const int bx = block_of[jac.cols[x]];
+      if (bx < 0) continue;
+      if (e >= 0 && bx != e) return {};  // two eliminated blocks in one residual: not this structure
+      e = bx;
+    }
+    for (int x = jac.rows[row]; x < jac.rows[row + 1]; ++x) {
+      const int cx = jac.cols[x];
+      for (int y = jac.rows[row]; y < jac.rows[row + 1]; ++y) {
+        const int cy = jac.cols[y];
+        const double v = jac.values[x] * jac.values[y];
+        if (kept_index[cx] >= 0 && kept_index[cy] >= 0) a(kept_index[cx], kept_index[cy]) += v;
+        else if (kept_index[cx] >= 0 && block_of[cy] >= 0) bmat[e](kept_index[cx], offset_in_block[cy]) += v;
+        else if (block_of[cx] >= 0 && block_of[cy] >= 0) dmat[e](offset_in_block[cx], offset_in_block[cy]) += v;
+      }
+    }
+  }
+  // Jacobi scaling (unit diagonal) before the inversions, for their rank checks.
+  auto scale_of = [](double d) { return d > 0.0 ? 1.0 / std::sqrt(d) : 0.0; };
+  Eigen::VectorXd sk(m);
+  for (int i = 0; i < m; ++i) sk[i] = scale_of(a(i, i));
+  a = sk.asDiagonal() * a * sk.asDiagonal();
+  // Schur complement S = A - sum_e B_e D_e^-1 B_e^T; G_e = D_e^-1 B_e^T.
+  std::vector<Eigen::MatrixXd> dinv(ne), g(ne);
+  std::vector<Eigen::VectorXd> se(ne);
+  Eigen::MatrixXd schur = a;
+  for (int e = 0; e < ne; ++e) {
+    se[e].resize(elim_size[e]);
+    for (int i = 0; i < elim_size[e]; ++i) se[e][i] = scale_of(dmat[e](i, i));
+    const Eigen::MatrixXd d = se[e].asDiagonal() * dmat[e] * se[e].asDiagonal();
+    const Eigen::MatrixXd b = sk.asDiagonal() * bmat[e] * se[e].asDiagonal();
+    if (!invert_spd(d, &dinv[e])) return {};
+    g[e] = dinv[e] * b.transpose();
+    schur.noalias() -= b * g[e];
+  }
+  Eigen::MatrixXd skk;
+  if (!invert_spd(0.5 * (schur + schur.transpose()), &skk)) return {};
+  // The inverse, scaled back: [S^-1, -S^-1 G^T; -G S^-1, D^-1 + G S^-1 G^T].
   Eigen::MatrixXd full = Eigen::MatrixXd::Zero(total, total);
   for (int i = 0; i < m; ++i)
-    for (int k = 0; k < m; ++k) full(free_index[i], free_index[k]) = inv(i, k) * scale[i] * scale[k];
+    for (int k = 0; k < m; ++k) full(kept_cols[i], kept_cols[k]) = skk(i, k) * sk[i] * sk[k];
+  std::vector<Eigen::MatrixXd> h(ne);  // G_e S^-1
+  for (int e = 0; e < ne; ++e) h[e] = g[e] * skk;
+  for (int e = 0; e < ne; ++e) {
+    for (int r = 0; r < elim_size[e]; ++r) {
+      const int row = elim_start[e] + r;
+      for (int i = 0; i < m; ++i) {
+        const double v = -h[e](r, i) * se[e][r] * sk[i];
+        full(row, kept_cols[i]) = v;
+        full(kept_cols[i], row) = v;
+      }
+    }
+    for (int f = 0; f < ne; ++f) {
+      Eigen::MatrixXd block = h[e] * g[f].transpose();
+      if (f == e) block += dinv[e];
+      for (int r = 0; r < elim_size[e]; ++r)
+        for (int c = 0; c < elim_size[f]; ++c)
+          full(elim_start[e] + r, elim_start[f] + c) = block(r, c) * se[e][r] * se[f][c];
+    }
+  }
   return full;
 }
 

@@ -88,11 +88,14 @@ enum class Precision { start, full };
 ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision);
 
 // inverse(J^T J) over `blocks` (in that column order) of `problem`, J its Jacobian; columns
-// with held[c] are left out (zero rows and columns). Empty when rank-deficient (reciprocal
-// condition of the Jacobi-scaled J^T J below 1e-14, as ceres's DENSE_SVD). Dense, so that
-// the result does not depend on heap addresses as ceres::Covariance's elimination order does.
+// with held[c] are left out (zero rows and columns). The blocks with eliminate[b] (poses:
+// no residual holds two of them) are eliminated by their Schur complement, so the cost is
+// that of the few shared parameters, not of every column. Empty when rank-deficient (the
+// reciprocal condition of a Jacobi-scaled pose block or of the Schur complement below
+// 1e-14, as ceres's DENSE_SVD). Dense, so that the result does not depend on heap
+// addresses as ceres::Covariance's elimination order does.
 Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                                  const std::vector<bool>& held);
+                                  const std::vector<bool>& eliminate, const std::vector<bool>& held);
 
 // The k-sigma outlier rounds: solve(false) then, while options ask for it, reject every
 // inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again;
