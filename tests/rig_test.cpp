@@ -17,23 +17,14 @@ namespace {
 
 GridSpec rig_grid() { return {GridKind::symmetric, 8, 6, 0.03, 0.009}; }
 
-CameraIntrinsics camera_of(CameraModel model, int w, int h, std::vector<double> params) {
-  CameraIntrinsics c;
-  c.model = model;
-  c.width = w;
-  c.height = h;
-  c.params = std::move(params);
-  return c;
-}
-
 CameraIntrinsics rgb() {
-  return camera_of(CameraModel::opencv5, 1280, 1024, {1100.0, 1098.0, 641.0, 510.0, -0.12, 0.05, 0.0008, -0.0004, 0.0});
+  return CameraIntrinsics{CameraModel::opencv5, 1280, 1024, {1100.0, 1098.0, 641.0, 510.0, -0.12, 0.05, 0.0008, -0.0004, 0.0}};
 }
 CameraIntrinsics thermal() {
-  return camera_of(CameraModel::opencv4, 640, 512, {560.0, 561.0, 322.0, 254.0, -0.2, 0.1, 0.0005, 0.0003});
+  return CameraIntrinsics{CameraModel::opencv4, 640, 512, {560.0, 561.0, 322.0, 254.0, -0.2, 0.1, 0.0005, 0.0003}};
 }
 CameraIntrinsics fisheye() {
-  return camera_of(CameraModel::fisheye4, 1024, 1024, {520.0, 519.0, 513.0, 510.0, 0.02, -0.01, 0.003, -0.0008});
+  return CameraIntrinsics{CameraModel::fisheye4, 1024, 1024, {520.0, 519.0, 513.0, 510.0, 0.02, -0.01, 0.003, -0.0008}};
 }
 
 // cam_from_ref of a camera at `centre_m` in the reference frame, turned by `yaw_deg` about y.

@@ -62,9 +62,12 @@ struct RigResult {
   bool ok() const { return status == CalibrationStatus::converged; }
 };
 
-// Calibrates the rig. Needs >= 2 cameras, the same number of instants in each, each
-// camera with >= 3 usable views, and every camera linked to camera 0 by at least one
-// instant both see (directly or through other cameras).
+// Calibrates the rig. Needs >= 2 cameras with unique non-empty names, the same number of
+// instants in each, each camera with >= 3 usable views (it is first calibrated alone), and
+// every camera linked to camera 0 by at least one instant both see (directly or through
+// other cameras); otherwise invalid_input (or the failing camera's status) with a message
+// naming the camera. Every camera must number the grid's dots alike: use a grid without
+// rotational symmetry. Method: docs/rig_calibration.md.
 RigResult calibrate_rig(const std::vector<RigCameraInput>& cameras, const GridSpec& grid, const RigOptions& options);
 
 }  // namespace circlecal
