@@ -154,6 +154,18 @@ TEST(Rig, TwoCamerasRgbAndThermal) {
   // The noise is 0.05 px per coordinate: the fit's estimate of it is close.
   EXPECT_NEAR(r.observation_sigma_px, 0.05, 0.01);
   for (double s : r.cameras[0].cam_from_ref_stddev) EXPECT_EQ(s, 0.0);
+  // The rig knows more than either camera alone: no intrinsic sigma grows.
+  for (size_t c = 0; c < 2; ++c) {
+    std::vector<ViewObservation> seen;
+    for (const auto& v : inputs[c].views)
+      if (!v.points_px.empty()) seen.push_back(v);
+    CalibrationOptions alone_options = bias_options().solve;
+    alone_options.model = inputs[c].options.model;
+    const CalibrationResult alone = calibrate(seen, rig_grid(), inputs[c].width, inputs[c].height, alone_options);
+    ASSERT_TRUE(alone.ok()) << alone.message;
+    for (size_t i = 0; i < alone.param_stddev.size(); ++i)
+      EXPECT_LT(r.cameras[c].calibration.param_stddev[i], 1.05 * alone.param_stddev[i]) << "camera " << c << " param " << i;
+  }
   // Each camera's calibration is the joint solution seen from it.
   for (size_t c = 0; c < 2; ++c) {
     const CalibrationResult& cal = r.cameras[c].calibration;

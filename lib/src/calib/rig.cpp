@@ -12,6 +12,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <Eigen/Sparse>
 
 #include <algorithm>
 #include <cmath>
@@ -373,20 +374,27 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
       // This camera's covariance over [intrinsics, cam_from_board per used instant, warp]:
       // A Sigma A^T with A the derivative of those in the joint parameters.
       const int m = n + 6 * static_cast<int>(used.size()) + (options.solve.board_warp ? 2 : 0);
-      Eigen::MatrixXd a = Eigen::MatrixXd::Zero(m, total);
-      a.block(0, intrinsics_col[c], n, n).setIdentity();
+      std::vector<Eigen::Triplet<double>> entries;  // A: sparse, at most 12 entries a row
+      for (int i = 0; i < n; ++i) entries.emplace_back(i, intrinsics_col[c] + i, 1.0);
       for (size_t k = 0; k < used.size(); ++k) {
         const int row = n + 6 * static_cast<int>(k);
         if (c == 0) {
-          a.block(row, board_col[used[k]], 6, 6).setIdentity();
-        } else {
-          const Eigen::Matrix<double, 6, 12> j = compose_jacobian(cam.cam_from_ref, ref_from_board[used[k]]);
-          a.block(row, ref_col[c], 6, 6) = j.leftCols<6>();
-          a.block(row, board_col[used[k]], 6, 6) = j.rightCols<6>();
+          for (int i = 0; i < 6; ++i) entries.emplace_back(row + i, board_col[used[k]] + i, 1.0);
+          continue;
         }
+        const Eigen::Matrix<double, 6, 12> j = compose_jacobian(cam.cam_from_ref, ref_from_board[used[k]]);
+        for (int i = 0; i < 6; ++i)
+          for (int q = 0; q < 6; ++q) {
+            entries.emplace_back(row + i, ref_col[c] + q, j(i, q));
+            entries.emplace_back(row + i, board_col[used[k]] + q, j(i, 6 + q));
+          }
       }
-      if (options.solve.board_warp) a.block(m - 2, warp_col, 2, 2).setIdentity();
-      const Eigen::MatrixXd cov = a * covariance * a.transpose();
+      if (options.solve.board_warp)
+        for (int i = 0; i < 2; ++i) entries.emplace_back(m - 2 + i, warp_col + i, 1.0);
+      Eigen::SparseMatrix<double, Eigen::RowMajor> a(m, total);
+      a.setFromTriplets(entries.begin(), entries.end());
+      const Eigen::MatrixXd a_cov = a * covariance;
+      const Eigen::MatrixXd cov = a_cov * a.transpose();
       r.full_covariance.assign(cov.data(), cov.data() + cov.size());  // symmetric: row- = column-major
       r.param_covariance.resize(static_cast<size_t>(n) * n);
       r.param_stddev.resize(n);
