@@ -304,6 +304,10 @@ TEST(Rig, InvalidInputIsAStatusWithAMessage) {
   auto short_view = inputs;
   short_view[1].views[2].points_px.resize(5);
   expect_invalid(short_view, "instant 2");
+  auto not_finite = inputs;
+  ASSERT_FALSE(not_finite[1].views[2].points_px.empty());
+  not_finite[1].views[2].points_px[7].x() = std::nan("");
+  expect_invalid(not_finite, "instant 2: point 7 is not finite");
   RigOptions bad = bias_options();
   bad.solve.max_iterations = 0;
   EXPECT_EQ(calibrate_rig(inputs, rig_grid(), bad).status, CalibrationStatus::invalid_input);

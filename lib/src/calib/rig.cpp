@@ -137,9 +137,17 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
       return fail(CalibrationStatus::invalid_input, who + ": invalid options: " + error);
     for (size_t i = 0; i < instants; ++i) {
       const size_t n = in.views[i].points_px.size();
+      const std::string at = who + ", instant " + std::to_string(i) + ": ";
       if (n != 0 && static_cast<int>(n) != grid.num_points())
-        return fail(CalibrationStatus::invalid_input, who + ", instant " + std::to_string(i) + ": " + std::to_string(n) +
-                                                          " points, the grid has " + std::to_string(grid.num_points()));
+        return fail(CalibrationStatus::invalid_input,
+                    at + std::to_string(n) + " points, the grid has " + std::to_string(grid.num_points()));
+      const ViewObservation& v = in.views[i];
+      if (!v.present.empty() && v.present.size() != n)
+        return fail(CalibrationStatus::invalid_input, at + std::to_string(v.present.size()) + " presence flags for " +
+                                                          std::to_string(n) + " points");
+      for (size_t k = 0; k < n; ++k)
+        if (v.observed(k) && !v.points_px[k].allFinite())
+          return fail(CalibrationStatus::invalid_input, at + "point " + std::to_string(k) + " is not finite");
     }
   }
   const std::vector<Eigen::Vector3d> object = grid_object_points(grid);
