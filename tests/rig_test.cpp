@@ -196,6 +196,27 @@ TEST(Rig, ExtrinsicSigmaIsPlausible) {
   EXPECT_LT(rms_z, 1.6);
 }
 
+// Cameras with different noise (a thermal camera's centres are worse) are weighted by it:
+// each camera's sigma is its own, and the extrinsics' sigma still means what it says.
+TEST(Rig, CamerasWithDifferentNoise) {
+  double sum_sq = 0.0;
+  int n = 0;
+  for (std::uint64_t seed = 70; seed < 74; ++seed) {
+    const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.1, 0.01, 0.0}, 3.0)}, 8, seed);
+    auto inputs = observe(rig, 0.03, seed * 7);
+    inputs[1] = observe(rig, 0.3, seed * 11)[1];
+    const RigResult r = calibrate_rig(inputs, rig_grid(), bias_options());
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_NEAR(r.cameras[0].calibration.observation_sigma_px, 0.03, 0.006);
+    EXPECT_NEAR(r.cameras[1].calibration.observation_sigma_px, 0.3, 0.06);
+    for (double z : normalised_errors(r, rig, 1)) sum_sq += z * z, ++n;
+  }
+  const double rms_z = std::sqrt(sum_sq / n);
+  RecordProperty("rms_error_over_sigma", std::to_string(rms_z));
+  EXPECT_GT(rms_z, 0.5);
+  EXPECT_LT(rms_z, 1.6);
+}
+
 // Three models and resolutions; instants seen by only some cameras, one not by camera 0.
 TEST(Rig, ThreeCamerasWithPartialInstants) {
   const Rig rig = make_rig({rgb(), fisheye(), thermal()},

@@ -56,6 +56,9 @@ struct RigResult {
   std::vector<Pose> ref_from_board;      // per instant; zero pose where unused
   std::vector<bool> instant_used;        // some camera's view of it is in the solve
   double rms_reprojection_error_px = 0.0;  // over every inlier point of every camera
+  // The residuals' sigma in camera 0's pixels: each camera's residuals are weighted by its
+  // own noise relative to camera 0's (its RMS); each calibration.observation_sigma_px is
+  // that camera's own.
   double observation_sigma_px = 0.0;
   std::string solver_summary;
   int iterations = 0;

@@ -122,7 +122,7 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
                           (spec.warp ? 2 : 0);
   const int dof = residual_count - free_params;
   if (dof <= 0) return out;
-  const double variance = calib::inlier_sum_sq(calib::evaluate_residuals(o), o.inlier) / dof;
+  const double variance = calib::inlier_sum_sq(o, calib::evaluate_residuals(o)) / dof;
   out.observation_sigma_px = std::sqrt(variance);
   if (spec.aspect > 0.0) calib::tie_aspect(&full, 0, spec.aspect);
   full *= variance;

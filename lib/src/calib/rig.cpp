@@ -300,7 +300,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     Eigen::MatrixXd inv = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
     const int dof = residual_count - free_params;
     if (inv.size() == 0 || dof <= 0) return summary;
-    const double variance = calib::inlier_sum_sq(calib::evaluate_residuals(obs), obs.inlier) / dof;
+    const double variance = calib::inlier_sum_sq(obs, calib::evaluate_residuals(obs)) / dof;
     result.observation_sigma_px = std::sqrt(variance);
     for (size_t c = 0; c < inputs.size(); ++c)
       if (cams[c].spec.aspect > 0.0) calib::tie_aspect(&inv, intrinsics_col[c], cams[c].spec.aspect);
@@ -331,8 +331,32 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
         if (obs.inlier[g][i]) obs.inlier[g][i] = false, rejected.push_back({static_cast<int>(g), static_cast<int>(i)});
     }
   }
-  const std::vector<PointIndex> rounds = calib::refine_with_outlier_rounds(options.solve, &obs, solve);
+  // Cameras with different noise (RGB and thermal) are weighted by it, relative to camera
+  // 0's: first from each camera's start RMS, then, after the outlier rounds, from its
+  // inliers' RMS in the joint solution, for the last solve (and the covariance).
+  std::vector<double> camera_rms(inputs.size(), 0.0);
+  for (size_t c = 0; c < inputs.size(); ++c) camera_rms[c] = cams[c].start.rms_reprojection_error_px;
+  auto set_weights = [&] {
+    for (size_t g = 0; g < obs.groups.size(); ++g) {
+      const double w = camera_rms[0] / camera_rms[group_of[g].first];
+      obs.groups[g].weight = std::isfinite(w) && w > 0.0 ? w : 1.0;
+    }
+  };
+  set_weights();
+  const std::vector<PointIndex> rounds =
+      calib::refine_with_outlier_rounds(options.solve, &obs, [&](bool) { return solve(false); });
   rejected.insert(rejected.end(), rounds.begin(), rounds.end());
+  {
+    const auto r = calib::evaluate_residuals(obs);
+    std::vector<double> sq(inputs.size(), 0.0);
+    std::vector<int> count(inputs.size(), 0);
+    for (size_t g = 0; g < obs.groups.size(); ++g)
+      for (size_t i = 0; i < object.size(); ++i)
+        if (obs.inlier[g][i]) sq[group_of[g].first] += r[g][i].squaredNorm(), ++count[group_of[g].first];
+    for (size_t c = 0; c < inputs.size(); ++c) camera_rms[c] = count[c] > 0 ? std::sqrt(sq[c] / count[c]) : 0.0;
+  }
+  set_weights();
+  solve(options.solve.compute_covariance);
   const auto residuals = calib::evaluate_residuals(obs);
 
   // Results per camera.
@@ -358,7 +382,12 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     if (cam.spec.aspect > 0.0) r.intrinsics.params[1] = r.intrinsics.params[0] * cam.spec.aspect;
     r.solver_summary = result.solver_summary;
     r.iterations = result.iterations;
-    r.observation_sigma_px = result.observation_sigma_px;
+    // The joint sigma is in camera 0's units (the residuals are weighted relative to it).
+    for (size_t g = 0; g < obs.groups.size(); ++g)
+      if (group_of[g].first == static_cast<int>(c)) {
+        r.observation_sigma_px = result.observation_sigma_px / obs.groups[g].weight;
+        break;
+      }
     std::vector<int> used;
     std::vector<Pose> poses;
     std::vector<calib::Pose6> poses6;

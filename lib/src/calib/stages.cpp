@@ -116,8 +116,10 @@ int add_residuals(const Observations& obs, const CalibrationOptions& options, bo
     const std::vector<double*> blocks = blocks_of(obs, group);
     for (size_t i = 0; i < object.size(); ++i) {
       if (!obs.inlier[g][i]) continue;
-      problem->AddResidualBlock(make_cost(spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr),
-                                make_loss(options), blocks);
+      ceres::LossFunction* loss = make_loss(options);
+      if (group.weight != 1.0) loss = new ceres::ScaledLoss(loss, group.weight * group.weight, ceres::TAKE_OWNERSHIP);
+      problem->AddResidualBlock(make_cost(spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr), loss,
+                                blocks);
       residual_count += 2;
     }
   }
@@ -163,12 +165,11 @@ std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations&
   return out;
 }
 
-double inlier_sum_sq(const std::vector<std::vector<Eigen::Vector2d>>& residuals,
-                     const std::vector<std::vector<bool>>& inlier) {
+double inlier_sum_sq(const Observations& obs, const std::vector<std::vector<Eigen::Vector2d>>& residuals) {
   double sum_sq = 0.0;
   for (size_t g = 0; g < residuals.size(); ++g)
     for (size_t i = 0; i < residuals[g].size(); ++i)
-      if (inlier[g][i]) sum_sq += residuals[g][i].squaredNorm();
+      if (obs.inlier[g][i]) sum_sq += (obs.groups[g].weight * residuals[g][i]).squaredNorm();
   return sum_sq;
 }
 
@@ -327,13 +328,13 @@ std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& opt
     int count = 0;
     for (size_t g = 0; g < r.size(); ++g)
       for (size_t i = 0; i < r[g].size(); ++i)
-        if (obs->inlier[g][i]) sum_sq += r[g][i].squaredNorm(), count += 2;
+        if (obs->inlier[g][i]) sum_sq += (obs->groups[g].weight * r[g][i]).squaredNorm(), count += 2;
     const double sigma = std::sqrt(sum_sq / std::max(count, 1));
-    const double limit = std::max(options.outlier_k_sigma * sigma, options.outlier_min_px);
     int rejected = 0;
     for (size_t g = 0; g < r.size(); ++g)
       for (size_t i = 0; i < r[g].size(); ++i)
-        if (obs->inlier[g][i] && r[g][i].cwiseAbs().maxCoeff() > limit) {
+        if (obs->inlier[g][i] && obs->groups[g].weight * r[g][i].cwiseAbs().maxCoeff() > options.outlier_k_sigma * sigma &&
+            r[g][i].cwiseAbs().maxCoeff() > options.outlier_min_px) {
           obs->inlier[g][i] = false;
           outliers.push_back({static_cast<int>(g), static_cast<int>(i)});
           ++rejected;

@@ -51,6 +51,9 @@ struct ObservationGroup {
   double* cam_from_ref = nullptr;  // nullptr: `pose` is cam_from_board
   double* pose = nullptr;          // cam_from_board, or ref_from_board when cam_from_ref is set
   const std::vector<Eigen::Vector2d>* observed = nullptr;  // per grid point
+  // The residuals' weight in the solve (1 / their noise, relative): a rig's cameras with
+  // different noise. Residuals are reported unweighted.
+  double weight = 1.0;
 };
 
 // A problem's views and shared data. inlier[g][i]: point i of group g is a residual.
@@ -78,9 +81,8 @@ void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Proble
 // parameters; NaN where a point cannot be evaluated.
 std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations& obs);
 
-// Sum of |r|^2 over the inliers.
-double inlier_sum_sq(const std::vector<std::vector<Eigen::Vector2d>>& residuals,
-                     const std::vector<std::vector<bool>>& inlier);
+// Sum of |weight r|^2 over the inliers of obs, residuals per group.
+double inlier_sum_sq(const Observations& obs, const std::vector<std::vector<Eigen::Vector2d>>& residuals);
 
 enum class Precision { start, full };
 
@@ -98,7 +100,8 @@ Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<dou
                                   const std::vector<bool>& eliminate, const std::vector<bool>& held);
 
 // The k-sigma outlier rounds: solve(false) then, while options ask for it, reject every
-// inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again;
+// inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again
+// (weighted groups: the weighted residual against k * the weighted RMS);
 // the last solve is solve(compute_covariance). Returns the rejected (group, point) pairs and
 // the last solve's summary in *summary.
 std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
