@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <functional>
 #include <random>
 
 namespace circlecal {
@@ -180,41 +181,46 @@ TEST(Rig, TwoCamerasRgbAndThermal) {
   }
 }
 
-// The extrinsics' sigma means what it says: over seeds, (error / sigma) has an RMS near 1.
-TEST(Rig, ExtrinsicSigmaIsPlausible) {
+// Over the rigs of seeds [first, last) (make_rig's 2-camera rig, `inputs` its views, `check`
+// on each result): the RMS of camera 1's extrinsic errors over their sigma, which must be
+// near 1 when the sigma means what it says.
+void expect_plausible_sigma(std::uint64_t first, std::uint64_t last,
+                            const std::function<std::vector<RigCameraInput>(const Rig&, std::uint64_t)>& inputs,
+                            const std::function<void(const RigResult&)>& check = {}) {
   double sum_sq = 0.0;
   int n = 0;
-  for (std::uint64_t seed = 10; seed < 16; ++seed) {
+  for (std::uint64_t seed = first; seed < last; ++seed) {
     const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.1, 0.01, 0.0}, 3.0)}, 8, seed);
-    const RigResult r = calibrate_rig(observe(rig, 0.1, seed * 7), rig_grid(), bias_options());
+    const RigResult r = calibrate_rig(inputs(rig, seed), rig_grid(), bias_options());
     ASSERT_TRUE(r.ok()) << r.message;
+    if (check) check(r);
     for (double z : normalised_errors(r, rig, 1)) sum_sq += z * z, ++n;
   }
   const double rms_z = std::sqrt(sum_sq / n);
-  RecordProperty("rms_error_over_sigma", std::to_string(rms_z));
+  ::testing::Test::RecordProperty("rms_error_over_sigma", std::to_string(rms_z));
   EXPECT_GT(rms_z, 0.5);
   EXPECT_LT(rms_z, 1.6);
+}
+
+// The extrinsics' sigma means what it says: over seeds, (error / sigma) has an RMS near 1.
+TEST(Rig, ExtrinsicSigmaIsPlausible) {
+  expect_plausible_sigma(10, 16, [](const Rig& rig, std::uint64_t seed) { return observe(rig, 0.1, seed * 7); });
 }
 
 // Cameras with different noise (a thermal camera's centres are worse) are weighted by it:
 // each camera's sigma is its own, and the extrinsics' sigma still means what it says.
 TEST(Rig, CamerasWithDifferentNoise) {
-  double sum_sq = 0.0;
-  int n = 0;
-  for (std::uint64_t seed = 70; seed < 74; ++seed) {
-    const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.1, 0.01, 0.0}, 3.0)}, 8, seed);
-    auto inputs = observe(rig, 0.03, seed * 7);
-    inputs[1] = observe(rig, 0.3, seed * 11)[1];
-    const RigResult r = calibrate_rig(inputs, rig_grid(), bias_options());
-    ASSERT_TRUE(r.ok()) << r.message;
-    EXPECT_NEAR(r.cameras[0].calibration.observation_sigma_px, 0.03, 0.006);
-    EXPECT_NEAR(r.cameras[1].calibration.observation_sigma_px, 0.3, 0.06);
-    for (double z : normalised_errors(r, rig, 1)) sum_sq += z * z, ++n;
-  }
-  const double rms_z = std::sqrt(sum_sq / n);
-  RecordProperty("rms_error_over_sigma", std::to_string(rms_z));
-  EXPECT_GT(rms_z, 0.5);
-  EXPECT_LT(rms_z, 1.6);
+  expect_plausible_sigma(
+      70, 74,
+      [](const Rig& rig, std::uint64_t seed) {
+        auto inputs = observe(rig, 0.03, seed * 7);
+        inputs[1] = observe(rig, 0.3, seed * 11)[1];
+        return inputs;
+      },
+      [](const RigResult& r) {
+        EXPECT_NEAR(r.cameras[0].calibration.observation_sigma_px, 0.03, 0.006);
+        EXPECT_NEAR(r.cameras[1].calibration.observation_sigma_px, 0.3, 0.06);
+      });
 }
 
 // Three models and resolutions; instants seen by only some cameras, one not by camera 0.
