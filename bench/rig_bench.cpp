@@ -15,6 +15,8 @@
 //   opencv: cv::calibrateCamera per camera, then cv::stereoCalibrate with
 //           CALIB_FIX_INTRINSIC (OpenCV's usual pipeline; it assumes projected centres),
 //           on the instants both cameras saw.
+// Ours weights each camera by its noise (RigOptions::weight_by_camera_noise) except in the
+// agreement, which needs OpenCV's unweighted problem.
 // Reported: the extrinsic errors against the truth (rotation in degrees, translation in
 // mm), each camera's projection error against its true camera over its observed region
 // (projection_diff.hpp, implied rotation fitted), and the targets' ratios. Agreement:
@@ -175,9 +177,11 @@ std::vector<RigCameraInput> rig_inputs(const Scene& s, const std::vector<ViewObs
   return in;
 }
 
-RigResult solve_rig(const Scene& s, const std::vector<ViewObservation> views[2], BiasCorrection bias) {
+RigResult solve_rig(const Scene& s, const std::vector<ViewObservation> views[2], BiasCorrection bias,
+                    bool weight_by_camera_noise = true) {
   RigOptions o;
   o.solve.bias = bias;
+  o.weight_by_camera_noise = weight_by_camera_noise;
   return calibrate_rig(rig_inputs(s, views), s.grid, o);
 }
 
@@ -284,7 +288,7 @@ Row run_scene(const Scene& s, int instants, std::uint64_t seed) {
   std::vector<ViewObservation> shared[2] = {m.located[0], m.located[1]};
   for (size_t i = 0; i < shared[0].size(); ++i)
     if (shared[0][i].points_px.empty() || shared[1][i].points_px.empty()) shared[0][i] = shared[1][i] = {};
-  const RigResult ours = solve_rig(s, shared, BiasCorrection::none);
+  const RigResult ours = solve_rig(s, shared, BiasCorrection::none, false);
   const OpenCVRig cv_joint = opencv_rig(s, m, cv::CALIB_USE_INTRINSIC_GUESS);
   row.agreement_sigma = std::nan("");
   if (ours.ok() && cv_joint.ok) {
@@ -423,8 +427,9 @@ int main(int argc, char** argv) {
         "large) | bias off: max abs(ours - stereoCalibrate) / sigma (goal <= 0.1) |\n|---|---|---|---|\n"
      << targets.str()
      << "\nThe agreement compares our joint bias-off solve with stereoCalibrate(CALIB_USE_INTRINSIC_GUESS) started "
-        "from calibrateCamera: the same problem (both cameras' intrinsics, R, T, the board poses) on the same "
-        "float-rounded points of the shared instants; sigma is our cam_from_ref sigma.\n\n"
+        "from calibrateCamera: the same problem (both cameras' intrinsics, R, T, the board poses, every residual "
+        "weighing the same: weight_by_camera_noise off) on the same float-rounded points of the shared instants; "
+        "sigma is our cam_from_ref sigma.\n\n"
         "Notes. The floor's noise is white, per axis the locator's RMS error / sqrt 2; a ratio below 1 is within "
         "the scatter of a few rigs (each figure is an RMS over them). With the bias model off, ours and OpenCV "
         "solve the same problem and land together; the bias (0.14 px RMS in the tilted scenes) then dominates "

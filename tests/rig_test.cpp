@@ -223,6 +223,20 @@ TEST(Rig, CamerasWithDifferentNoise) {
       });
 }
 
+// Unweighted (cv::stereoCalibrate's problem): one sigma for every camera.
+TEST(Rig, UnweightedCamerasShareOneSigma) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.1, 0.01, 0.0}, 3.0)}, 8, 81);
+  auto inputs = observe(rig, 0.03, 82);
+  inputs[1] = observe(rig, 0.3, 83)[1];
+  RigOptions o = bias_options();
+  o.weight_by_camera_noise = false;
+  const RigResult r = calibrate_rig(inputs, rig_grid(), o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.cameras[0].calibration.observation_sigma_px, r.cameras[1].calibration.observation_sigma_px);
+  EXPECT_GT(r.observation_sigma_px, 0.1);  // between the two cameras' noise
+  EXPECT_LT(r.observation_sigma_px, 0.3);
+}
+
 // Three models and resolutions; instants seen by only some cameras, one not by camera 0.
 TEST(Rig, ThreeCamerasWithPartialInstants) {
   const Rig rig = make_rig({rgb(), fisheye(), thermal()},

@@ -34,6 +34,10 @@ struct RigCameraInput {
 
 struct RigOptions {
   CalibrationOptions solve;  // its model and fix_* fields are ignored (per camera instead)
+  // Weight each camera's residuals by its own noise (relative to camera 0's, estimated from
+  // its residuals). false: every residual weighs the same (the problem cv::stereoCalibrate
+  // solves).
+  bool weight_by_camera_noise = true;
   bool IsValid(std::string* error) const;
 };
 

@@ -337,6 +337,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   std::vector<double> camera_rms(inputs.size(), 0.0);
   for (size_t c = 0; c < inputs.size(); ++c) camera_rms[c] = cams[c].start.rms_reprojection_error_px;
   auto set_weights = [&] {
+    if (!options.weight_by_camera_noise) return;
     for (size_t g = 0; g < obs.groups.size(); ++g) {
       const double w = camera_rms[0] / camera_rms[group_of[g].first];
       obs.groups[g].weight = std::isfinite(w) && w > 0.0 ? w : 1.0;
