@@ -34,6 +34,10 @@ struct RigCameraInput {
 
 struct RigOptions {
   CalibrationOptions solve;  // its model and fix_* fields are ignored (per camera instead)
+  // Weight each camera's residuals by its own noise (relative to camera 0's, estimated from
+  // its residuals). false: every residual weighs the same (the problem cv::stereoCalibrate
+  // solves).
+  bool weight_by_camera_noise = true;
   bool IsValid(std::string* error) const;
 };
 
@@ -56,15 +60,21 @@ struct RigResult {
   std::vector<Pose> ref_from_board;      // per instant; zero pose where unused
   std::vector<bool> instant_used;        // some camera's view of it is in the solve
   double rms_reprojection_error_px = 0.0;  // over every inlier point of every camera
+  // The residuals' sigma in camera 0's pixels: each camera's residuals are weighted by its
+  // own noise relative to camera 0's (its RMS); each calibration.observation_sigma_px is
+  // that camera's own.
   double observation_sigma_px = 0.0;
   std::string solver_summary;
   int iterations = 0;
   bool ok() const { return status == CalibrationStatus::converged; }
 };
 
-// Calibrates the rig. Needs >= 2 cameras, the same number of instants in each, each
-// camera with >= 3 usable views, and every camera linked to camera 0 by at least one
-// instant both see (directly or through other cameras).
+// Calibrates the rig. Needs >= 2 cameras with unique non-empty names, the same number of
+// instants in each, each camera with >= 3 usable views (it is first calibrated alone), and
+// every camera linked to camera 0 by at least one instant both see (directly or through
+// other cameras); otherwise invalid_input (or the failing camera's status) with a message
+// naming the camera. Every camera must number the grid's dots alike: use a grid without
+// rotational symmetry. Method: docs/rig_calibration.md.
 RigResult calibrate_rig(const std::vector<RigCameraInput>& cameras, const GridSpec& grid, const RigOptions& options);
 
 }  // namespace circlecal
