@@ -236,18 +236,28 @@ std::string pixels_text(std::int64_t w, std::int64_t h) { return std::to_string(
 
 // ---- Damage checks: each returns "" for an intact body, else why it is truncated or corrupt.
 
+// CRC-32 (PNG's, ISO 3309), eight bytes a step ("slicing by 8": one table per byte position).
 std::uint32_t crc32(Bytes b) {
   static const auto table = [] {
-    std::array<std::uint32_t, 256> t{};
+    std::array<std::array<std::uint32_t, 256>, 8> t{};
     for (std::uint32_t n = 0; n < 256; ++n) {
       std::uint32_t c = n;
       for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
+      t[0][n] = c;
     }
+    for (std::uint32_t n = 0; n < 256; ++n)
+      for (int k = 1; k < 8; ++k) t[k][n] = (t[k - 1][n] >> 8) ^ t[0][t[k - 1][n] & 0xFF];
     return t;
   }();
+  auto u8 = [&](std::size_t i) { return static_cast<std::uint32_t>(static_cast<unsigned char>(b[i])); };
   std::uint32_t c = 0xFFFFFFFFu;
-  for (char ch : b) c = table[(c ^ static_cast<unsigned char>(ch)) & 0xFF] ^ (c >> 8);
+  std::size_t i = 0;
+  for (; i + 8 <= b.size(); i += 8) {
+    const std::uint32_t lo = c ^ (u8(i) | u8(i + 1) << 8 | u8(i + 2) << 16 | u8(i + 3) << 24);
+    c = table[7][lo & 0xFF] ^ table[6][(lo >> 8) & 0xFF] ^ table[5][(lo >> 16) & 0xFF] ^ table[4][lo >> 24] ^
+        table[3][u8(i + 4)] ^ table[2][u8(i + 5)] ^ table[1][u8(i + 6)] ^ table[0][u8(i + 7)];
+  }
+  for (; i < b.size(); ++i) c = table[0][(c ^ u8(i)) & 0xFF] ^ (c >> 8);
   return c ^ 0xFFFFFFFFu;
 }
 
@@ -412,20 +422,23 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
     case CV_64F: scale = 1.0; break;
     default: throw Error(what + "unsupported sample type (signed integer samples)");
   }
-  cv::Mat f;
-  gray.convertTo(f, CV_32F, scale);
-  GrayImage image(f.cols, f.rows);
-  std::int64_t non_finite = 0;
-  int first_x = -1, first_y = -1;
-  for (int y = 0; y < f.rows; ++y) {
-    const float* row = f.ptr<float>(y);
-    for (int x = 0; x < f.cols; ++x)
-      if (!std::isfinite(row[x]) && non_finite++ == 0) first_x = x, first_y = y;
-    std::copy(row, row + f.cols, image.pixels.begin() + static_cast<std::ptrdiff_t>(y) * f.cols);
+  GrayImage image(gray.cols, gray.rows);
+  cv::Mat f(gray.rows, gray.cols, CV_32F, image.pixels.data());
+  gray.convertTo(f, CV_32F, scale);  // into the image's own pixels (same size and type: no new buffer)
+  // Only floating-point files can hold NaN or infinities.
+  if (gray.depth() == CV_32F || gray.depth() == CV_64F) {
+    std::int64_t non_finite = 0;
+    int first_x = -1, first_y = -1;
+    for (int y = 0; y < f.rows; ++y) {
+      const float* row = f.ptr<float>(y);
+      for (int x = 0; x < f.cols; ++x)
+        if (!std::isfinite(row[x]) && non_finite++ == 0) first_x = x, first_y = y;
+    }
+    if (non_finite > 0)
+      throw Error(what + std::to_string(non_finite) + " pixel value" + (non_finite > 1 ? "s are" : " is") +
+                  " NaN or infinite (the first at x=" + std::to_string(first_x) + ", y=" + std::to_string(first_y) +
+                  ")");
   }
-  if (non_finite > 0)
-    throw Error(what + std::to_string(non_finite) + " pixel value" + (non_finite > 1 ? "s are" : " is") +
-                " NaN or infinite (the first at x=" + std::to_string(first_x) + ", y=" + std::to_string(first_y) + ")");
   return image;
 }
 

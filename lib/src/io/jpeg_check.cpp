@@ -132,8 +132,12 @@ class HuffmanScanCheck {
 
  private:
   static constexpr const char* kGiveUp = "?";
+  static constexpr int kLookBits = 9;
   struct Table {
     std::array<int, 17> maxcode{}, valptr{}, mincode{};
+    // The codes of up to kLookBits bits, by the next kLookBits bits: length << 8 | symbol
+    // (0: a longer code, or none).
+    std::array<std::uint16_t, 1 << kLookBits> look{};
     std::vector<unsigned char> values;
     bool defined = false;
   };
@@ -182,6 +186,17 @@ class HuffmanScanCheck {
         t.maxcode[l] = counts[l] ? code - 1 : -1;
         code <<= 1;
       }
+      // Shortest code first, as decode() tries them (an invalid, over-full table may overlap).
+      t.look.fill(0);
+      for (int l = 1; l <= kLookBits; ++l)
+        for (int c = t.mincode[l]; c <= t.maxcode[l] && c < (1 << l); ++c) {
+          const int shift = kLookBits - l;
+          const auto e = static_cast<std::uint16_t>(l << 8 | t.values[static_cast<std::size_t>(t.valptr[l] + c - t.mincode[l])]);
+          for (int k = 0; k < (1 << shift); ++k) {
+            std::uint16_t& slot = t.look[static_cast<std::size_t>((c << shift) | k)];
+            if (slot == 0) slot = e;
+          }
+        }
       t.defined = true;
       p += 17 + total;
     }
@@ -189,36 +204,49 @@ class HuffmanScanCheck {
   }
 
   // Bits of the entropy-coded segment from `pos_`: 0xFF00 is a data 0xFF; any other
-  // 0xFFxx is a marker, where the bits end.
-  bool next_bit(int* bit) {
-    if (bits_ == 0) {
-      if (pos_ >= b_.size()) return false;
-      unsigned v = byte(pos_);
+  // 0xFFxx is a marker, where the bits end. Up to 64 bits are held in acc_ (the next bit
+  // first); pos_ is the next byte not yet taken into it.
+  void fill() {
+    while (nbits_ <= 56 && pos_ < b_.size()) {
+      const unsigned v = byte(pos_);
       if (v == 0xFF) {
-        if (pos_ + 1 >= b_.size() || byte(pos_ + 1) != 0x00) return false;  // a marker
+        if (pos_ + 1 >= b_.size() || byte(pos_ + 1) != 0x00) return;  // a marker
         ++pos_;
       }
       ++pos_;
-      current_ = v;
-      bits_ = 8;
+      acc_ |= static_cast<std::uint64_t>(v) << (56 - nbits_);
+      nbits_ += 8;
     }
-    *bit = static_cast<int>((current_ >> --bits_) & 1);
-    return true;
   }
   bool skip_bits(int n) {
-    int bit = 0;
-    for (int i = 0; i < n; ++i)
-      if (!next_bit(&bit)) return false;
+    if (nbits_ < n) fill();
+    if (nbits_ < n) return false;
+    acc_ <<= n;
+    nbits_ -= n;
     return true;
   }
   // The symbol, or -1 at a marker, -2 for a code not in the table.
   int decode(const Table& t) {
-    int code = 0, bit = 0;
+    if (nbits_ < 16) fill();
+    const int have = std::min(nbits_, 16);
+    const unsigned peek = static_cast<unsigned>(acc_ >> 48);
+    if (have >= kLookBits) {
+      const std::uint16_t e = t.look[peek >> (16 - kLookBits)];
+      if (e != 0) {
+        const int l = e >> 8;
+        acc_ <<= l;
+        nbits_ -= l;
+        return e & 0xFF;
+      }
+    }
     for (int l = 1; l <= 16; ++l) {
-      if (!next_bit(&bit)) return -1;
-      code = (code << 1) | bit;
-      if (t.maxcode[l] >= 0 && code <= t.maxcode[l] && code >= t.mincode[l])
+      if (l > have) return -1;
+      const int code = static_cast<int>(peek >> (16 - l));
+      if (t.maxcode[l] >= 0 && code <= t.maxcode[l] && code >= t.mincode[l]) {
+        acc_ <<= l;
+        nbits_ -= l;
         return t.values[static_cast<std::size_t>(t.valptr[l] + code - t.mincode[l])];
+      }
     }
     return -2;
   }
@@ -247,8 +275,9 @@ class HuffmanScanCheck {
   // After an interval or the scan: the unread bits are the last byte's padding, and a
   // marker follows. Returns the number of whole data bytes before it.
   std::size_t left_over() {
-    bits_ = 0;
-    std::size_t n = 0;
+    std::size_t n = static_cast<std::size_t>(nbits_ / 8);  // whole bytes taken but not read
+    acc_ = 0;
+    nbits_ = 0;
     while (pos_ < b_.size()) {
       if (byte(pos_) == 0xFF && pos_ + 1 < b_.size() && byte(pos_ + 1) != 0x00) break;
       pos_ += byte(pos_) == 0xFF ? 2 : 1;
@@ -285,7 +314,8 @@ class HuffmanScanCheck {
       mcus = ceil_div(width_, 8L * hmax_) * ceil_div(height_, 8L * vmax_);
     }
     pos_ = *end;
-    bits_ = 0;
+    acc_ = 0;
+    nbits_ = 0;
     int next_rst = 0;
     for (long m = 0; m < mcus; ++m) {
       if (restart_interval_ > 0 && m > 0 && m % restart_interval_ == 0) {
@@ -317,8 +347,8 @@ class HuffmanScanCheck {
   std::vector<Component> components_;
   std::array<Table, 4> dc_, ac_;
   std::size_t pos_ = 0;
-  int bits_ = 0;
-  unsigned current_ = 0;
+  std::uint64_t acc_ = 0;
+  int nbits_ = 0;
 };
 
 }  // namespace
