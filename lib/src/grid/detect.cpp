@@ -1,6 +1,8 @@
 // detect_grid: candidate dots -> ordered grid -> sub-pixel centres, with timings.
 #include <circlecal/grid_detect.hpp>
 
+#include "grid/dot_search.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -69,17 +71,18 @@ GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, con
   }
   // Automatic polarity, for a grid: dark dots first, then light ones if the dark candidates
   // hold no complete grid (the grid size decides; find_dot_candidates' own automatic choice
-  // is for when no grid is known). A light-dot target costs both passes, a dark one one.
+  // is for when no grid is known). The image's part of the search (pyramid, local means) is
+  // prepared once for both.
   std::vector<Polarity> polarities = {options.candidates.polarity};
   if (options.candidates.polarity == Polarity::automatic) polarities = {Polarity::dark, Polarity::light};
   DotCandidateResult candidates;
   GridOrderResult order;
   auto t0 = std::chrono::steady_clock::now();
+  const grid_detail::DotSearch search = grid_detail::prepare_dot_search(image, options.candidates);
+  obs.timings.candidates_s += seconds_since(t0);
   for (Polarity polarity : polarities) {
-    DotCandidateOptions candidate_options = options.candidates;
-    candidate_options.polarity = polarity;
     t0 = std::chrono::steady_clock::now();
-    DotCandidateResult these = find_dot_candidates(image, candidate_options);
+    DotCandidateResult these = grid_detail::search_dots(search, polarity);
     obs.timings.candidates_s += seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     GridOrderResult this_order = order_grid(these.dots, grid, options.order);

@@ -27,6 +27,8 @@
 // whatever its thread count.
 #include <circlecal/dots.hpp>
 
+#include "grid/dot_search.hpp"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -304,10 +306,8 @@ double ellipse_mismatch(const std::vector<Run>& runs, const int* members, int co
   return uni > 0.0 ? 1.0 - static_cast<double>(both) / uni : 1.0;
 }
 
-// Radius band and shape limits for one analysis, in the pixels being analysed.
-struct Band {
-  double min_r = 0, max_r = 0;
-};
+using grid_detail::DotSearch;
+using Band = grid_detail::RadiusBand;
 
 struct Filter {
   const DotCandidateOptions& options;
@@ -406,6 +406,36 @@ void threshold(const cv::Mat& img, const cv::Mat& mean, Polarity polarity, doubl
   cv::threshold(*diff, *mask, contrast, 255, cv::THRESH_BINARY);
 }
 
+// The pixels lo..hi (empty: lo > hi) of x0 <= x < x1 on one row where q(x) < T (or
+// q(x) <= T with `or_equal`), q convex in x with its minimum at xv: q = qa (x - xv)^2 + m,
+// (x - xv)^2 = (T - m) / qa at the ends, T - m = (disc + qa T) / qa. The ends come from
+// these roots and are then confirmed on q itself, so that the interval holds exactly the
+// pixels a per-pixel test would pass.
+template <typename Q>
+void convex_row_interval(const Q& q, double T, bool or_equal, double xv, double disc, double qa, int x0, int x1,
+                         int* lo, int* hi) {
+  auto in = [&](int x) { return or_equal ? q(x) <= T : q(x) < T; };
+  const int last = x1 - 1;
+  const int f = static_cast<int>(std::clamp(std::floor(xv), static_cast<double>(x0), static_cast<double>(last)));
+  const int c = std::min(f + 1, last);
+  const int xm = q(c) < q(f) ? c : f;  // the row's smallest q
+  if (!in(xm)) {
+    *lo = 1;
+    *hi = 0;
+    return;
+  }
+  const double r2 = (disc + qa * T) / (qa * qa);
+  const double half = r2 > 0.0 ? std::sqrt(r2) : 0.0;
+  int l = static_cast<int>(std::clamp(std::ceil(xv - half), static_cast<double>(x0), static_cast<double>(xm)));
+  while (l > x0 && in(l - 1)) --l;
+  while (l < xm && !in(l)) ++l;
+  int h = static_cast<int>(std::clamp(std::floor(xv + half), static_cast<double>(xm), static_cast<double>(last)));
+  while (h < last && in(h + 1)) ++h;
+  while (h > xm && !in(h)) --h;
+  *lo = l;
+  *hi = h;
+}
+
 // A region found on any level, measured again at full resolution with a threshold halfway
 // between the dot's grey (median inside 0.8 x its ellipse) and the background's (the bright
 // quartile for dark dots, outside 1.25 x the ellipse, so that close neighbours do not pull
@@ -426,15 +456,26 @@ bool refine(const cv::Mat& full, Polarity polarity, double contrast, const Shape
   const double qa = ca * ca * ia + sa * sa * ib, qb = ca * sa * (ia - ib), qc = sa * sa * ia + ca * ca * ib;
   int inside[256] = {0}, outside[256] = {0};
   int n_in = 0, n_out = 0;
+  // Per row, the pixels with q < 0.64 and those with q <= 1.5625 are intervals about the
+  // ellipse's vertical tangent point (q is convex in x): histogram them span by span.
+  const double disc_a = qb * qb - qa * qc;  // the roots' discriminant is dy^2 disc_a + qa T
   for (int y = y0; y < y1; ++y) {
     const uchar* src = full.ptr<uchar>(y);
     const double dy = y - first.cy;
-    for (int x = x0; x < x1; ++x) {
+    auto q = [&](int x) {
       const double dx = x - first.cx;
-      const double q = (qa * dx + 2.0 * qb * dy) * dx + qc * dy * dy;
-      if (q < 0.64) ++inside[src[x]], ++n_in;
-      else if (q > 1.5625) ++outside[src[x]], ++n_out;
-    }
+      return (qa * dx + 2.0 * qb * dy) * dx + qc * dy * dy;
+    };
+    const double xv = first.cx - qb * dy / qa;
+    int lo, hi;
+    convex_row_interval(q, 0.64, false, xv, disc_a * dy * dy, qa, x0, x1, &lo, &hi);
+    for (int x = lo; x <= hi; ++x) ++inside[src[x]];
+    n_in += std::max(0, hi - lo + 1);
+    convex_row_interval(q, 1.5625, true, xv, disc_a * dy * dy, qa, x0, x1, &lo, &hi);
+    if (lo > hi) lo = x1, hi = x1 - 1;  // the whole row is outside
+    for (int x = x0; x < lo; ++x) ++outside[src[x]];
+    for (int x = hi + 1; x < x1; ++x) ++outside[src[x]];
+    n_out += (lo - x0) + (x1 - 1 - hi);
   }
   if (n_in < 3 || n_out < 8) return false;
   auto quantile = [](const int* h, int n, double f) {
@@ -447,12 +488,18 @@ bool refine(const cv::Mat& full, Polarity polarity, double contrast, const Shape
   const int dot = quantile(inside, n_in, 0.5);
   const int back = quantile(outside, n_out, polarity == Polarity::dark ? 0.75 : 0.25);
   if ((polarity == Polarity::dark ? back - dot : dot - back) < contrast) return false;
-  const double t = 0.5 * (dot + back);
+  // Threshold t = (dot + back) / 2: for integer grey v, v < t is v < ceil(t) and v > t is
+  // v > floor(t) (integer comparisons, which vectorise).
+  const int dark_below = (dot + back + 1) / 2, light_above = (dot + back) / 2;
   mask->create(y1 - y0, x1 - x0, CV_8UC1);
   for (int y = y0; y < y1; ++y) {
-    const uchar* src = full.ptr<uchar>(y);
+    const uchar* src = full.ptr<uchar>(y) + x0;
     uchar* dst = mask->ptr<uchar>(y - y0);
-    for (int x = x0; x < x1; ++x) dst[x - x0] = (polarity == Polarity::dark ? src[x] < t : src[x] > t) ? 255 : 0;
+    const int w = x1 - x0;
+    if (polarity == Polarity::dark)
+      for (int x = 0; x < w; ++x) dst[x] = src[x] < dark_below ? 255 : 0;
+    else
+      for (int x = 0; x < w; ++x) dst[x] = src[x] > light_above ? 255 : 0;
   }
   comps->build(*mask);
   // The region nearest the first centre that passes the shape tests.
@@ -688,68 +735,21 @@ int grid_score(const std::vector<Candidate>& c) {
   return best > 1 ? best : 0;
 }
 
-}  // namespace
+// The candidates of one polarity, in the order they were found.
+std::vector<Candidate> polarity_candidates(const DotSearch& search, Polarity polarity) {
+  return drop_clusters(remeasure(search.pyramid[0],
+                                 drop_duplicates(level_candidates(search.pyramid, search.means, search.bands, polarity,
+                                                                  search.options)),
+                                 search.options, search.max_radius_px));
+}
 
-DotCandidateResult find_dot_candidates(const GrayImage& image, const DotCandidateOptions& options) {
-  DotCandidateResult result;
-  std::string why;
-  if (!options.IsValid(&why)) {
-    result.message = why;
-    return result;
-  }
-  if (image.empty() || image.pixels.size() != static_cast<std::size_t>(image.width) * image.height) {
-    result.message = "empty image";
-    return result;
-  }
-  const double max_radius =
-      options.max_radius_px > 0.0 ? options.max_radius_px : 0.25 * std::min(image.width, image.height);
-  if (max_radius < options.min_radius_px) {
-    result.message = "image too small for the minimum dot radius";
-    return result;
-  }
-  // Pyramid levels up to the one whose band reaches max_radius; levels whose band misses
-  // [min_radius, max_radius] only lead to the next one (empty mean).
-  std::vector<cv::Mat> pyramid{to_u8(image)}, means;
-  std::vector<Band> bands;
-  for (int l = 0;; ++l) {
-    const double s = std::ldexp(1.0, l);
-    const Band band{std::max(l == 0 ? 0.0 : kBandLow, options.min_radius_px / s),
-                    std::min(kBandHigh, 1.15 * max_radius / s)};  // first measures run large
-    const cv::Mat& img = pyramid[l];
-    bands.push_back(band);
-    means.emplace_back();
-    if (band.min_r <= band.max_r) {
-      const int window = std::min(kWindow, 2 * std::max(img.rows, img.cols) + 1);
-      cv::blur(img, means.back(), cv::Size(window, window), cv::Point(-1, -1), cv::BORDER_REPLICATE);
-    }
-    if (kBandLow * 2.0 * s > max_radius) break;
-    if (img.cols / 2 < 2 * kBandLow + 3 || img.rows / 2 < 2 * kBandLow + 3) break;
-    cv::Mat next;
-    cv::resize(img(cv::Rect(0, 0, img.cols & ~1, img.rows & ~1)), next, cv::Size(img.cols / 2, img.rows / 2), 0, 0,
-               cv::INTER_AREA);
-    pyramid.push_back(next);
-  }
-  auto run = [&](Polarity polarity) {
-    return drop_clusters(
-        remeasure(pyramid[0], drop_duplicates(level_candidates(pyramid, means, bands, polarity, options)), options,
-                  max_radius));
-  };
-  std::vector<Candidate> chosen;
-  if (options.polarity == Polarity::dark) {
-    chosen = run(Polarity::dark);
-  } else if (options.polarity == Polarity::light) {
-    chosen = run(Polarity::light);
-  } else {
-    std::vector<Candidate> dark = run(Polarity::dark), light = run(Polarity::light);
-    const int sd = grid_score(dark), sl = grid_score(light);
-    // No lattice either way (a single dot, a grid of one or two rows): more candidates win.
-    chosen = (sl > sd || (sl == sd && light.size() > dark.size())) ? std::move(light) : std::move(dark);
-  }
+DotCandidateResult to_result(std::vector<Candidate> chosen) {
   std::sort(chosen.begin(), chosen.end(), [](const Candidate& a, const Candidate& b) {
     if (a.s.cy != b.s.cy) return a.s.cy < b.s.cy;
     if (a.s.cx != b.s.cx) return a.s.cx < b.s.cx;
     return a.s.radius() < b.s.radius();
   });
+  DotCandidateResult result;
   result.dots.reserve(chosen.size());
   for (const Candidate& c : chosen) {
     DotCandidate d;
@@ -761,6 +761,76 @@ DotCandidateResult find_dot_candidates(const GrayImage& image, const DotCandidat
     result.dots.push_back(d);
   }
   return result;
+}
+
+}  // namespace
+
+namespace grid_detail {
+
+DotSearch prepare_dot_search(const GrayImage& image, const DotCandidateOptions& options) {
+  DotSearch search;
+  search.options = options;
+  std::string why;
+  if (!options.IsValid(&why)) {
+    search.message = why;
+    return search;
+  }
+  if (image.empty() || image.pixels.size() != static_cast<std::size_t>(image.width) * image.height) {
+    search.message = "empty image";
+    return search;
+  }
+  const double max_radius =
+      options.max_radius_px > 0.0 ? options.max_radius_px : 0.25 * std::min(image.width, image.height);
+  if (max_radius < options.min_radius_px) {
+    search.message = "image too small for the minimum dot radius";
+    return search;
+  }
+  search.max_radius_px = max_radius;
+  // Pyramid levels up to the one whose band reaches max_radius; levels whose band misses
+  // [min_radius, max_radius] only lead to the next one (empty mean).
+  std::vector<cv::Mat>& pyramid = search.pyramid;
+  pyramid.push_back(to_u8(image));
+  for (int l = 0;; ++l) {
+    const double s = std::ldexp(1.0, l);
+    const Band band{std::max(l == 0 ? 0.0 : kBandLow, options.min_radius_px / s),
+                    std::min(kBandHigh, 1.15 * max_radius / s)};  // first measures run large
+    const cv::Mat& img = pyramid[l];
+    search.bands.push_back(band);
+    search.means.emplace_back();
+    if (band.min_r <= band.max_r) {
+      const int window = std::min(kWindow, 2 * std::max(img.rows, img.cols) + 1);
+      cv::blur(img, search.means.back(), cv::Size(window, window), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+    }
+    if (kBandLow * 2.0 * s > max_radius) break;
+    if (img.cols / 2 < 2 * kBandLow + 3 || img.rows / 2 < 2 * kBandLow + 3) break;
+    cv::Mat next;
+    cv::resize(img(cv::Rect(0, 0, img.cols & ~1, img.rows & ~1)), next, cv::Size(img.cols / 2, img.rows / 2), 0, 0,
+               cv::INTER_AREA);
+    pyramid.push_back(next);
+  }
+  return search;
+}
+
+DotCandidateResult search_dots(const DotSearch& search, Polarity polarity) {
+  if (!search.message.empty()) {
+    DotCandidateResult result;
+    result.message = search.message;
+    return result;
+  }
+  return to_result(polarity_candidates(search, polarity));
+}
+
+}  // namespace grid_detail
+
+DotCandidateResult find_dot_candidates(const GrayImage& image, const DotCandidateOptions& options) {
+  const DotSearch search = grid_detail::prepare_dot_search(image, options);
+  if (options.polarity != Polarity::automatic || !search.message.empty())
+    return grid_detail::search_dots(search, options.polarity);
+  std::vector<Candidate> dark = polarity_candidates(search, Polarity::dark);
+  std::vector<Candidate> light = polarity_candidates(search, Polarity::light);
+  const int sd = grid_score(dark), sl = grid_score(light);
+  // No lattice either way (a single dot, a grid of one or two rows): more candidates win.
+  return to_result((sl > sd || (sl == sd && light.size() > dark.size())) ? std::move(light) : std::move(dark));
 }
 
 }  // namespace circlecal
