@@ -7,6 +7,7 @@ target_link_libraries(locator_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 
 add_executable(detect_bench detect_bench.cpp)
 target_compile_options(detect_bench PRIVATE ${CIRCLECAL_WARNINGS})
+target_compile_definitions(detect_bench PRIVATE CIRCLECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(detect_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 
 # The bias model against ground truth, the floor and OpenCV (docs/bias_benchmark.md).

@@ -103,8 +103,14 @@ inline constexpr const char* kDefaultFallbackLocator = "ellipse_moment";
 GridLocators make_grid_locators(std::string_view name, std::string_view fallback = kDefaultFallbackLocator,
                                 const LocatorOptions& options = {}, std::string* error = nullptr);
 
+// Wall time of each stage of one image's detection, seconds. read_s is filled in by
+// detect_grids_in_files (batch.hpp), 0 for detect_grid on pixels in memory.
 struct GridTimings {
-  double candidates_s = 0.0, order_s = 0.0, locate_s = 0.0;
+  double read_s = 0.0;        // reading and decoding the file
+  double candidates_s = 0.0;  // find_dot_candidates for the polarity used (both when neither holds the grid)
+  double polarity_s = 0.0;    // deciding the polarity (Polarity::automatic only)
+  double order_s = 0.0;       // order_grid
+  double locate_s = 0.0;      // the sub-pixel locators on every ordered dot
 };
 
 struct GridObservation {

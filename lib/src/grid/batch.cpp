@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <thread>
 
@@ -33,11 +34,14 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
       ImageDetection& r = results[i];
       r.path = paths[i];
       try {
+        const auto t0 = std::chrono::steady_clock::now();
         const GrayImage image = read_image(paths[i], batch.image_read, &r.warning);
+        const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         r.read_ok = true;
         r.width = image.width;
         r.height = image.height;
         r.observation = detect_grid(image, grid, options, locator, fallback);
+        r.observation.timings.read_s = read_s;
         if (batch.on_image) batch.on_image(r, image);
       } catch (const Error& e) {
         r.error = e.what();
