@@ -7,10 +7,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include <cstdio>
 #include <functional>
 #include <string>
-#include <unistd.h>
 
 namespace circlecal::app {
 
@@ -27,16 +25,6 @@ inline Polarity polarity_from(const std::string& s) {
   if (s == "dark") return Polarity::dark;
   if (s == "light") return Polarity::light;
   return Polarity::automatic;
-}
-
-// A "\rLABEL: done/total images" progress line on stderr when it is a terminal; an empty
-// callback otherwise (pipes and logs get no carriage returns).
-inline std::function<void(int, int)> progress_line_on_terminal(const char* label) {
-  if (!isatty(fileno(stderr))) return {};
-  return [label](int done, int total) {
-    std::fprintf(stderr, "\r%s: %d/%d images", label, done, total);
-    if (done == total) std::fprintf(stderr, "\n");
-  };
 }
 
 void add_locate_command(CLI::App& app, Runner* run);

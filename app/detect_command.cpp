@@ -1,6 +1,7 @@
 // calib_circles detect: ordered grid observations for each image, as a vnlog or as mrcal's
 // corners cache.
 #include "commands.hpp"
+#include "progress.hpp"
 
 #include <circlecal/batch.hpp>
 #include <circlecal/detections_io.hpp>
@@ -62,7 +63,7 @@ int run_detect(const DetectArgs& args) {
   BatchOptions batch;
   batch.threads = args.threads;
   batch.image_read.allow_truncated = args.allow_truncated;
-  batch.progress = progress_line_on_terminal("detect");
+  batch.progress = progress_bar_on_terminal("detect");
   std::mutex draw_errors_mutex;
   std::vector<std::string> draw_errors;
   if (!args.draw_dir.empty())

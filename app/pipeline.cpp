@@ -2,6 +2,7 @@
 
 #include "commands.hpp"
 #include "interrupt.hpp"
+#include "progress.hpp"
 
 #include <circlecal/atomic_file.hpp>
 #include <circlecal/calib_plots.hpp>
@@ -48,7 +49,7 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
   BatchOptions batch;
   batch.threads = cfg.threads;
   batch.image_read.allow_truncated = cfg.allow_truncated;
-  batch.progress = progress_line_on_terminal("detect");
+  batch.progress = progress_bar_on_terminal("detect");
   batch.cancelled = [] { return interrupted(); };
   const auto t0 = std::chrono::steady_clock::now();
   run.detections = detect_grids_in_files(images, cfg.grid, detect, *locators.locator, locators.fallback.get(), batch);

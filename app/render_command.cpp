@@ -3,6 +3,7 @@
 //   render grid  perspective views of a circle grid through a distorting camera, with
 //                truth.json (true camera, poses, true centres) beside the images.
 #include "commands.hpp"
+#include "progress.hpp"
 
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
@@ -195,7 +196,7 @@ int run_grid(const GridArgs& a) {
   truth.blur_sigma_px = a.blur_sigma_px;
   truth.snr_db = a.snr_db;
   truth.photometric = photometric;
-  const auto progress = progress_line_on_terminal("render");
+  const auto progress = progress_bar_on_terminal("render");
   for (std::size_t i = 0; i < poses.size(); ++i) {
     ro.noise.seed = a.seed * 1000003ULL + i;
     RenderedView view = render_grid_view(cam, poses[i], *grid, ro);

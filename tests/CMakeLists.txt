@@ -10,8 +10,10 @@ foreach(pattern IN LISTS CIRCLECAL_TEST_GLOB)
 endforeach()
 file(GLOB CIRCLECAL_TEST_SOURCES CONFIGURE_DEPENDS ${CIRCLECAL_TEST_PATTERNS})
 add_executable(circlecal_tests ${CIRCLECAL_TEST_SOURCES})
+# The CLI's progress bar (app/progress.cpp) is tested as a unit.
+target_sources(circlecal_tests PRIVATE ${PROJECT_SOURCE_DIR}/app/progress.cpp)
 target_compile_options(circlecal_tests PRIVATE ${CIRCLECAL_WARNINGS})
-target_include_directories(circlecal_tests PRIVATE ${PROJECT_SOURCE_DIR}/lib/src ${MRCAL_INCLUDE_DIR})
+target_include_directories(circlecal_tests PRIVATE ${PROJECT_SOURCE_DIR}/lib/src ${PROJECT_SOURCE_DIR}/app ${MRCAL_INCLUDE_DIR})
 target_compile_definitions(circlecal_tests PRIVATE
   CIRCLECAL_SHARED_DIR="${CIRCLECAL_SHARED_DIR}"
   CIRCLECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
