@@ -20,4 +20,8 @@ enum class DetectionsFormat {
 std::string format_detections(const std::vector<ImageDetection>& detections, const GridPattern& grid,
                               DetectionsFormat format);
 
+// The same in parts, for writing while a batch runs: the header line, then each image's rows.
+std::string format_detections_header(DetectionsFormat format);
+std::string format_detection_rows(const ImageDetection& detection, const GridPattern& grid, DetectionsFormat format);
+
 }  // namespace circlecal

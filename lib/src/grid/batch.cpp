@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <map>
 #include <chrono>
 #include <mutex>
 #include <thread>
@@ -19,19 +20,25 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
 std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>& paths, const GridPattern& grid,
                                                   const GridDetectOptions& options, const Locator& locator,
                                                   const Locator* fallback, const BatchOptions& batch) {
-  std::vector<ImageDetection> results(paths.size());
-  std::vector<char> started(paths.size(), 0);  // written by the one worker that takes image i
+  std::vector<ImageDetection> results(batch.keep_results ? paths.size() : 0);
   std::atomic<std::size_t> next{0};
-  std::mutex progress_mutex;
+  // Done images wait here until every image before them is done, then go to on_result and
+  // to `results` in input order.
+  std::mutex done_mutex;
+  std::map<std::size_t, ImageDetection> waiting;
+  std::size_t next_out = 0;
   int done = 0;
+  auto hand_over = [&](std::size_t i, ImageDetection&& r) {  // under done_mutex
+    if (batch.on_result) batch.on_result(r);
+    if (batch.keep_results) results[i] = std::move(r);
+  };
   auto work = [&] {
     for (std::size_t i = next++; i < paths.size(); i = next++) {
       if (batch.cancelled && batch.cancelled()) {
         next = paths.size();
         return;
       }
-      started[i] = 1;
-      ImageDetection& r = results[i];
+      ImageDetection r;
       r.path = paths[i];
       try {
         const auto t0 = std::chrono::steady_clock::now();
@@ -46,10 +53,11 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
       } catch (const Error& e) {
         r.error = e.what();
       }
-      if (batch.progress) {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        batch.progress(++done, static_cast<int>(paths.size()));
-      }
+      std::lock_guard<std::mutex> lock(done_mutex);
+      waiting.emplace(i, std::move(r));
+      for (auto it = waiting.begin(); it != waiting.end() && it->first == next_out; it = waiting.erase(it), ++next_out)
+        hand_over(it->first, std::move(it->second));
+      if (batch.progress) batch.progress(++done, static_cast<int>(paths.size()));
     }
   };
   int threads = batch.threads > 0 ? batch.threads : static_cast<int>(std::thread::hardware_concurrency());
@@ -58,10 +66,17 @@ std::vector<ImageDetection> detect_grids_in_files(const std::vector<std::string>
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
-  for (std::size_t i = 0; i < paths.size(); ++i) {
-    if (started[i]) continue;
-    results[i].path = paths[i];
-    results[i].error = "cancelled";
+  // Cancelled: the images never started, and the done ones that waited behind them.
+  for (std::size_t i = next_out; i < paths.size(); ++i) {
+    auto it = waiting.find(i);
+    ImageDetection r;
+    if (it != waiting.end()) {
+      r = std::move(it->second);
+    } else {
+      r.path = paths[i];
+      r.error = "cancelled";
+    }
+    hand_over(i, std::move(r));
   }
   return results;
 }
