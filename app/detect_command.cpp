@@ -77,38 +77,42 @@ int run_detect(const DetectArgs& args) {
         draw_errors.push_back(e.what());
       }
     };
-  const std::vector<ImageDetection> results =
-      detect_grids_in_files(args.images, *grid, options, *locators.locator, locators.fallback.get(), batch);
-
+  // Results are written as they come, in input order, and not kept: memory does not grow
+  // with the number of images.
+  const DetectionsFormat format = args.format == "mrcal" ? DetectionsFormat::mrcal : DetectionsFormat::circlecal;
+  const bool bar = static_cast<bool>(batch.progress);
   int exit_code = kExitOk;
-  const bool mrcal = args.format == "mrcal";
   int found = 0;
-  for (const ImageDetection& d : results) {
+  std::fputs(format_detections_header(format).c_str(), stdout);
+  batch.keep_results = false;
+  batch.on_result = [&](ImageDetection& d) {
+    std::string messages;
     if (!d.read_ok) {
-      std::cerr << "error: " << d.error << "\n";
+      messages = "error: " + d.error + "\n";
       exit_code = kExitInputError;
-      continue;
+    } else {
+      if (!d.warning.empty()) messages += "warning: " + d.warning + "\n";
+      const GridObservation& obs = d.observation;
+      if (!obs.usable()) {
+        messages += d.path + ": no grid: " + to_string(obs.status) + ": " + obs.message + "\n";
+      } else {
+        ++found;
+        if (!obs.found()) messages += d.path + ": " + obs.message + "\n";  // "partial: 112 of 140 dots"
+        if (obs.fallback_dots > 0)
+          messages += d.path + ": " + std::to_string(obs.fallback_dots) + " dot(s) located by the fallback locator " +
+                      std::string(locators.fallback->name()) + "\n";
+      }
     }
-    if (!d.warning.empty()) std::cerr << "warning: " << d.warning << "\n";
-    const GridObservation& obs = d.observation;
-    if (!obs.usable()) {
-      std::cerr << d.path << ": no grid: " << to_string(obs.status) << ": " << obs.message << "\n";
-      continue;
-    }
-    ++found;
-    if (!obs.found()) std::cerr << d.path << ": " << obs.message << "\n";  // "partial: 112 of 140 dots"
-    if (obs.fallback_dots > 0)
-      std::cerr << d.path << ": " << obs.fallback_dots << " dot(s) located by the fallback locator "
-                << locators.fallback->name() << "\n";
-  }
-  std::fputs(format_detections(results, *grid, mrcal ? DetectionsFormat::mrcal : DetectionsFormat::circlecal).c_str(),
-             stdout);
+    if (!messages.empty()) std::fputs(((bar ? "\r\033[K" : "") + messages).c_str(), stderr);  // over the bar
+    std::fputs(format_detection_rows(d, *grid, format).c_str(), stdout);
+  };
+  detect_grids_in_files(args.images, *grid, options, *locators.locator, locators.fallback.get(), batch);
   std::fflush(stdout);
   for (const std::string& e : draw_errors) {
     std::cerr << "error: " << e << "\n";
     exit_code = kExitInputError;
   }
-  std::cerr << "detect: " << found << " of " << results.size() << " images have the " << args.grid << " grid\n";
+  std::cerr << "detect: " << found << " of " << args.images.size() << " images have the " << args.grid << " grid\n";
   return exit_code;
 }
 

@@ -51,6 +51,12 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
   batch.image_read.allow_truncated = cfg.allow_truncated;
   batch.progress = progress_bar_on_terminal("detect");
   batch.cancelled = [] { return interrupted(); };
+  // Only the points go on (views, detections.vnl): each image's located dots and candidates
+  // are dropped as it is done, so that memory grows by little more than the points.
+  batch.on_result = [](ImageDetection& d) {
+    std::vector<LocateResult>().swap(d.observation.located);
+    std::vector<DotCandidate>().swap(d.observation.dots);
+  };
   const auto t0 = std::chrono::steady_clock::now();
   run.detections = detect_grids_in_files(images, cfg.grid, detect, *locators.locator, locators.fallback.get(), batch);
   run.detect_s = seconds_since(t0);
