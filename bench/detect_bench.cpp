@@ -15,7 +15,7 @@
 // Every time is the best of --repeat runs per image (the machine may be busy); ratios are of
 // sums over a scene's images.
 //
-//   detect_bench [--views N] [--repeat R] [--md FILE] [--profile FILE] [--keep DIR] [--speed-only]
+//   detect_bench [--views N] [--repeat R] [--md FILE] [--profile FILE] [--keep DIR] [--speed-only | --threads-only]
 // --keep DIR writes the scenes' images to DIR/<scene>/ and keeps them (e.g. to compare the
 // CLI's output before and after a change); by default they go to a temporary folder.
 #include <circlecal/batch.hpp>
@@ -38,6 +38,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <sys/resource.h>
 #include <unistd.h>
 #include <vector>
 
@@ -223,11 +224,51 @@ bool identical(const std::vector<ImageDetection>& a, const std::vector<ImageDete
   return true;
 }
 
+// Scale: the images of `scene`, each 4 times, with 1 and 2 threads, the runs interleaved
+// (1, 2, 1, 2, ...) so that both see the same machine; wall time and process CPU time of
+// the best run of each, and whether the results are bit-identical.
+std::string threads_table(const FileScene& scene, const GridLocators& loc, int repeat) {
+  std::vector<std::string> files;
+  for (int k = 0; k < 4; ++k) files.insert(files.end(), scene.files.begin(), scene.files.end());
+  auto cpu_s = [] {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  };
+  struct Best {
+    double wall = 1e300, cpu = 0.0;
+    std::vector<ImageDetection> results;
+  } best[2];
+  for (int r = 0; r < repeat; ++r)
+    for (int k = 0; k < 2; ++k) {
+      BatchOptions b;
+      b.threads = k + 1;
+      const double c0 = cpu_s(), t0 = now_s();
+      std::vector<ImageDetection> out = detect_grids_in_files(files, scene.grid, {}, *loc.locator, loc.fallback.get(), b);
+      const double wall = now_s() - t0, cpu = cpu_s() - c0;
+      if (wall < best[k].wall) best[k] = {wall, cpu, std::move(out)};
+    }
+  std::string load = "?";
+  if (std::FILE* f = std::fopen("/proc/loadavg", "r")) {
+    char buf[64] = {};
+    if (std::fgets(buf, sizeof buf, f)) load = std::string(buf).substr(0, std::string(buf).find(' '));
+    std::fclose(f);
+  }
+  return "\n## Threads\n\n`detect_grids_in_files` over " + std::to_string(files.size()) + " images (" + scene.label +
+         ", each 4 times), auto polarity, default locator, best of " + std::to_string(repeat) +
+         " interleaved runs: 1 thread " + fmt(best[0].wall, "%.2f") + " s wall (" + fmt(best[0].cpu, "%.2f") +
+         " s CPU), 2 threads " + fmt(best[1].wall, "%.2f") + " s wall (" + fmt(best[1].cpu, "%.2f") + " s CPU): **" +
+         fmt(best[0].wall / best[1].wall, "%.2f") + "x** (target >= 1.8x on 2 cores; " +
+         std::to_string(std::thread::hardware_concurrency()) + " hardware threads, load average " + load +
+         " when it ended). Results with 1 and 2 threads: " +
+         (identical(best[0].results, best[1].results) ? "bit-identical" : "**DIFFERENT**") + ".\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int views = 6, repeat = 3;
-  bool accuracy = true;
+  bool accuracy = true, speed = true, threads_section = true;
   std::string md_path, profile_path, keep_dir;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
@@ -237,8 +278,9 @@ int main(int argc, char** argv) {
     else if (arg == "--profile" && a + 1 < argc) profile_path = argv[++a];
     else if (arg == "--keep" && a + 1 < argc) keep_dir = argv[++a];
     else if (arg == "--speed-only") accuracy = false;
+    else if (arg == "--threads-only") speed = accuracy = false;
     else {
-      std::fprintf(stderr, "usage: detect_bench [--views N] [--repeat R] [--md FILE] [--profile FILE] [--keep DIR] [--speed-only]\n");
+      std::fprintf(stderr, "usage: detect_bench [--views N] [--repeat R] [--md FILE] [--profile FILE] [--keep DIR] [--speed-only | --threads-only]\n");
       return 2;
     }
   }
@@ -280,13 +322,14 @@ int main(int argc, char** argv) {
     f.files = write_views(render_set(r.scene, views, 11), dir / r.id);
     f.rendered = true;
     scenes.push_back(f);
+    if (!speed) break;  // the threads need the first scene only
   }
   std::string notes;
-  const fs::path real = real_data_dir();
+  const fs::path real = speed ? real_data_dir() : fs::path("-");
   if (real.empty()) {
     notes += "- ../shared/data/real not found (set CIRCLECAL_DATA_DIR): the photographs' scenes are skipped.\n";
     std::fprintf(stderr, "detect_bench: ../shared/data/real not found (set CIRCLECAL_DATA_DIR): skipping the photographs\n");
-  } else {
+  } else if (speed) {
     scenes.push_back({"640x480 JPEG photographs, BoofCV circle_regular (../shared), symmetric 10x8, dark",
                       {GridKind::symmetric, 10, 8}, Polarity::dark,
                       files_in(real / "boofcv-sony-hx5v" / "circle_regular", ".jpg")});
@@ -304,82 +347,62 @@ int main(int argc, char** argv) {
        "cv::findCirclesGrid on the decoded image with the polarity given (SimpleBlobDetector with blobColor set, "
        "minArea 10, maxArea 10^6), reading excluded. Times are the best of " + std::to_string(repeat) +
        " runs per image, summed over the scene's images; ratios are ours / OpenCV in this run.\n\n");
-  both("## Speed against cv::findCirclesGrid (1 thread)\n\n");
-  both("| scene | images | found: ours / OpenCV | OpenCV ms | ours ms (auto, default locator) | ratio | ours ms (auto, "
-       "centroid) | ratio | auto / given (default) | auto / given (centroid) | candidates ms/MP (given) | candidates + "
-       "polarity ms/MP (auto) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  prof << "# Where detection's time goes\n\nGenerated by `bench/detect_bench --profile docs/profile.md`: per image, "
-          "ms (the mean over the scene's images of the best of " << repeat
-       << " runs), `calib_circles detect --threads 1 --polarity auto` with the default locator ("
-       << default_locator_name()
-       << "). *read*: reading and decoding the file; *candidates*: find_dot_candidates for the polarity used; "
-          "*polarity*: deciding it; *ordering*: order_grid; *locating*: the sub-pixel locator on every dot. "
-          "OpenCV: cv::findCirclesGrid on the same image in the same run.\n\n"
-          "| scene | MP | dots | read | candidates | polarity | ordering | locating | locating µs/dot | total | "
-          "OpenCV |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
-  double worst_default = 0.0, worst_centroid = 0.0, worst_auto = 0.0, worst_cand = 0.0;
-  for (const FileScene& s : scenes) {
-    if (s.files.empty()) {
-      notes += "- " + s.label + ": no images found, skipped.\n";
-      continue;
+  if (speed) {
+    both("## Speed against cv::findCirclesGrid (1 thread)\n\n");
+    both("| scene | images | found: ours / OpenCV | OpenCV ms | ours ms (auto, default locator) | ratio | ours ms (auto, "
+         "centroid) | ratio | auto / given (default) | auto / given (centroid) | candidates ms/MP (given) | candidates + "
+         "polarity ms/MP (auto) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    prof << "# Where detection's time goes\n\nGenerated by `bench/detect_bench --profile docs/profile.md`: per image, "
+            "ms (the mean over the scene's images of the best of " << repeat
+         << " runs), `calib_circles detect --threads 1 --polarity auto` with the default locator ("
+         << default_locator_name()
+         << "). *read*: reading and decoding the file; *candidates*: find_dot_candidates for the polarity used; "
+            "*polarity*: with --polarity auto, the search and ordering of the polarity tried first and not kept (dark, on a light-dot image); *ordering*: order_grid; *locating*: the sub-pixel locator on every dot. "
+            "OpenCV: cv::findCirclesGrid on the same image in the same run.\n\n"
+            "| scene | MP | dots | read | candidates | polarity | ordering | locating | locating µs/dot | total | "
+            "OpenCV |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    double worst_default = 0.0, worst_centroid = 0.0, worst_auto = 0.0, worst_cand = 0.0;
+    for (const FileScene& s : scenes) {
+      if (s.files.empty()) {
+        notes += "- " + s.label + ": no images found, skipped.\n";
+        continue;
+      }
+      const SceneTimes t = time_scene(s, def, cen, repeat);
+      const double rd = t.auto_default_s / t.cv_s, rc = t.auto_centroid_s / t.cv_s;
+      const double ad = t.auto_default_s / t.given_default_s, ac = t.auto_centroid_s / t.given_centroid_s;
+      const double cmp = 1e3 * t.given_stages.candidates_s / t.megapixels;
+      const double cpa = 1e3 * (t.stages.candidates_s + t.stages.polarity_s) / t.megapixels;
+      worst_default = std::max(worst_default, rd);
+      worst_centroid = std::max(worst_centroid, rc);
+      worst_auto = std::max(worst_auto, std::max(ad, ac));
+      worst_cand = std::max(worst_cand, std::max(cmp, cpa));
+      both("| " + s.label + " | " + std::to_string(t.images) + " | " + std::to_string(t.ours_found) + " / " +
+           std::to_string(t.cv_found) + " | " + fmt(1e3 * t.cv_s, "%.1f") + " | " + fmt(1e3 * t.auto_default_s, "%.1f") +
+           " | " + fmt(rd, "%.2f") + " | " + fmt(1e3 * t.auto_centroid_s, "%.1f") + " | " + fmt(rc, "%.2f") + " | " +
+           fmt(ad, "%.2f") + " | " + fmt(ac, "%.2f") + " | " + fmt(cmp, "%.1f") + " | " + fmt(cpa, "%.1f") + " |\n");
+      const double n = t.images;
+      const GridTimings& g = t.stages;
+      prof << "| " << s.label << " | " << fmt(t.megapixels / n, "%.2f") << " | " << fmt(t.dots / n, "%.0f") << " | "
+           << fmt(1e3 * g.read_s / n, "%.1f") << " | " << fmt(1e3 * g.candidates_s / n, "%.1f") << " | "
+           << fmt(1e3 * g.polarity_s / n, "%.1f") << " | " << fmt(1e3 * g.order_s / n, "%.1f") << " | "
+           << fmt(1e3 * g.locate_s / n, "%.1f") << " | " << (t.dots ? fmt(1e6 * g.locate_s / t.dots, "%.0f") : "-")
+           << " | " << fmt(1e3 * t.auto_default_s / n, "%.1f") << " | " << fmt(1e3 * t.cv_s / n, "%.1f") << " |\n";
     }
-    const SceneTimes t = time_scene(s, def, cen, repeat);
-    const double rd = t.auto_default_s / t.cv_s, rc = t.auto_centroid_s / t.cv_s;
-    const double ad = t.auto_default_s / t.given_default_s, ac = t.auto_centroid_s / t.given_centroid_s;
-    const double cmp = 1e3 * t.given_stages.candidates_s / t.megapixels;
-    const double cpa = 1e3 * (t.stages.candidates_s + t.stages.polarity_s) / t.megapixels;
-    worst_default = std::max(worst_default, rd);
-    worst_centroid = std::max(worst_centroid, rc);
-    worst_auto = std::max(worst_auto, std::max(ad, ac));
-    worst_cand = std::max(worst_cand, std::max(cmp, cpa));
-    both("| " + s.label + " | " + std::to_string(t.images) + " | " + std::to_string(t.ours_found) + " / " +
-         std::to_string(t.cv_found) + " | " + fmt(1e3 * t.cv_s, "%.1f") + " | " + fmt(1e3 * t.auto_default_s, "%.1f") +
-         " | " + fmt(rd, "%.2f") + " | " + fmt(1e3 * t.auto_centroid_s, "%.1f") + " | " + fmt(rc, "%.2f") + " | " +
-         fmt(ad, "%.2f") + " | " + fmt(ac, "%.2f") + " | " + fmt(cmp, "%.1f") + " | " + fmt(cpa, "%.1f") + " |\n");
-    const double n = t.images;
-    const GridTimings& g = t.stages;
-    prof << "| " << s.label << " | " << fmt(t.megapixels / n, "%.2f") << " | " << fmt(t.dots / n, "%.0f") << " | "
-         << fmt(1e3 * g.read_s / n, "%.1f") << " | " << fmt(1e3 * g.candidates_s / n, "%.1f") << " | "
-         << fmt(1e3 * g.polarity_s / n, "%.1f") << " | " << fmt(1e3 * g.order_s / n, "%.1f") << " | "
-         << fmt(1e3 * g.locate_s / n, "%.1f") << " | " << (t.dots ? fmt(1e6 * g.locate_s / t.dots, "%.0f") : "-")
-         << " | " << fmt(1e3 * t.auto_default_s / n, "%.1f") << " | " << fmt(1e3 * t.cv_s / n, "%.1f") << " |\n";
-  }
-  both("\nTargets, worst scene: detection (auto, default locator) " + fmt(worst_default, "%.2f") +
-       "x OpenCV (target <= 0.5x, goal 0.25x); with the centroid locator " + fmt(worst_centroid, "%.2f") +
-       "x; automatic polarity " + fmt(worst_auto, "%.2f") + "x a given one (target <= 1.2x); candidate search " +
-       fmt(worst_cand, "%.1f") + " ms/MP (target <= 8).\n");
-  if (!notes.empty()) both("\n" + notes);
+    both("\nTargets, worst scene: detection (auto, default locator) " + fmt(worst_default, "%.2f") +
+         "x OpenCV (target <= 0.5x, goal 0.25x); with the centroid locator " + fmt(worst_centroid, "%.2f") +
+         "x; automatic polarity " + fmt(worst_auto, "%.2f") + "x a given one (target <= 1.2x); candidate search " +
+         fmt(worst_cand, "%.1f") + " ms/MP (target <= 8).\n");
+    if (!notes.empty()) both("\n" + notes);
 
-  // Scale: the same images with 1 and 2 threads (and the hardware's count), whole batches.
-  both("\n## Threads\n\n");
-  {
-    const FileScene& first = scenes.front();  // 1280x1024, symmetric 12x9
-    // Enough work to divide: every image four times.
-    std::vector<std::string> batch_files;
-    for (int k = 0; k < 4; ++k) batch_files.insert(batch_files.end(), first.files.begin(), first.files.end());
-    GridDetectOptions opt;
-    auto run = [&](int threads, std::vector<ImageDetection>* out) {
-      BatchOptions b;
-      b.threads = threads;
-      return best_of(repeat, [&] { *out = detect_grids_in_files(batch_files, first.grid, opt, *def.locator,
-                                                                  def.fallback.get(), b); });
-    };
-    std::vector<ImageDetection> r1, r2;
-    const double t1 = run(1, &r1), t2 = run(2, &r2);
-    both("`detect_grids_in_files` over " + std::to_string(batch_files.size()) + " images (" + first.label +
-         ", each 4 times), auto polarity, default locator, wall time, best of " + std::to_string(repeat) + ": 1 thread " +
-         fmt(t1, "%.2f") + " s, 2 threads " + fmt(t2, "%.2f") + " s: **" + fmt(t1 / t2, "%.2f") +
-         "x** (target >= 1.8x on 2 cores; " + std::to_string(std::thread::hardware_concurrency()) +
-         " hardware threads here, shared with whatever else runs). Results with 1 and 2 threads: " +
-         (identical(r1, r2) ? "bit-identical" : "**DIFFERENT**") + ".\n");
   }
+  if (threads_section) both(threads_table(scenes.front(), def, repeat));
   if (keep_dir.empty()) {
     std::error_code ec;
     fs::remove_all(dir, ec);
   }
   int rc = 0;
   if (!profile_path.empty()) rc = bench::write_report(profile_path, prof.str());
-  else std::fputs(("\n" + prof.str()).c_str(), stdout);
+  else if (speed) std::fputs(("\n" + prof.str()).c_str(), stdout);
 
   // Accuracy per locator on perspective sets, beside the geometric bias.
   if (!accuracy) return std::max(rc, bench::write_report(md_path, md.str()));

@@ -107,9 +107,10 @@ GridLocators make_grid_locators(std::string_view name, std::string_view fallback
 // detect_grids_in_files (batch.hpp), 0 for detect_grid on pixels in memory.
 struct GridTimings {
   double read_s = 0.0;        // reading and decoding the file
-  double candidates_s = 0.0;  // find_dot_candidates for the polarity used (both when neither holds the grid)
-  double polarity_s = 0.0;    // deciding the polarity (Polarity::automatic only)
-  double order_s = 0.0;       // order_grid
+  double candidates_s = 0.0;  // the candidate search: the image's part and the kept polarity's
+  double polarity_s = 0.0;    // Polarity::automatic: search and ordering of the other polarity, tried
+                              // and not kept (light dots: the dark attempt)
+  double order_s = 0.0;       // order_grid on the kept polarity's candidates
   double locate_s = 0.0;      // the sub-pixel locators on every ordered dot
 };
 

@@ -71,22 +71,26 @@ GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, con
   }
   // Automatic polarity, for a grid: dark dots first, then light ones if the dark candidates
   // hold no complete grid (the grid size decides; find_dot_candidates' own automatic choice
-  // is for when no grid is known). The image's part of the search (pyramid, local means) is
-  // prepared once for both.
+  // is for when no grid is known). The image's part of the search (8-bit image, pyramid,
+  // local means) is prepared once for both, so a light-dot image costs only the dark
+  // search and ordering on top (GridTimings::polarity_s).
   std::vector<Polarity> polarities = {options.candidates.polarity};
   if (options.candidates.polarity == Polarity::automatic) polarities = {Polarity::dark, Polarity::light};
   DotCandidateResult candidates;
   GridOrderResult order;
   auto t0 = std::chrono::steady_clock::now();
   const grid_detail::DotSearch search = grid_detail::prepare_dot_search(image, options.candidates);
-  obs.timings.candidates_s += seconds_since(t0);
+  obs.timings.candidates_s = seconds_since(t0);
+  double kept_candidates_s = 0.0, kept_order_s = 0.0, all_candidates_s = 0.0, all_order_s = 0.0;
   for (Polarity polarity : polarities) {
     t0 = std::chrono::steady_clock::now();
     DotCandidateResult these = grid_detail::search_dots(search, polarity);
-    obs.timings.candidates_s += seconds_since(t0);
+    const double candidates_s = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     GridOrderResult this_order = order_grid(these.dots, grid, options.order);
-    obs.timings.order_s += seconds_since(t0);
+    const double order_s = seconds_since(t0);
+    all_candidates_s += candidates_s;
+    all_order_s += order_s;
     // Keep the found one, else a partial one (the more dots the better), else the one that
     // got furthest (for the message).
     auto rank = [](const GridOrderResult& o) { return o.found() ? 2 : o.usable() ? 1 : 0; };
@@ -95,9 +99,16 @@ GridObservation detect_grid(const GrayImage& image, const GridPattern& grid, con
     if (better) {
       candidates = std::move(these);
       order = std::move(this_order);
+      kept_candidates_s = candidates_s;
+      kept_order_s = order_s;
     }
     if (order.found()) break;
   }
+  // The kept polarity's search and ordering are the stages' times; the other polarity's,
+  // tried in vain, are the price of not knowing the polarity.
+  obs.timings.candidates_s += kept_candidates_s;
+  obs.timings.order_s = kept_order_s;
+  obs.timings.polarity_s = (all_candidates_s - kept_candidates_s) + (all_order_s - kept_order_s);
   obs.candidates = static_cast<int>(candidates.dots.size());
   obs.lattice_dots = order.lattice_dots;
   obs.status = order.status;
