@@ -136,6 +136,7 @@ Timed run_ours(const std::string& path, const GridPattern& grid, Polarity polari
 
 struct SceneTimes {
   int images = 0, ours_found = 0, cv_found = 0, dots = 0;
+  std::vector<double> radii;  // of every located dot: the candidate's major semi-axis
   double megapixels = 0.0;  // summed over the images
   double cv_s = 0.0, auto_default_s = 0.0, auto_centroid_s = 0.0, given_default_s = 0.0, given_centroid_s = 0.0;
   GridTimings stages;  // summed, --polarity auto with the default locator
@@ -173,6 +174,8 @@ SceneTimes time_scene(const FileScene& s, const GridLocators& def, const GridLoc
     add(&t.stages, a.stages);
     t.ours_found += a.obs.found();
     if (a.obs.usable()) t.dots += a.obs.num_present();
+    for (std::size_t k = 0; k < a.obs.dots.size(); ++k)
+      if (a.obs.usable() && a.obs.present[k]) t.radii.push_back(a.obs.dots[k].ellipse.semi_axis_a_px);
     t.auto_centroid_s += run_ours(f, s.grid, Polarity::automatic, cen, repeat).total_s;
     t.given_default_s += run_ours(f, s.grid, s.polarity, def, repeat).total_s;
     const Timed g = run_ours(f, s.grid, s.polarity, cen, repeat);
@@ -304,8 +307,8 @@ int main(int argc, char** argv) {
        {"1280x1024, asymmetric 4x11, light dots", cam, {GridKind::asymmetric, 4, 11, 0.03, 0.01}, 40.0, 0.7,
         Polarity::light}},
       {"big9x7",
-       {"1280x1024, symmetric 9x7, big dots, tilt <= 60 deg", cam, {GridKind::symmetric, 9, 7, 0.03, 0.0125}, 60.0,
-        0.8, Polarity::dark, 0.75, 0.95}},
+       {"1280x1024, symmetric 9x7, big dots, tilt <= 60 deg", cam, {GridKind::symmetric, 9, 7, 0.03, 0.0135}, 60.0,
+        0.8, Polarity::dark, 0.8, 0.95}},
       {"barrel14x10",
        {"1280x1024, symmetric 14x10, small dots, strong barrel lens", barrel, {GridKind::symmetric, 14, 10, 0.02, 0.004},
         40.0, 0.6}},
@@ -359,8 +362,8 @@ int main(int argc, char** argv) {
          << "). *read*: reading and decoding the file; *candidates*: find_dot_candidates for the polarity used; "
             "*polarity*: with --polarity auto, the search and ordering of the polarity tried first and not kept (dark, on a light-dot image); *ordering*: order_grid; *locating*: the sub-pixel locator on every dot. "
             "OpenCV: cv::findCirclesGrid on the same image in the same run.\n\n"
-            "| scene | MP | dots | read | candidates | polarity | ordering | locating | locating µs/dot | total | "
-            "OpenCV |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+            "| scene | MP | dots | dot radius px (median major semi-axis) | read | candidates | polarity | ordering | locating | locating µs/dot | total | "
+            "OpenCV |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     double worst_default = 0.0, worst_centroid = 0.0, worst_auto = 0.0, worst_cand = 0.0;
     for (const FileScene& s : scenes) {
       if (s.files.empty()) {
@@ -383,6 +386,7 @@ int main(int argc, char** argv) {
       const double n = t.images;
       const GridTimings& g = t.stages;
       prof << "| " << s.label << " | " << fmt(t.megapixels / n, "%.2f") << " | " << fmt(t.dots / n, "%.0f") << " | "
+           << fmt(median(t.radii), "%.0f") << " | "
            << fmt(1e3 * g.read_s / n, "%.1f") << " | " << fmt(1e3 * g.candidates_s / n, "%.1f") << " | "
            << fmt(1e3 * g.polarity_s / n, "%.1f") << " | " << fmt(1e3 * g.order_s / n, "%.1f") << " | "
            << fmt(1e3 * g.locate_s / n, "%.1f") << " | " << (t.dots ? fmt(1e6 * g.locate_s / t.dots, "%.0f") : "-")
