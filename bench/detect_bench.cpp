@@ -360,10 +360,11 @@ int main(int argc, char** argv) {
          << " runs), `calib_circles detect --threads 1 --polarity auto` with the default locator ("
          << default_locator_name()
          << "). *read*: reading and decoding the file; *candidates*: find_dot_candidates for the polarity used; "
-            "*polarity*: with --polarity auto, the search and ordering of the polarity tried first and not kept (dark, on a light-dot image); *ordering*: order_grid; *locating*: the sub-pixel locator on every dot. "
+            "*polarity*: with --polarity auto, the search and ordering of the polarity tried first and not kept "
+            "(dark, on a light-dot image); *ordering*: order_grid; *locating*: the sub-pixel locator on every dot. "
             "OpenCV: cv::findCirclesGrid on the same image in the same run.\n\n"
-            "| scene | MP | dots | dot radius px (median major semi-axis) | read | candidates | polarity | ordering | locating | locating µs/dot | total | "
-            "OpenCV |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+            "| scene | MP | dots | dot radius px (median major semi-axis) | read | candidates | polarity | ordering | "
+            "locating | locating µs/dot | total | OpenCV |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     double worst_default = 0.0, worst_centroid = 0.0, worst_auto = 0.0, worst_cand = 0.0;
     for (const FileScene& s : scenes) {
       if (s.files.empty()) {

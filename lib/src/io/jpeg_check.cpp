@@ -191,7 +191,8 @@ class HuffmanScanCheck {
       for (int l = 1; l <= kLookBits; ++l)
         for (int c = t.mincode[l]; c <= t.maxcode[l] && c < (1 << l); ++c) {
           const int shift = kLookBits - l;
-          const auto e = static_cast<std::uint16_t>(l << 8 | t.values[static_cast<std::size_t>(t.valptr[l] + c - t.mincode[l])]);
+          const unsigned char symbol = t.values[static_cast<std::size_t>(t.valptr[l] + c - t.mincode[l])];
+          const auto e = static_cast<std::uint16_t>(l << 8 | symbol);
           for (int k = 0; k < (1 << shift); ++k) {
             std::uint16_t& slot = t.look[static_cast<std::size_t>((c << shift) | k)];
             if (slot == 0) slot = e;
