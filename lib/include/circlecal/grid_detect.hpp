@@ -103,8 +103,15 @@ inline constexpr const char* kDefaultFallbackLocator = "ellipse_moment";
 GridLocators make_grid_locators(std::string_view name, std::string_view fallback = kDefaultFallbackLocator,
                                 const LocatorOptions& options = {}, std::string* error = nullptr);
 
+// Wall time of each stage of one image's detection, seconds. read_s is filled in by
+// detect_grids_in_files (batch.hpp), 0 for detect_grid on pixels in memory.
 struct GridTimings {
-  double candidates_s = 0.0, order_s = 0.0, locate_s = 0.0;
+  double read_s = 0.0;        // reading and decoding the file
+  double candidates_s = 0.0;  // the candidate search: the image's part and the kept polarity's
+  double polarity_s = 0.0;    // Polarity::automatic: search and ordering of the other polarity, tried
+                              // and not kept (light dots: the dark attempt)
+  double order_s = 0.0;       // order_grid on the kept polarity's candidates
+  double locate_s = 0.0;      // the sub-pixel locators on every ordered dot
 };
 
 struct GridObservation {
