@@ -31,4 +31,24 @@ struct RenderTruth {
 void write_truth(const std::string& path, const RenderTruth& truth);
 RenderTruth read_truth(const std::string& path);
 
+// A rendered rig's truth (`calib_circles render rig`; docs/rigs.md): its own file format
+// (circlecal-rig-truth-1), the board's pose per instant in the reference frame (camera
+// 0's) and per camera its pose in that frame and its single-camera truth.
+struct RigCameraTruth {
+  std::string name;
+  Pose cam_from_ref;  // x_cam = R x_ref + t (mrcal's rt_cam_ref); identity for camera 0
+  // Its camera, grid, render settings and views; view images relative to the rig truth's
+  // directory; a view's cam_from_board is cam_from_ref * ref_from_board[its instant].
+  RenderTruth truth;
+  std::vector<int> instants;  // per view of truth.views: its instant
+};
+
+struct RigTruth {
+  std::vector<Pose> ref_from_board;  // per instant
+  std::vector<RigCameraTruth> cameras;
+};
+
+void write_rig_truth(const std::string& path, const RigTruth& truth);
+RigTruth read_rig_truth(const std::string& path);
+
 }  // namespace circlecal

@@ -12,6 +12,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
+#include <map>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -137,20 +139,26 @@ class Parser {
     if (root.IsNull()) fail(YAML::Mark::null_mark(), "", "empty config; expected a mapping with images, grid, camera and output");
     check_map(root, "",
               {"images", "grid", "polarity", "locator", "locators", "camera", "output", "truth", "threads", "allow_truncated",
-               "outliers", "loss", "bias", "detection", "uncertainty_range_m"},
-              {"images", "grid", "camera", "output"});
-
-    // images
-    const YAML::Node images = root["images"];
-    if (images.IsScalar()) {
-      c.images.push_back(resolve(c.config_dir, get_string(images, "images")));
-    } else if (images.IsSequence()) {
-      if (images.size() == 0) fail(images, "images", "expected at least one glob or file, got an empty list");
-      for (std::size_t i = 0; i < images.size(); ++i)
-        c.images.push_back(resolve(c.config_dir, get_string(images[i], "images[" + std::to_string(i) + "]")));
-    } else {
-      fail(images, "images", "expected a glob or a list of globs, got " + describe(images));
+               "outliers", "loss", "bias", "detection", "uncertainty_range_m", "cameras", "pair_by", "max_iterations"},
+              {});
+    // One camera (images + camera) or a rig (cameras), not both.
+    const bool rig = static_cast<bool>(root["cameras"]);
+    for (const char* key : {"images", "camera"}) {
+      if (rig && root[key])
+        fail(root[key], key,
+             "a rig config gives its images and lens per camera (cameras[i].images, cameras[i].camera): give "
+             "either 'images' and 'camera' (one camera) or 'cameras' (a rig), not both");
+      if (!rig && !root[key]) fail(root, key, "missing required key");
     }
+    for (const char* key : {"grid", "output"})
+      if (!root[key]) fail(root, key, "missing required key");
+    for (const char* key : {"pair_by", "max_iterations"})
+      if (!rig && root[key])
+        fail(root[key], key,
+             std::string("only for a rig (cameras:)") +
+                 (std::string(key) == "max_iterations" ? "; one camera's is camera.max_iterations" : ""));
+
+    if (!rig) c.images = parse_images(root["images"], "images", c.config_dir);
 
     // grid: ours, or a target file of another tool (grid.from)
     const YAML::Node grid = root["grid"];
@@ -182,10 +190,7 @@ class Parser {
     if (!c.grid.IsValid(&why)) fail(grid, "grid", why);
 
     // polarity
-    if (const YAML::Node p = root["polarity"]; p && !p.IsNull()) {
-      const std::string s = get_choice(p, "polarity", {"dark", "light", "auto"});
-      c.polarity = s == "dark" ? Polarity::dark : s == "light" ? Polarity::light : Polarity::automatic;
-    }
+    if (const YAML::Node p = root["polarity"]; p && !p.IsNull()) c.polarity = get_polarity(p, "polarity");
 
     // locator / locators
     const std::vector<std::string> names = locator_names();
@@ -208,14 +213,9 @@ class Parser {
     }
 
     // camera
-    const YAML::Node cam = root["camera"];
-    check_map(cam, "camera", {"model", "fix", "max_iterations"}, {"model"});
-    const CameraModel model = *camera_model_from_string(
-        get_choice(cam["model"], "camera.model", {"pinhole", "opencv4", "opencv5", "opencv8", "fisheye4"}));
-    c.calibration.model = model;
-    if (const YAML::Node fix = cam["fix"]; fix && !fix.IsNull()) parse_fix(fix, model, c.calibration);
-    if (const YAML::Node it = cam["max_iterations"]; it && !it.IsNull())
-      c.calibration.max_iterations = get_int(it, "camera.max_iterations", 1);
+    if (!rig) parse_camera(root["camera"], "camera", &c.calibration);
+    if (const YAML::Node it = root["max_iterations"]; it && !it.IsNull())
+      c.calibration.max_iterations = get_int(it, "max_iterations", 1);
 
     // output, truth, threads, bias
     c.output_dir = resolve(c.config_dir, get_string(root["output"], "output"));
@@ -270,11 +270,98 @@ class Parser {
     }
 
     if (!c.calibration.IsValid(&why)) fail(root, "", "invalid calibration options: " + why);
+    if (rig) parse_rig(root, c);  // last: each camera starts from the shared options above
     return c;
   }
 
  private:
+  Polarity get_polarity(const YAML::Node& n, const std::string& key) const {
+    const std::string s = get_choice(n, key, {"dark", "light", "auto"});
+    return s == "dark" ? Polarity::dark : s == "light" ? Polarity::light : Polarity::automatic;
+  }
+
+  // images: a glob or a list of globs, relative to the config's directory.
+  std::vector<std::string> parse_images(const YAML::Node& images, const std::string& key, const std::string& dir) const {
+    std::vector<std::string> out;
+    if (images.IsScalar()) {
+      out.push_back(resolve(dir, get_string(images, key)));
+    } else if (images.IsSequence()) {
+      if (images.size() == 0) fail(images, key, "expected at least one glob or file, got an empty list");
+      for (std::size_t i = 0; i < images.size(); ++i)
+        out.push_back(resolve(dir, get_string(images[i], key + "[" + std::to_string(i) + "]")));
+    } else {
+      fail(images, key, "expected a glob or a list of globs, got " + describe(images));
+    }
+    return out;
+  }
+
+  // camera: {model, fix, max_iterations}: the lens and what it holds fixed, into `opt`.
+  // In a rig (`rig`), max_iterations belongs to the joint solve (the top level's).
+  void parse_camera(const YAML::Node& cam, const std::string& key, CalibrationOptions* opt, bool rig = false) const {
+    check_map(cam, key, {"model", "fix", "max_iterations"}, {"model"});
+    const CameraModel model = *camera_model_from_string(
+        get_choice(cam["model"], key + ".model", {"pinhole", "opencv4", "opencv5", "opencv8", "fisheye4"}));
+    opt->model = model;
+    if (const YAML::Node fix = cam["fix"]; fix && !fix.IsNull()) parse_fix(fix, model, *opt, key + ".fix");
+    if (const YAML::Node it = cam["max_iterations"]; it && !it.IsNull()) {
+      if (rig) fail(it, key + ".max_iterations", "a rig is solved as one problem: set the top-level max_iterations");
+      opt->max_iterations = get_int(it, key + ".max_iterations", 1);
+    }
+  }
+
+  // cameras: [{name, images, camera, polarity?}, ...] (config.hpp), pair_by.
+  void parse_rig(const YAML::Node& root, RunConfig& c) const {
+    const YAML::Node cams = root["cameras"];
+    if (!cams.IsSequence() || cams.size() < 2)
+      fail(cams, "cameras",
+           "expected a list of at least 2 cameras ({name, images, camera}), got " +
+               (cams.IsSequence() ? "a list of " + std::to_string(cams.size()) : describe(cams)) +
+               "; one camera is the top-level images and camera");
+    std::map<std::string, std::size_t> index_of;
+    for (std::size_t i = 0; i < cams.size(); ++i) {
+      const YAML::Node e = cams[i];
+      const std::string key = "cameras[" + std::to_string(i) + "]";
+      check_map(e, key, {"name", "images", "camera", "polarity"}, {"name", "images", "camera"});
+      RigCameraConfig rc;
+      rc.name = get_string(e["name"], key + ".name");
+      const bool usable = rc.name.size() <= 64 && rc.name.front() != '.' &&
+                          std::all_of(rc.name.begin(), rc.name.end(), [](char ch) {
+                            return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+                          });
+      if (!usable)
+        fail(e["name"], key + ".name",
+             "expected a name usable in file names (up to 64 letters, digits, '_', '-', '.', not starting with "
+             "'.'), got '" + rc.name + "'");
+      if (const auto [it, fresh] = index_of.emplace(rc.name, i); !fresh)
+        fail(e["name"], key + ".name",
+             "camera name '" + rc.name + "' is already used by cameras[" + std::to_string(it->second) +
+                 "]; names must be unique (they name the output files)");
+      rc.images = parse_images(e["images"], key + ".images", c.config_dir);
+      rc.images_at = where(e["images"].Mark());
+      rc.polarity = e["polarity"] && !e["polarity"].IsNull() ? get_polarity(e["polarity"], key + ".polarity") : c.polarity;
+      CalibrationOptions lens;
+      parse_camera(e["camera"], key + ".camera", &lens, true);
+      rc.calibration = c.calibration;
+      rc.calibration.model = lens.model;
+      rc.calibration.fixed_params = lens.fixed_params;
+      rc.calibration.fix_principal_point = lens.fix_principal_point;
+      rc.calibration.fix_aspect_ratio = lens.fix_aspect_ratio;
+      rc.calibration.fix_k3 = lens.fix_k3;
+      std::string why;
+      if (!rc.calibration.IsValid(&why)) fail(e["camera"], key + ".camera", "invalid calibration options: " + why);
+      c.cameras.push_back(std::move(rc));
+    }
+    if (const YAML::Node p = root["pair_by"]; p && !p.IsNull())
+      c.pair_by = get_choice(p, "pair_by", {"order", "stem"}) == "stem" ? RigPairing::stem : RigPairing::order;
+  }
+
+  std::string where(const YAML::Mark& mark) const {
+    if (mark.is_null()) return file_;
+    return file_ + ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
+  }
+
   // A positive finite number, metres.
+
   double get_positive(const YAML::Node& n, const std::string& key) const {
     const double v = get_double(n, key, "a positive number (metres)");
     if (!(v > 0.0)) fail(n, key, "expected a positive number (metres), got " + n.Scalar());
@@ -324,8 +411,8 @@ class Parser {
     return s.str();
   }
 
-  void parse_fix(const YAML::Node& fix, CameraModel model, CalibrationOptions& opt) const {
-    if (!fix.IsSequence()) fail(fix, "camera.fix", "expected a list of parameter names, got " + describe(fix));
+  void parse_fix(const YAML::Node& fix, CameraModel model, CalibrationOptions& opt, const std::string& fix_key) const {
+    if (!fix.IsSequence()) fail(fix, fix_key, "expected a list of parameter names, got " + describe(fix));
     // Distortion names in camera_models.hpp order, per model; index = 4 + position.
     std::vector<std::string> dist;
     switch (model) {
@@ -345,7 +432,7 @@ class Parser {
       if (std::find(opt.fixed_params.begin(), opt.fixed_params.end(), i) == opt.fixed_params.end()) opt.fixed_params.push_back(i);
     };
     for (std::size_t i = 0; i < fix.size(); ++i) {
-      const std::string key = "camera.fix[" + std::to_string(i) + "]";
+      const std::string key = fix_key + "[" + std::to_string(i) + "]";
       const std::string name = get_choice(fix[i], key, all);
       if (name == "principal_point") {
         opt.fix_principal_point = true;
@@ -387,21 +474,83 @@ RunConfig load_config(const std::string& path) {
   return parse_config(s.str(), path);
 }
 
-std::vector<std::string> expand_image_globs(const RunConfig& config) {
+namespace {
+
+// glob(3) over `patterns`: all matches, sorted, duplicates removed. `where` and `key` name
+// the config's place for the error.
+std::vector<std::string> expand_globs(const std::vector<std::string>& patterns, const std::string& where,
+                                      const std::string& key) {
   std::vector<std::string> files;
-  for (const std::string& pattern : config.images) {
+  for (const std::string& pattern : patterns) {
     glob_t g{};
     const int rc = glob(pattern.c_str(), 0, nullptr, &g);
     if (rc == 0) {
       for (std::size_t i = 0; i < g.gl_pathc; ++i) files.emplace_back(g.gl_pathv[i]);
     }
     globfree(&g);
-    if (rc == GLOB_NOMATCH) throw Error(config.source + ": images: pattern '" + pattern + "' matches no file");
-    if (rc != 0) throw Error(config.source + ": images: cannot expand pattern '" + pattern + "' (read error or out of memory)");
+    if (rc == GLOB_NOMATCH) throw Error(where + ": " + key + ": pattern '" + pattern + "' matches no file");
+    if (rc != 0) throw Error(where + ": " + key + ": cannot expand pattern '" + pattern + "' (read error or out of memory)");
   }
   std::sort(files.begin(), files.end());
   files.erase(std::unique(files.begin(), files.end()), files.end());
   return files;
+}
+
+}  // namespace
+
+std::vector<std::string> expand_image_globs(const RunConfig& config) {
+  return expand_globs(config.images, config.source, "images");
+}
+
+std::string rig_stem_key(const std::string& path, const std::string& camera_name) {
+  std::string stem = fs::path(path).filename().string();
+  if (const std::size_t dot = stem.rfind('.'); dot != std::string::npos && dot > 0) stem.erase(dot);
+  const std::size_t at = camera_name.empty() ? std::string::npos : stem.find(camera_name);
+  if (at == std::string::npos) return stem;
+  auto separator = [&](std::size_t i) { return i < stem.size() && std::string("_-. ").find(stem[i]) != std::string::npos; };
+  std::size_t begin = at, end = at + camera_name.size();
+  if (separator(end)) ++end;
+  else if (begin > 0 && separator(begin - 1)) --begin;
+  return stem.erase(begin, end - begin);
+}
+
+RigImages pair_rig_images(const RunConfig& config) {
+  const std::size_t n = config.cameras.size();
+  std::vector<std::vector<std::string>> files(n);
+  auto key_of = [](std::size_t c) { return "cameras[" + std::to_string(c) + "].images"; };
+  for (std::size_t c = 0; c < n; ++c) files[c] = expand_globs(config.cameras[c].images, config.cameras[c].images_at, key_of(c));
+  RigImages out;
+  out.paths.resize(n);
+  if (config.pair_by == RigPairing::order) {
+    for (std::size_t c = 1; c < n; ++c)
+      if (files[c].size() != files[0].size())
+        throw Error(config.cameras[c].images_at + ": " + key_of(c) + ": " + std::to_string(files[c].size()) +
+                    " images for camera '" + config.cameras[c].name + "', but camera '" + config.cameras[0].name +
+                    "' (cameras[0]) has " + std::to_string(files[0].size()) +
+                    "; with pair_by: order the i-th images (sorted) of every camera are one instant, so the counts "
+                    "must agree (pair_by: stem pairs them by file name instead)");
+    for (std::size_t i = 0; i < files[0].size(); ++i) out.instants.push_back(std::to_string(i));
+    out.paths = files;
+    return out;
+  }
+  std::map<std::string, std::vector<std::string>> by_key;  // stem key -> per camera: its image or ""
+  for (std::size_t c = 0; c < n; ++c) {
+    for (const std::string& f : files[c]) {
+      const std::string key = rig_stem_key(f, config.cameras[c].name);
+      std::vector<std::string>& slot = by_key[key];
+      slot.resize(n);
+      if (!slot[c].empty())
+        throw Error(config.cameras[c].images_at + ": " + key_of(c) + ": '" + slot[c] + "' and '" + f +
+                    "' have the same stem key '" + key + "' (pair_by: stem pairs the images of the cameras by the "
+                    "file name without the camera's name); one camera has one image per instant");
+      slot[c] = f;
+    }
+  }
+  for (const auto& [key, slot] : by_key) {
+    out.instants.push_back(key);
+    for (std::size_t c = 0; c < n; ++c) out.paths[c].push_back(slot[c]);
+  }
+  return out;
 }
 
 }  // namespace circlecal
