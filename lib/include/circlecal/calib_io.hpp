@@ -65,11 +65,13 @@ struct ReportExtras {
 // and view_used (nframes x 1, int 0/1). Doubles are written at full (round-trip) precision.
 void write_opencv_yaml(const std::string& path, const CalibrationResult& r);
 
-// mrcal .cameramodel text file ('lensmodel', 'intrinsics', 'extrinsics' = identity
-// rt_cam_ref, 'imagersize'), numbers printed with %.17g (round-trip precision).
+// mrcal .cameramodel text file ('lensmodel', 'intrinsics', 'extrinsics' = rt_cam_ref,
+// 'imagersize'), numbers printed with %.17g (round-trip precision). rt_cam_ref is the
+// camera's pose in the reference frame (x_cam = R x_ref + t): the identity for a lone
+// camera, cam_from_ref for a rig's camera (rig.hpp).
 // pinhole -> LENSMODEL_PINHOLE, opencv4/5/8 -> LENSMODEL_OPENCV4/5/8.
 // fisheye4 has no exact mrcal equivalent: throws circlecal::Error (nothing is written).
-void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r);
+void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r, const Pose& rt_cam_ref = Pose{});
 
 // JSON report: model, image size, named parameters (fx fy cx cy k1 ...) with their sigmas,
 // RMS and per-view RMS, outliers, status/converged/message, iterations, solver summary,

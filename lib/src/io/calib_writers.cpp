@@ -3,6 +3,9 @@
 
 #include <circlecal/atomic_file.hpp>
 
+#include "io/cv_camera.hpp"
+#include "io/writer_detail.hpp"
+
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
@@ -14,6 +17,16 @@
 namespace circlecal {
 
 namespace {
+
+std::string format_g17(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+namespace io_detail {
 
 void check_intrinsics(const std::string& path, const CalibrationResult& r) {
   const CameraIntrinsics& c = r.intrinsics;
@@ -28,13 +41,23 @@ void check_intrinsics(const std::string& path, const CalibrationResult& r) {
   }
 }
 
-std::string format_g17(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.17g", v);
-  return buf;
+nlohmann::json parameters_json(const CalibrationResult& r) {
+  const std::vector<std::string> names = parameter_names(r.intrinsics.model);
+  nlohmann::json params = nlohmann::json::array();
+  for (std::size_t i = 0; i < r.intrinsics.params.size(); ++i) {
+    nlohmann::json q;
+    q["name"] = i < names.size() ? names[i] : "p" + std::to_string(i);
+    q["value"] = r.intrinsics.params[i];
+    if (i < r.param_stddev.size()) q["sigma"] = r.param_stddev[i];
+    else q["sigma"] = nullptr;
+    params.push_back(q);
+  }
+  return params;
 }
 
-}  // namespace
+}  // namespace io_detail
+
+using io_detail::check_intrinsics;
 
 std::vector<std::string> parameter_names(CameraModel model) {
   std::vector<std::string> names = {"fx", "fy", "cx", "cy"};
@@ -53,7 +76,6 @@ std::vector<std::string> parameter_names(CameraModel model) {
 void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
   check_intrinsics(path, r);
   const CameraIntrinsics& c = r.intrinsics;
-  const std::vector<double>& p = c.params;
   std::string text;
   try {
     cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
@@ -61,12 +83,8 @@ void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
     fs << "model" << std::string(to_string(c.model));
     fs << "image_width" << c.width;
     fs << "image_height" << c.height;
-    cv::Mat K = (cv::Mat_<double>(3, 3) << p[0], 0.0, p[2], 0.0, p[1], p[3], 0.0, 0.0, 1.0);
-    fs << "camera_matrix" << K;
-    // pinhole: 1x5 zeros (no distortion), as cv::calibrateCamera would give with everything fixed
-    std::vector<double> dist = p.size() > 4 ? std::vector<double>(p.begin() + 4, p.end()) : std::vector<double>(5, 0.0);
-    cv::Mat D(1, static_cast<int>(dist.size()), CV_64F, dist.data());
-    fs << "distortion_coefficients" << D;
+    fs << "camera_matrix" << io_detail::camera_matrix(c);
+    fs << "distortion_coefficients" << io_detail::distortion_row(c);
     fs << "avg_reprojection_error" << r.rms_reprojection_error_px;
     // As OpenCV's samples/cpp/calibration.cpp: every array is a matrix (!!opencv-matrix), so
     // that FileNode::mat() (cv2's .mat()) reads it; a view's row in each is the same.
@@ -95,7 +113,7 @@ void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
   write_file_atomically(path, text);
 }
 
-void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r) {
+void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r, const Pose& rt_cam_ref) {
   const char* lensmodel = nullptr;
   switch (r.intrinsics.model) {
     case CameraModel::pinhole: lensmodel = "LENSMODEL_PINHOLE"; break;
@@ -118,8 +136,10 @@ void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r
     text += ", ";
   }
   text += "],\n";
-  text += "    # extrinsics are rt_cam_ref: identity for a lone camera\n";
-  text += "    'extrinsics': [ 0, 0, 0, 0, 0, 0, ],\n";
+  text += "    # extrinsics are rt_cam_ref: rotation (Rodrigues, rad) then translation (m), x_cam = R x_ref + t\n";
+  text += "    'extrinsics': [ ";
+  for (int k = 0; k < 6; ++k) text += format_g17(k < 3 ? rt_cam_ref.rotation_rad[k] : rt_cam_ref.translation_m[k - 3]) + ", ";
+  text += "],\n";
   text += "    'imagersize': [ " + std::to_string(c.width) + ", " + std::to_string(c.height) + " ],\n";
   text += "}\n";
   write_file_atomically(path, text);
@@ -133,16 +153,7 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   j["image_width"] = c.width;
   j["image_height"] = c.height;
   const std::vector<std::string> names = parameter_names(c.model);
-  json params = json::array();
-  for (std::size_t i = 0; i < c.params.size(); ++i) {
-    json q;
-    q["name"] = i < names.size() ? names[i] : "p" + std::to_string(i);
-    q["value"] = c.params[i];
-    if (i < r.param_stddev.size()) q["sigma"] = r.param_stddev[i];
-    else q["sigma"] = nullptr;
-    params.push_back(q);
-  }
-  j["parameters"] = params;
+  j["parameters"] = io_detail::parameters_json(r);
   j["status"] = to_string(r.status);
   j["converged"] = r.converged;
   j["message"] = r.message;

@@ -1,0 +1,19 @@
+#pragma once
+// Pieces shared by the single-camera and the rig writers. Private to the library.
+
+#include <circlecal/calibrate.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace circlecal::io_detail {
+
+// [{name, value, sigma}] per parameter (parameter_names order); sigma null when not computed.
+nlohmann::json parameters_json(const CalibrationResult& r);
+
+// Throws circlecal::Error "cannot write 'PATH': ..." when the intrinsics do not fit their
+// model or the image size is not positive.
+void check_intrinsics(const std::string& path, const CalibrationResult& r);
+
+}  // namespace circlecal::io_detail
