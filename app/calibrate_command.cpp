@@ -1,16 +1,20 @@
 // calib_circles calibrate --config FILE.yaml [--out DIR]: detection over the config's
 // images, then the Ceres calibration (pipeline.hpp); writes camera.yaml,
 // camera.cameramodel, report.json, detections.vnl and the plots into the output directory,
-// all of them or none, and prints a summary.
+// all of them or none, and prints a summary. A config listing `cameras` is a rig
+// (rig_pipeline.hpp, docs/rigs.md).
 #include "commands.hpp"
 #include "crossval.hpp"
 #include "interrupt.hpp"
 #include "pipeline.hpp"
+#include "rig_pipeline.hpp"
 
 #include <circlecal/calib_io.hpp>
 #include <circlecal/config.hpp>
+#include <circlecal/error.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -113,13 +117,71 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
   std::printf("  wrote %s/{%s}\n", out_dir.c_str(), list.c_str());
 }
 
+void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
+                       const std::string& out_dir) {
+  const RigResult& r = run.result;
+  std::printf("calibrated a rig of %zu cameras from %zu instants listed by %s (locator %s, bias %s, detect %.2f s, "
+              "solve %.2f s)\n",
+              r.cameras.size(), run.images.instants.size(), cfg.source.c_str(),
+              run.cameras[0].detection.locator.c_str(), bias_name(cfg.calibration.bias), run.detect_s, run.solve_s);
+  for (std::size_t c = 0; c < r.cameras.size(); ++c) {
+    const RigCameraResult& cam = r.cameras[c];
+    const CalibrationResult& res = cam.calibration;
+    int used = 0;
+    for (bool u : res.view_used) used += u ? 1 : 0;
+    std::printf("  camera %s (%s, %dx%d): %d views used, RMS %.4f px\n", cam.name.c_str(), to_string(res.intrinsics.model),
+                res.intrinsics.width, res.intrinsics.height, used, res.rms_reprojection_error_px);
+    for (const RejectedImage& x : run.cameras[c].detection.rejected)
+      std::printf("    rejected %s: %s\n", x.path.c_str(), x.reason.c_str());
+    const std::vector<std::string> names = parameter_names(res.intrinsics.model);
+    for (std::size_t i = 0; i < res.intrinsics.params.size(); ++i) {
+      const double sd = i < res.param_stddev.size() ? res.param_stddev[i] : 0.0;
+      std::printf("    %-3s = %14.6f +- %.6f\n", i < names.size() ? names[i].c_str() : "?", res.intrinsics.params[i], sd);
+    }
+    const Pose& p = cam.cam_from_ref;
+    const auto& s = cam.cam_from_ref_stddev;
+    std::printf("    cam_from_%s: rotation_rad [%.6f %.6f %.6f] +- [%.6f %.6f %.6f], translation_m [%.6f %.6f %.6f] +- "
+                "[%.6f %.6f %.6f], baseline %.6f m\n",
+                r.cameras[0].name.c_str(), p.rotation_rad.x(), p.rotation_rad.y(), p.rotation_rad.z(), s[0], s[1], s[2],
+                p.translation_m.x(), p.translation_m.y(), p.translation_m.z(), s[3], s[4], s[5],
+                rig_baseline_m(p));
+    if (run.has_truth && c < run.truth.size()) {
+      const RigCameraTruthFigures& t = run.truth[c];
+      const TruthFigures& f = run.cameras[c].truth;
+      std::printf("    against the truth: baseline %.6f m (true %.6f m, error %+.6f m), rotation error %.6f deg, "
+                  "translation error %.6f m; projection error vs the true camera RMS %.4f px\n",
+                  t.baseline_m, t.true_baseline_m, t.baseline_m - t.true_baseline_m, t.rotation_error_rad * 180.0 / M_PI,
+                  t.translation_error_m, f.projection_rms_px);
+    }
+  }
+  int used = 0;
+  for (bool u : r.instant_used) used += u ? 1 : 0;
+  std::printf("  %d of %zu instants used; RMS reprojection error %.4f px over every camera\n", used,
+              run.images.instants.size(), r.rms_reprojection_error_px);
+  std::string list;
+  for (const std::string& f : files) list += (list.empty() ? "" : ",") + std::filesystem::path(f).filename().string();
+  std::printf("  wrote %s/{%s}\n", out_dir.c_str(), list.c_str());
+}
+
 int run_calibrate(const CalibrateArgs& args) {
   install_interrupt_handler();
   RunConfig cfg = load_config(args.config);
   if (args.allow_truncated) cfg.allow_truncated = true;
-  if (!args.bias.empty()) cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
+  if (!args.bias.empty()) {
+    const BiasCorrection bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
+    cfg.calibration.bias = bias;
+    for (RigCameraConfig& cam : cfg.cameras) cam.calibration.bias = bias;
+  }
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
   if (args.uncertainty_range_m >= 0.0) cfg.uncertainty_range_m = args.uncertainty_range_m;
+  const std::string out_what = args.out.empty() ? "'output' in " + cfg.source : "--out";
+  if (cfg.is_rig()) {
+    if (args.crossval) throw Error("--crossval: not for a rig (" + cfg.source + " lists cameras)");
+    const RigRun run = run_rig_calibration(cfg);
+    const std::vector<std::string> files = write_rig_outputs(run, cfg.grid, out_dir, out_what);
+    print_rig_summary(run, cfg, files, out_dir);
+    return kExitOk;
+  }
   CalibrationRun run = run_calibration(cfg, std::string());
   if (args.crossval) {
     const SplitResult split = interleaved_split(run.detection, cfg);
@@ -129,8 +191,7 @@ int run_calibrate(const CalibrateArgs& args) {
     run.crossval_diff_rms_px = split.diff.rms_px;
     run.crossval_predicted_rms_px = split.predicted_rms_px;
   }
-  const std::vector<std::string> files =
-      write_outputs(run, cfg.grid, out_dir, args.out.empty() ? "'output' in " + cfg.source : "--out");
+  const std::vector<std::string> files = write_outputs(run, cfg.grid, out_dir, out_what);
   print_summary(run, cfg, files, out_dir);
   return kExitOk;
 }

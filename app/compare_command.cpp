@@ -245,7 +245,7 @@ int run_compare(const CompareArgs& args) {
   OutputSet set;
   const std::filesystem::path out(out_dir);
   for (const Row& r : rows)
-    if (r.run) stage_outputs(&set, *r.run, cfg.grid, (out / r.dir_name).string(), out_what);
+    if (r.run) stage_outputs(&set, *r.run, cfg.grid, (out / r.dir_name).string(), out_what, OutputLayout{});
   set.make_directory(out_dir, out_what);
   const std::string md_path = (out / "comparison.md").string();
   write_file_atomically(set.stage(md_path), md);

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -32,18 +33,31 @@ std::string grid_text(const GridSpec& g) {
 
 }  // namespace
 
+std::string OutputLayout::file_name(const std::string& base) const {
+  if (!rig) return base;
+  if (base == "camera.yaml" || base == "camera.cameramodel") return "camera-" + name + base.substr(6);
+  return "camera-" + name + "-" + base;
+}
+
 const char* bias_name(BiasCorrection bias) { return bias == BiasCorrection::model ? "model" : "none"; }
 
 DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
+  if (cfg.is_rig())
+    throw Error(cfg.source + ": lists cameras (a rig): only `calibrate` runs a rig (docs/rigs.md); this command takes "
+                "one camera's config (images, camera)");
+  return detect_image_files(cfg, expand_image_globs(cfg), cfg.polarity, locator, cfg.source);
+}
+
+DetectionRun detect_image_files(const RunConfig& cfg, const std::vector<std::string>& images, Polarity polarity,
+                                const std::string& locator, const std::string& listed_by) {
   DetectionRun run;
   run.locator = !locator.empty() ? locator : !cfg.locators.empty() ? cfg.locators.front() : default_locator_name();
   std::string why;
   const GridLocators locators = make_grid_locators(run.locator, kDefaultFallbackLocator, {}, &why);
   if (!locators.locator) throw Error(why);
-  const std::vector<std::string> images = expand_image_globs(cfg);
 
   GridDetectOptions detect;
-  detect.candidates.polarity = cfg.polarity;
+  detect.candidates.polarity = polarity;
   detect.order.allow_partial = cfg.partial;
   BatchOptions batch;
   batch.threads = cfg.threads;
@@ -55,9 +69,9 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
   run.detect_s = seconds_since(t0);
   throw_if_interrupted();
   for (const ImageDetection& d : run.detections)
-    if (!d.read_ok) throw Error(d.error + " (listed by " + cfg.source + ")");
+    if (!d.read_ok) throw Error(d.error + " (listed by " + listed_by + ")");
   for (const ImageDetection& d : run.detections)
-    if (!d.warning.empty()) std::fprintf(stderr, "warning: %s (listed by %s)\n", d.warning.c_str(), cfg.source.c_str());
+    if (!d.warning.empty()) std::fprintf(stderr, "warning: %s (listed by %s)\n", d.warning.c_str(), listed_by.c_str());
 
   for (const ImageDetection& d : run.detections) {
     if (!d.observation.usable()) {
@@ -80,7 +94,7 @@ DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
     for (std::size_t i = 0; i < run.rejected.size() && i < 5; ++i)
       why += "\n  " + run.rejected[i].path + ": " + run.rejected[i].reason;
     if (run.rejected.size() > 5) why += "\n  ... and " + std::to_string(run.rejected.size() - 5) + " more";
-    throw Error("no image listed by " + cfg.source + " shows the complete grid " + grid_text(cfg.grid) +
+    throw Error("no image listed by " + listed_by + " shows the complete grid " + grid_text(cfg.grid) +
                 " (locator " + run.locator + "):" + why);
   }
   return run;
@@ -215,6 +229,20 @@ std::string OutputSet::stage(const std::string& target) {
   return staged;
 }
 
+std::string OutputSet::write(const std::string& target, const std::function<void(const std::string&)>& writer) {
+  const std::string staged = stage(target);
+  try {
+    writer(staged);
+  } catch (const Error& e) {
+    // The writer names the staged file; the user knows the target.
+    std::string why = e.what();
+    const std::string prefix = "cannot write '" + staged + "': ";
+    if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+    throw Error("cannot write '" + target + "': " + why);
+  }
+  return staged;
+}
+
 void OutputSet::commit() {
   const SigintBlock block;  // the renames are not split by Ctrl-C
   throw_if_interrupted();
@@ -223,26 +251,15 @@ void OutputSet::commit() {
 }
 
 void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,
-                   const std::string& out_what) {
+                   const std::string& out_what, const OutputLayout& layout) {
   set->make_directory(out_dir, out_what);
   const fs::path out(out_dir);
   const CalibrationResult& r = run.result;
   const DetectionRun& det = run.detection;
   // Each file is written under its staged name; an error names the file it was for.
   std::map<std::string, std::string> staged_of;  // output name -> its staged file (report.html inlines the PNGs)
-  auto write = [&](const char* name, const auto& writer) {
-    const std::string target = (out / name).string();
-    const std::string staged = set->stage(target);
-    staged_of[name] = staged;
-    try {
-      writer(staged);
-    } catch (const Error& e) {
-      // The writer names the staged file; the user knows the target.
-      std::string why = e.what();
-      const std::string prefix = "cannot write '" + staged + "': ";
-      if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
-      throw Error("cannot write '" + target + "': " + why);
-    }
+  auto write = [&](const std::string& name, const std::function<void(const std::string&)>& writer) {
+    staged_of[name] = set->write((out / layout.file_name(name)).string(), writer);
   };
   ReportExtras extras;
   extras.locator = det.locator;
@@ -260,9 +277,9 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
   extras.uncertainty_rms_px_image = uncertainty.image.rms_px;
   extras.observed_region_px = convex_hull(observed_region(run));
   write("camera.yaml", [&](const std::string& p) { write_opencv_yaml(p, r); });
-  write("camera_info.yaml", [&](const std::string& p) { write_ros_camera_info(p, r); });
+  write("camera_info.yaml", [&](const std::string& p) { write_ros_camera_info(p, r, layout.name); });
   if (r.intrinsics.model != CameraModel::fisheye4)
-    write("camera.cameramodel", [&](const std::string& p) { write_mrcal_cameramodel(p, r); });
+    write("camera.cameramodel", [&](const std::string& p) { write_mrcal_cameramodel(p, r, layout.rt_cam_ref); });
   write("report.json", [&](const std::string& p) { write_report_json(p, r, extras); });
   write("detections.vnl", [&](const std::string& p) {
     write_file_atomically(p, format_detections(det.detections, grid, DetectionsFormat::circlecal));
@@ -312,7 +329,7 @@ void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& gr
 std::vector<std::string> write_outputs(const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,
                                        const std::string& out_what) {
   OutputSet set;
-  stage_outputs(&set, run, grid, out_dir, out_what);
+  stage_outputs(&set, run, grid, out_dir, out_what, OutputLayout{});
   set.commit();
   return set.targets();
 }

@@ -11,6 +11,7 @@
 #include <circlecal/projection_diff.hpp>
 #include <circlecal/truth.hpp>
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,6 +33,11 @@ struct DetectionRun {
 // images differ in size, or when no image shows the complete grid (listing why for each);
 // Interrupted on SIGINT. An empty `locator` means the config's first, or the default.
 DetectionRun detect_views(const RunConfig& cfg, const std::string& locator);
+
+// The same over `images` (already expanded) with `polarity`; `listed_by` names where they
+// come from in messages (the config, or a rig's camera in it).
+DetectionRun detect_image_files(const RunConfig& cfg, const std::vector<std::string>& images, Polarity polarity,
+                                const std::string& locator, const std::string& listed_by);
 
 struct CalibrationRun {
   DetectionRun detection;
@@ -83,6 +89,9 @@ class OutputSet {
   void make_directory(const std::string& dir, const std::string& what);
   // The staged path to write `target` to.
   std::string stage(const std::string& target);
+  // stage(target), then writer(staged path); a writer's Error is rethrown naming `target`.
+  // Returns the staged path.
+  std::string write(const std::string& target, const std::function<void(const std::string&)>& writer);
   // Throws Interrupted (nothing renamed) if SIGINT arrived before the renames began.
   void commit();
   const std::vector<std::string>& targets() const { return targets_; }
@@ -98,13 +107,24 @@ class OutputSet {
 // and over the whole image (projection_diff.hpp); empty figures (count 0) without covariance.
 UncertaintySummary uncertainty_of(const CalibrationRun& run);
 
-// Stages every output of `run` in `out_dir`: camera.yaml, camera_info.yaml (ROS),
+// The names of one camera's outputs. A lone camera: camera.yaml, camera.cameramodel,
+// report.json, ...; a rig's camera NAME (rig_pipeline.hpp): camera-NAME.yaml,
+// camera-NAME.cameramodel (with its rt_cam_ref), and camera-NAME- before every other name
+// (camera-NAME-report.json, camera-NAME-residuals.png, ...).
+struct OutputLayout {
+  std::string name = "camera";  // also camera_info.yaml's camera_name
+  bool rig = false;
+  Pose rt_cam_ref;              // the .cameramodel's extrinsics (identity for a lone camera)
+  std::string file_name(const std::string& base) const;
+};
+
+// Stages every output of `run` in `out_dir`, named by `layout`: camera.yaml, camera_info.yaml (ROS),
 // camera.cameramodel (not for
 // fisheye4), report.json, detections.vnl, residuals.png, view_rms.png, coverage.png,
 // bias.png, uncertainty.png (when the covariance is there), report.html (report_html.hpp:
 // everything above inline).
 void stage_outputs(OutputSet* set, const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,
-                   const std::string& out_what);
+                   const std::string& out_what, const OutputLayout& layout);
 
 // stage_outputs + commit. Returns the files written.
 std::vector<std::string> write_outputs(const CalibrationRun& run, const GridSpec& grid, const std::string& out_dir,

@@ -1,17 +1,25 @@
 // calib_circles render: ground-truth images from the exact renderer.
 //   render disk  one disk, for locator studies;
 //   render grid  perspective views of a circle grid through a distorting camera, with
-//                truth.json (true camera, poses, true centres) beside the images.
+//                truth.json (true camera, poses, true centres) beside the images;
+//   render rig   the same board poses seen by every camera of a rig, one folder per
+//                camera, the rig's truth.json and a ready-to-run rig.yaml (docs/rigs.md).
 #include "commands.hpp"
 
+#include <circlecal/atomic_file.hpp>
+#include <circlecal/config.hpp>
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 #include <circlecal/synth.hpp>
 #include <circlecal/target_formats.hpp>
 #include <circlecal/truth.hpp>
 
+#include <Eigen/Geometry>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <limits>
@@ -104,19 +112,29 @@ struct GridArgs : CommonArgs {
   std::string gradient = "";       // FRACTION[,ANGLE_DEG]
 };
 
-int run_grid(const GridArgs& a) {
+// What `render grid` and `render rig` share: the grid, the (first) camera, the poses'
+// sampling and the rendering options, from the arguments. Returns kExitOk, or prints the
+// problem and returns kExitUsage.
+struct GridSetup {
+  GridSpec grid;
+  CameraIntrinsics camera;
+  PoseSamplingOptions poses;
+  ViewRenderOptions render;
+};
+
+int setup_grid(const GridArgs& a, GridSetup* out) {
   std::string why;
   const auto pattern = parse_grid_notation(a.grid, &why);
   if (!pattern) {
     std::cerr << "error: --grid: " << why << "\n";
     return kExitUsage;
   }
-  const std::optional<GridSpec> grid = GridSpec{*pattern, a.spacing_m, a.radius_m};
-  if (!grid->IsValid(&why)) {
+  out->grid = GridSpec{*pattern, a.spacing_m, a.radius_m};
+  if (!out->grid.IsValid(&why)) {
     std::cerr << "error: --grid/--spacing-m/--radius-m: " << why << "\n";
     return kExitUsage;
   }
-  CameraIntrinsics cam;
+  CameraIntrinsics& cam = out->camera;
   const auto model = camera_model_from_string(a.model);
   if (!model) {
     std::cerr << "error: --model: unknown camera model '" << a.model << "'\n";
@@ -166,7 +184,7 @@ int run_grid(const GridArgs& a) {
     return kExitUsage;
   }
 
-  PoseSamplingOptions po;
+  PoseSamplingOptions& po = out->poses;
   po.count = a.views;
   po.max_tilt_deg = a.max_tilt_deg;
   const auto fill = parse_list(a.fill);
@@ -177,28 +195,43 @@ int run_grid(const GridArgs& a) {
   po.min_fill = fill[0];
   po.max_fill = fill[1];
   po.seed = a.seed;
-  const std::vector<Pose> poses = sample_board_poses(cam, *grid, po);
-  if (poses.empty()) throw Error("no board pose keeps the whole grid in frame; use a smaller grid or tilt");
 
-  ViewRenderOptions ro;
+  ViewRenderOptions& ro = out->render;
   if (a.polarity == "light") std::swap(ro.dot_grey, ro.board_grey);
   ro.blur_sigma_px = a.blur_sigma_px;
   ro.noise.snr_db = a.snr_db;
   ro.depth = depth_from_bits(a.bits);
   ro.photometric = photometric;
+  return kExitOk;
+}
 
-  std::filesystem::create_directories(a.out);
+// The truth's rendering settings (camera and views left empty).
+RenderTruth truth_settings(const GridArgs& a, const GridSetup& setup) {
   RenderTruth truth;
-  truth.camera = cam;
-  truth.grid = *grid;
+  truth.camera = setup.camera;
+  truth.grid = setup.grid;
   truth.polarity = a.polarity == "light" ? Polarity::light : Polarity::dark;
   truth.blur_sigma_px = a.blur_sigma_px;
   truth.snr_db = a.snr_db;
-  truth.photometric = photometric;
+  truth.photometric = setup.render.photometric;
+  return truth;
+}
+
+int run_grid(const GridArgs& a) {
+  GridSetup setup;
+  if (const int rc = setup_grid(a, &setup); rc != kExitOk) return rc;
+  const CameraIntrinsics& cam = setup.camera;
+  const GridSpec& grid = setup.grid;
+  ViewRenderOptions ro = setup.render;
+  const std::vector<Pose> poses = sample_board_poses(cam, grid, setup.poses);
+  if (poses.empty()) throw Error("no board pose keeps the whole grid in frame; use a smaller grid or tilt");
+
+  std::filesystem::create_directories(a.out);
+  RenderTruth truth = truth_settings(a, setup);
   const auto progress = progress_line_on_terminal("render");
   for (std::size_t i = 0; i < poses.size(); ++i) {
     ro.noise.seed = a.seed * 1000003ULL + i;
-    RenderedView view = render_grid_view(cam, poses[i], *grid, ro);
+    RenderedView view = render_grid_view(cam, poses[i], grid, ro);
     if (view.dots.empty()) continue;
     char name[64];
     std::snprintf(name, sizeof name, "view_%02zu.png", i);
@@ -213,6 +246,159 @@ int run_grid(const GridArgs& a) {
   return kExitOk;
 }
 
+// render rig: the same board poses seen by every camera of a rig (docs/rigs.md).
+struct RigArgs : GridArgs {
+  std::string names = "left,right";
+  double baseline_m = 0.1;
+  double toe_in_deg = 3.0;
+  int lone_views = 2;
+};
+
+// Whether every dot of the grid, rim included, projects margin_px inside the image.
+bool whole_grid_in_view(const CameraIntrinsics& cam, const Pose& cam_from_board, const GridSpec& grid, double margin_px) {
+  const double r = grid.radius_m;
+  const Eigen::Vector3d rim[] = {{0, 0, 0}, {r, 0, 0}, {-r, 0, 0}, {0, r, 0}, {0, -r, 0}};
+  for (const Eigen::Vector3d& c : grid_object_points(grid))
+    for (const Eigen::Vector3d& d : rim) {
+      const auto uv = project(cam, transform(cam_from_board, c + d));
+      if (!uv || uv->x() < margin_px || uv->y() < margin_px || uv->x() > cam.width - 1 - margin_px ||
+          uv->y() > cam.height - 1 - margin_px)
+        return false;
+    }
+  return true;
+}
+
+Pose compose(const Pose& a_from_b, const Pose& b_from_c) {
+  const Eigen::Matrix3d Ra = rotation_matrix(a_from_b.rotation_rad);
+  const Eigen::AngleAxisd aa(Ra * rotation_matrix(b_from_c.rotation_rad));
+  return {aa.angle() * aa.axis(), Ra * b_from_c.translation_m + a_from_b.translation_m};
+}
+
+// The shortest of %.15g .. %.17g that reads back as v.
+std::string number(double v) {
+  char buf[40];
+  for (int precision = 15; precision <= 17; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+int run_rig(const RigArgs& a) {
+  GridSetup setup;
+  if (const int rc = setup_grid(a, &setup); rc != kExitOk) return rc;
+  const GridSpec& grid = setup.grid;
+  std::vector<std::string> names;
+  {
+    std::stringstream in(a.names);
+    for (std::string n; std::getline(in, n, ',');) names.push_back(n);
+  }
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (!is_usable_camera_name(names[i]) || std::find(names.begin(), names.begin() + i, names[i]) != names.begin() + i) {
+      std::cerr << "error: --names: expected unique names usable in file names (letters, digits, '_', '-', '.'), got '"
+                << a.names << "'\n";
+      return kExitUsage;
+    }
+  }
+  if (names.size() < 2) {
+    std::cerr << "error: --names: a rig has at least 2 cameras, got '" << a.names << "'\n";
+    return kExitUsage;
+  }
+  if (a.lone_views < 0 || a.lone_views >= a.views) {
+    std::cerr << "error: --lone-views: expected 0 .. --views - 1, got " << a.lone_views << "\n";
+    return kExitUsage;
+  }
+  // Camera i sits i baselines along camera 0's +x, turned by i toe-in angles about its y
+  // axis (towards camera 0 for a positive angle); each has its own lens unless --camera.
+  const std::size_t n = names.size();
+  std::vector<CameraIntrinsics> cameras(n, setup.camera);
+  std::vector<Pose> cam_from_ref(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double k = static_cast<double>(i);
+    if (a.camera.empty()) {
+      std::vector<double>& p = cameras[i].params;
+      p[0] *= 1.0 + 0.03 * k;
+      p[1] *= 1.0 + 0.03 * k;
+      p[2] += 5.0 * k;
+      p[3] -= 3.0 * k;
+      for (std::size_t j = 4; j < p.size(); ++j) p[j] *= 1.0 - 0.1 * k;
+    }
+    const Eigen::Vector3d rot(0.0, k * a.toe_in_deg * M_PI / 180.0, 0.0);
+    cam_from_ref[i] = {rot, Eigen::Vector3d::Zero() - rotation_matrix(rot) * Eigen::Vector3d(k * a.baseline_m, 0.0, 0.0)};
+  }
+
+  // Board poses sampled for camera 0 (the reference), kept in sampled order: views -
+  // lone_views that every camera sees whole, lone_views that some camera does not.
+  PoseSamplingOptions po = setup.poses;
+  po.count = 20 * a.views;
+  const std::vector<Pose> candidates = sample_board_poses(cameras[0], grid, po);
+  const int want_shared = a.views - a.lone_views;
+  int shared = 0, lone = 0;
+  std::vector<Pose> ref_from_board;
+  for (const Pose& pose : candidates) {
+    bool all = true;
+    for (std::size_t i = 1; i < n && all; ++i)
+      all = whole_grid_in_view(cameras[i], compose(cam_from_ref[i], pose), grid, po.border_margin_px);
+    if (all && shared < want_shared) ++shared, ref_from_board.push_back(pose);
+    else if (!all && lone < a.lone_views) ++lone, ref_from_board.push_back(pose);
+  }
+  if (shared < want_shared)
+    throw Error("only " + std::to_string(shared) + " of " + std::to_string(candidates.size()) +
+                " sampled board poses keep the whole grid in view of every camera, " + std::to_string(want_shared) +
+                " wanted; use a smaller --baseline-m, --fill or grid");
+
+  const std::filesystem::path out(a.out);
+  RigTruth truth;
+  truth.ref_from_board = ref_from_board;
+  ViewRenderOptions ro = setup.render;
+  const auto progress = progress_line_on_terminal("render");
+  for (std::size_t i = 0; i < n; ++i) {
+    std::filesystem::create_directories(out / names[i]);
+    RigCameraTruth cam;
+    cam.name = names[i];
+    cam.cam_from_ref = cam_from_ref[i];
+    cam.truth = truth_settings(a, setup);
+    cam.truth.camera = cameras[i];
+    RenderTruth own = cam.truth;  // the camera's folder's truth.json: images relative to it
+    for (std::size_t k = 0; k < ref_from_board.size(); ++k) {
+      const Pose pose = compose(cam_from_ref[i], ref_from_board[k]);
+      ro.noise.seed = a.seed * 1000003ULL + k * 131ULL + i;
+      RenderedView view = render_grid_view(cameras[i], pose, grid, ro);
+      if (view.dots.empty()) continue;  // the board is behind this camera: no image
+      char file[96];
+      std::snprintf(file, sizeof file, "%s_%02zu.png", names[i].c_str(), k);
+      write_png((out / names[i] / file).string(), view.image, ro.depth);
+      cam.truth.views.push_back({names[i] + "/" + file, pose, view.dots});
+      cam.instants.push_back(static_cast<int>(k));
+      own.views.push_back({file, pose, view.dots});
+      if (progress) progress(static_cast<int>(i * ref_from_board.size() + k + 1), static_cast<int>(n * ref_from_board.size()));
+    }
+    write_truth((out / names[i] / "truth.json").string(), own);
+    truth.cameras.push_back(std::move(cam));
+  }
+  const std::string truth_path = (out / "truth.json").string();
+  write_rig_truth(truth_path, truth);
+
+  std::string yaml = "# Written by calib_circles render rig: " + std::to_string(n) +
+                     " cameras, the same board poses (docs/rigs.md). Calibrate with\n#   calib_circles calibrate "
+                     "--config " + (out / "rig.yaml").string() + "\ncameras:\n";
+  for (const std::string& name : names)
+    yaml += "  - {name: " + name + ", images: \"" + name + "/*.png\", camera: {model: " + a.model + "}}\n";
+  yaml += "pair_by: stem          # " + names[0] + "/" + names[0] + "_07.png pairs with " + names[1] + "/" + names[1] +
+          "_07.png\n";
+  yaml += "grid: {kind: " + std::string(to_string(grid.kind)) + ", cols: " + std::to_string(grid.cols) +
+          ", rows: " + std::to_string(grid.rows) + ", spacing_m: " + number(grid.spacing_m) +
+          ", radius_m: " + number(grid.radius_m) + "}\n";
+  yaml += "polarity: " + a.polarity + "\noutput: calib\ntruth: truth.json      # the true cameras and extrinsics\n";
+  write_file_atomically((out / "rig.yaml").string(), yaml);
+
+  std::printf("rendered %zu instants of %s (%d seen whole by every camera) for cameras", ref_from_board.size(),
+              a.grid.c_str(), shared);
+  for (const RigCameraTruth& c : truth.cameras) std::printf(" %s (%zu images)", c.name.c_str(), c.truth.views.size());
+  std::printf(" into %s (truth: %s, config: %s)\n", a.out.c_str(), truth_path.c_str(), (out / "rig.yaml").string().c_str());
+  return kExitOk;
+}
+
 void add_common(CLI::App* sub, CommonArgs* a) {
   sub->add_option("--size", a->size, "Image size WxH in px");
   sub->add_option("--snr", a->snr_db, "SNR in dB, 20 lg(k/sigma) with k the grey difference; default: no noise")
@@ -220,6 +406,43 @@ void add_common(CLI::App* sub, CommonArgs* a) {
   sub->add_option("--bits", a->bits, "Output depth")->check(CLI::IsMember({8, 16}));
   sub->add_option("--blur", a->blur_sigma_px, "Gaussian PSF sigma in px")->check(CLI::Range(0.0, 50.0));
   sub->add_option("--seed", a->seed, "Noise / pose RNG seed");
+}
+
+// The options of `render grid`, also those of `render rig`.
+void add_grid_options(CLI::App* sub, GridArgs* g) {
+  add_common(sub, g);
+  sub->add_option("--out", g->out, "Output directory")->required();
+  sub->add_option("--grid", g->grid, "KIND:COLSxROWS, e.g. symmetric:9x7");
+  sub->add_option("--spacing-m", g->spacing_m, "Dot spacing in m (grid.hpp)")->check(CLI::PositiveNumber);
+  sub->add_option("--radius-m", g->radius_m, "Dot radius in m")->check(CLI::PositiveNumber);
+  sub->add_option("--model", g->model, "Camera model: pinhole, opencv4, opencv5, opencv8, fisheye4");
+  sub->add_option("--camera", g->camera, "Camera parameters fx,fy,cx,cy,dist... (default: a distorting lens)");
+  sub->add_option("--views", g->views, "Number of views");
+  sub->add_option("--max-tilt-deg", g->max_tilt_deg, "Largest board tilt")->check(CLI::Range(0.0, 80.0));
+  sub->add_option("--fill", g->fill, "Board extent over the image's, as MIN,MAX (default 0.45,0.85; render rig: 0.3,0.6)");
+  sub->add_option("--polarity", g->polarity, "dark dots on a light board, or light on dark")
+      ->check(CLI::IsMember({"dark", "light"}));
+  // Photometric stress (synth.hpp, PhotometricOptions): applied in the documented order,
+  // all off by default; range-checked here and by PhotometricOptions::IsValid.
+  PhotometricOptions& p = g->photometric;
+  sub->add_option("--vignetting", p.vignetting,
+                   "Radial vignetting: fraction darker at the image corners, quadratic in the radius [0, 1)")
+      ->check(CLI::Range(0.0, 0.999));
+  sub->add_option("--gradient", g->gradient,
+                   "Light gradient FRACTION[,ANGLE_DEG]: fraction per dot diameter along a board direction, folded "
+                   "between dots (synth.hpp)");
+  sub->add_flag("--gradient-linear", [&p](std::int64_t) { p.gradient_folded = false; },
+                 "The gradient as one straight ramp through the board's centre instead of folded between dots");
+  sub->add_option("--gamma", p.gamma, "Gamma on normalised intensity, out = 255 (in/255)^G")
+      ->check(CLI::Range(0.1, 10.0));
+  sub->add_option("--gain", p.gain, "Gain before the sensor's clip at 255 (saturation)")->check(CLI::Range(0.01, 100.0));
+  sub->add_option("--print-texture", p.print_texture,
+                   "RMS relative amplitude of a smooth seeded reflectance texture on the board")
+      ->check(CLI::Range(0.0, 0.3));
+  sub->add_option("--defocus-radius", p.defocus_radius_px, "Pillbox (uniform disk) defocus PSF radius in px")
+      ->check(CLI::Range(0.0, 50.0));
+  sub->add_option("--jpeg-quality", p.jpeg_quality, "JPEG encode + decode at this quality (1..100) before the PNG")
+      ->check(CLI::Range(1, 100));
 }
 
 }  // namespace
@@ -240,40 +463,22 @@ void add_render_command(CLI::App& app, Runner* run) {
 
   auto g = std::make_shared<GridArgs>();
   CLI::App* grid = render->add_subcommand("grid", "Perspective views of a circle grid, with truth.json");
-  add_common(grid, g.get());
-  grid->add_option("--out", g->out, "Output directory")->required();
-  grid->add_option("--grid", g->grid, "KIND:COLSxROWS, e.g. symmetric:9x7");
-  grid->add_option("--spacing-m", g->spacing_m, "Dot spacing in m (grid.hpp)")->check(CLI::PositiveNumber);
-  grid->add_option("--radius-m", g->radius_m, "Dot radius in m")->check(CLI::PositiveNumber);
-  grid->add_option("--model", g->model, "Camera model: pinhole, opencv4, opencv5, opencv8, fisheye4");
-  grid->add_option("--camera", g->camera, "Camera parameters fx,fy,cx,cy,dist... (default: a distorting lens)");
-  grid->add_option("--views", g->views, "Number of views");
-  grid->add_option("--max-tilt-deg", g->max_tilt_deg, "Largest board tilt")->check(CLI::Range(0.0, 80.0));
-  grid->add_option("--fill", g->fill, "Board extent over the image's, as MIN,MAX (default 0.45,0.85)");
-  grid->add_option("--polarity", g->polarity, "dark dots on a light board, or light on dark")
-      ->check(CLI::IsMember({"dark", "light"}));
-  // Photometric stress (synth.hpp, PhotometricOptions): applied in the documented order,
-  // all off by default; range-checked here and by PhotometricOptions::IsValid.
-  PhotometricOptions& p = g->photometric;
-  grid->add_option("--vignetting", p.vignetting,
-                   "Radial vignetting: fraction darker at the image corners, quadratic in the radius [0, 1)")
-      ->check(CLI::Range(0.0, 0.999));
-  grid->add_option("--gradient", g->gradient,
-                   "Light gradient FRACTION[,ANGLE_DEG]: fraction per dot diameter along a board direction, folded "
-                   "between dots (synth.hpp)");
-  grid->add_flag("--gradient-linear", [&p](std::int64_t) { p.gradient_folded = false; },
-                 "The gradient as one straight ramp through the board's centre instead of folded between dots");
-  grid->add_option("--gamma", p.gamma, "Gamma on normalised intensity, out = 255 (in/255)^G")
-      ->check(CLI::Range(0.1, 10.0));
-  grid->add_option("--gain", p.gain, "Gain before the sensor's clip at 255 (saturation)")->check(CLI::Range(0.01, 100.0));
-  grid->add_option("--print-texture", p.print_texture,
-                   "RMS relative amplitude of a smooth seeded reflectance texture on the board")
-      ->check(CLI::Range(0.0, 0.3));
-  grid->add_option("--defocus-radius", p.defocus_radius_px, "Pillbox (uniform disk) defocus PSF radius in px")
-      ->check(CLI::Range(0.0, 50.0));
-  grid->add_option("--jpeg-quality", p.jpeg_quality, "JPEG encode + decode at this quality (1..100) before the PNG")
-      ->check(CLI::Range(1, 100));
+  add_grid_options(grid, g.get());
   grid->callback([run, g] { *run = [g] { return run_grid(*g); }; });
+
+  auto r = std::make_shared<RigArgs>();
+  r->fill = "0.3,0.6";
+  CLI::App* rig = render->add_subcommand(
+      "rig", "The same board poses seen by a rig of cameras: NAME/NAME_II.png per camera, truth.json, rig.yaml");
+  add_grid_options(rig, r.get());
+  rig->add_option("--names", r->names, "Camera names, comma-separated; camera 0 is the reference (default left,right)");
+  rig->add_option("--baseline-m", r->baseline_m, "Camera i sits i baselines along camera 0's +x axis, metres")
+      ->check(CLI::Range(0.0, 100.0));
+  rig->add_option("--toe-in-deg", r->toe_in_deg, "Camera i is turned by i times this about its y axis, towards camera 0")
+      ->check(CLI::Range(-45.0, 45.0));
+  rig->add_option("--lone-views", r->lone_views,
+                  "Of the --views instants, how many some camera does not see whole (default 2)");
+  rig->callback([run, r] { *run = [r] { return run_rig(*r); }; });
 }
 
 }  // namespace circlecal::app

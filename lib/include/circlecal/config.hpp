@@ -90,6 +90,10 @@ struct RigImages {
 // pair_by: order, or when two images of one camera have the same stem key.
 RigImages pair_rig_images(const RunConfig& config);
 
+// A rig camera's name as a config accepts it: 1 to 64 letters, digits, '_', '-', '.', not
+// starting with '.' (it names output files).
+bool is_usable_camera_name(const std::string& name);
+
 // The pairing key of an image under pair_by: stem: the file name without its extension
 // (the last '.' on), with the first occurrence of `camera_name` removed together with one
 // separator ('_', '-', '.' or ' ') right after it or, if none follows, right before it.

@@ -324,11 +324,7 @@ class Parser {
       check_map(e, key, {"name", "images", "camera", "polarity"}, {"name", "images", "camera"});
       RigCameraConfig rc;
       rc.name = get_string(e["name"], key + ".name");
-      const bool usable = rc.name.size() <= 64 && rc.name.front() != '.' &&
-                          std::all_of(rc.name.begin(), rc.name.end(), [](char ch) {
-                            return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
-                          });
-      if (!usable)
+      if (!is_usable_camera_name(rc.name))
         fail(e["name"], key + ".name",
              "expected a name usable in file names (up to 64 letters, digits, '_', '-', '.', not starting with "
              "'.'), got '" + rc.name + "'");
@@ -500,6 +496,13 @@ std::vector<std::string> expand_globs(const std::vector<std::string>& patterns, 
 
 std::vector<std::string> expand_image_globs(const RunConfig& config) {
   return expand_globs(config.images, config.source, "images");
+}
+
+bool is_usable_camera_name(const std::string& name) {
+  return !name.empty() && name.size() <= 64 && name.front() != '.' &&
+         std::all_of(name.begin(), name.end(), [](char ch) {
+           return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+         });
 }
 
 std::string rig_stem_key(const std::string& path, const std::string& camera_name) {
