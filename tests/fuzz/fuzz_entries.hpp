@@ -21,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -124,7 +125,18 @@ inline void fuzz_config(const std::uint8_t* data, std::size_t size) {
   std::string why;
   require(c.grid.IsValid(&why), "parsed config with an invalid grid");
   require(c.calibration.IsValid(&why), "parsed config with invalid calibration options");
-  require(!c.images.empty(), "parsed config without images");
+  require(c.images.empty() == c.is_rig(), "parsed config without images, or a rig with top-level images");
+  if (c.is_rig()) {
+    require(c.cameras.size() >= 2, "parsed rig with fewer than 2 cameras");
+    std::set<std::string> names;
+    for (const RigCameraConfig& cam : c.cameras) {
+      require(is_usable_camera_name(cam.name), "parsed rig camera with a name unusable in file names");
+      require(names.insert(cam.name).second, "parsed rig with a camera name twice");
+      require(!cam.images.empty(), "parsed rig camera without images");
+      require(cam.calibration.IsValid(&why), "parsed rig camera with invalid calibration options");
+      require(cam.images_at.rfind("/fuzz/config.yaml", 0) == 0, "rig camera's images_at does not name the file");
+    }
+  }
   require(!c.locators.empty(), "parsed config without a locator");
   for (const std::string& name : c.locators) require(make_locator(name) != nullptr, "parsed config with an unknown locator");
   require(!c.output_dir.empty(), "parsed config without an output directory");
