@@ -3,6 +3,7 @@
 #include "interrupt.hpp"
 
 #include <circlecal/error.hpp>
+#include <circlecal/rig_align.hpp>
 #include <circlecal/truth.hpp>
 
 #include <Eigen/Geometry>
@@ -81,6 +82,16 @@ RigRun run_rig_calibration(const RunConfig& cfg) {
   }
   run.detect_s = seconds_since(t0);
 
+  // One numbering of the board in every camera (a symmetric grid's point 0 is chosen per
+  // image); the renumbered views are also the ones the outputs show.
+  const auto t_align = std::chrono::steady_clock::now();
+  RigAlignment aligned = align_rig_views(inputs, cfg.grid, cfg.calibration);
+  run.align_s = seconds_since(t_align);
+  run.renumbered = aligned.renumbered;
+  inputs = std::move(aligned.cameras);
+  for (std::size_t c = 0; c < inputs.size(); ++c) run.cameras[c].detection.views = inputs[c].views;
+  throw_if_interrupted();
+
   RigOptions options;
   options.solve = cfg.calibration;
   const auto t1 = std::chrono::steady_clock::now();
@@ -116,7 +127,7 @@ std::vector<std::string> write_rig_outputs(const RigRun& run, const GridSpec& gr
   RigReportExtras extras;
   extras.locator = run.cameras.empty() ? "" : run.cameras[0].detection.locator;
   extras.bias = run.cameras.empty() ? "" : bias_name(run.cameras[0].options.bias);
-  extras.timings_s = {{"detect", run.detect_s}, {"solve", run.solve_s}};
+  extras.timings_s = {{"detect", run.detect_s}, {"align", run.align_s}, {"solve", run.solve_s}};
   extras.instants = run.images.instants;
   extras.image_paths = run.images.paths;
   extras.has_truth = run.has_truth;

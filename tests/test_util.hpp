@@ -125,31 +125,8 @@ inline CommandResult run_app(const std::string& args) {
   return r;
 }
 
-// The rotations (multiples of 30 degrees) that map the grid's object points onto
-// themselves, each as a permutation of the canonical points: the orders a detector may
-// legitimately report for a symmetric pattern.
-inline std::vector<std::vector<int>> grid_symmetries(const GridSpec& grid) {
-  const auto obj = grid_object_points(grid);
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : obj) mean += p;
-  mean /= static_cast<double>(obj.size());
-  std::vector<std::vector<int>> out;
-  for (int step = 0; step < 12; ++step) {  // multiples of 30 degrees
-    const double a = step * M_PI / 6.0;
-    std::vector<int> perm;
-    for (const auto& p : obj) {
-      const Eigen::Vector3d d = p - mean;
-      const Eigen::Vector3d q = mean + Eigen::Vector3d(std::cos(a) * d.x() - std::sin(a) * d.y(),
-                                                       std::sin(a) * d.x() + std::cos(a) * d.y(), 0.0);
-      int hit = -1;
-      for (std::size_t k = 0; k < obj.size(); ++k)
-        if ((obj[k] - q).norm() < 1e-6 * grid.spacing_m) hit = static_cast<int>(k);
-      if (hit < 0) break;
-      perm.push_back(hit);
-    }
-    if (perm.size() == obj.size()) out.push_back(perm);
-  }
-  return out;
-}
+// The rotations that map the grid onto itself, as permutations (grid.hpp): the orders a
+// detector may legitimately report for a symmetric pattern.
+using ::circlecal::grid_symmetries;
 
 }  // namespace circlecal::test

@@ -49,4 +49,9 @@ std::optional<GridPattern> parse_grid_size(std::string_view text, std::string* e
 // i*cols + j. See docs/conventions.md for the layout of each kind.
 std::vector<Eigen::Vector3d> grid_object_points(const GridSpec& grid);
 
+// The rotations of the board about its centre (multiples of 30 degrees in its plane) that
+// map the grid's points onto themselves, as permutations: perm[k] is the index of the point
+// that point k is turned onto. The identity first; a pattern without symmetry has only it.
+std::vector<std::vector<int>> grid_symmetries(const GridSpec& grid);
+
 }  // namespace circlecal
