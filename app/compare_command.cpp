@@ -162,6 +162,7 @@ CommonViews restrict_to_common_views(std::vector<std::optional<DetectionRun>>* d
 int run_compare(const CompareArgs& args) {
   install_interrupt_handler();
   const RunConfig cfg = load_config(args.config);
+  require_one_camera(cfg);
   std::vector<std::string> locators = args.locators;
   if (locators.empty()) locators = cfg.locators.size() > 1 ? cfg.locators : locator_names();
   const std::vector<std::string> known = locator_names();

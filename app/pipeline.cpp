@@ -41,10 +41,14 @@ std::string OutputLayout::file_name(const std::string& base) const {
 
 const char* bias_name(BiasCorrection bias) { return bias == BiasCorrection::model ? "model" : "none"; }
 
-DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
+void require_one_camera(const RunConfig& cfg) {
   if (cfg.is_rig())
     throw Error(cfg.source + ": lists cameras (a rig): only `calibrate` runs a rig (docs/rigs.md); this command takes "
                 "one camera's config (images, camera)");
+}
+
+DetectionRun detect_views(const RunConfig& cfg, const std::string& locator) {
+  require_one_camera(cfg);
   return detect_image_files(cfg, expand_image_globs(cfg), cfg.polarity, locator, cfg.source);
 }
 

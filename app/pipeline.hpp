@@ -29,6 +29,10 @@ struct DetectionRun {
   double detect_s = 0.0;
 };
 
+// Throws circlecal::Error when `cfg` is a rig's (config.hpp: cameras): the commands other
+// than `calibrate` take one camera.
+void require_one_camera(const RunConfig& cfg);
+
 // Throws circlecal::Error when an image cannot be read (naming it and the config), when
 // images differ in size, or when no image shows the complete grid (listing why for each);
 // Interrupted on SIGINT. An empty `locator` means the config's first, or the default.

@@ -146,7 +146,7 @@ RenderTruth read_truth(const std::string& path) {
   try {
     if (j.value("format", "") != "circlecal-truth-1")
       throw Error("truth file '" + path + "': missing or unknown \"format\" (expected circlecal-truth-1" +
-                  std::string(j.value("format", "") == "circlecal-rig-truth-1" ? "; this is a rig's truth: read_rig_truth" : "") + ")");
+                  std::string(j.value("format", "") == "circlecal-rig-truth-1" ? "; this is a rig's truth (render rig): give it in a rig config (cameras)" : "") + ")");
     return truth_of(j, path);
   } catch (const json::exception& e) {
     throw Error("truth file '" + path + "': " + e.what());
