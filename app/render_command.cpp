@@ -268,12 +268,6 @@ bool whole_grid_in_view(const CameraIntrinsics& cam, const Pose& cam_from_board,
   return true;
 }
 
-Pose compose(const Pose& a_from_b, const Pose& b_from_c) {
-  const Eigen::Matrix3d Ra = rotation_matrix(a_from_b.rotation_rad);
-  const Eigen::AngleAxisd aa(Ra * rotation_matrix(b_from_c.rotation_rad));
-  return {aa.angle() * aa.axis(), Ra * b_from_c.translation_m + a_from_b.translation_m};
-}
-
 // The shortest of %.15g .. %.17g that reads back as v.
 std::string number(double v) {
   char buf[40];

@@ -33,6 +33,8 @@ struct Pose {
 
 Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& angle_axis_rad);
 Eigen::Vector3d transform(const Pose& cam_from_board, const Eigen::Vector3d& p_board);
+// a_from_c = a_from_b * b_from_c: transform(result, x) = transform(a_from_b, transform(b_from_c, x)).
+Pose compose(const Pose& a_from_b, const Pose& b_from_c);
 
 // Projects a camera-frame point; nullopt behind the camera.
 std::optional<Eigen::Vector2d> project(const CameraIntrinsics& camera, const Eigen::Vector3d& p_cam);

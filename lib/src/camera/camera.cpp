@@ -60,6 +60,12 @@ Eigen::Vector3d transform(const Pose& cam_from_board, const Eigen::Vector3d& p_b
   return rotation_matrix(cam_from_board.rotation_rad) * p_board + cam_from_board.translation_m;
 }
 
+Pose compose(const Pose& a_from_b, const Pose& b_from_c) {
+  const Eigen::Matrix3d Ra = rotation_matrix(a_from_b.rotation_rad);
+  const Eigen::AngleAxisd aa(Ra * rotation_matrix(b_from_c.rotation_rad));
+  return {aa.angle() * aa.axis(), Ra * b_from_c.translation_m + a_from_b.translation_m};
+}
+
 std::optional<Eigen::Vector2d> project(const CameraIntrinsics& camera, const Eigen::Vector3d& p_cam) {
   Eigen::Vector2d uv;
   bool ok = false;
