@@ -33,6 +33,13 @@ if(MRCAL_CALIBRATE_CAMERAS AND CIRCLECAL_BUILD_APP)
   set_tests_properties(mrcal_crosscheck PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
 endif()
 
+# A rig's .cameramodel files in mrcal-stereo (scripts/rig_mrcal_stereo_check.sh), where mrcal is installed.
+find_program(MRCAL_STEREO mrcal-stereo)
+if(MRCAL_STEREO AND CIRCLECAL_BUILD_APP)
+  add_test(NAME rig_mrcal_stereo COMMAND ${PROJECT_SOURCE_DIR}/scripts/rig_mrcal_stereo_check.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(rig_mrcal_stereo PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()
+
 # report.html in a real browser (headless Chromium), where it is installed.
 if(CIRCLECAL_BUILD_APP)
   add_test(NAME report_html_browser COMMAND ${PROJECT_SOURCE_DIR}/scripts/report_html_check.sh ${PROJECT_BINARY_DIR})

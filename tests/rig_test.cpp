@@ -45,12 +45,6 @@ Pose mounted(const Eigen::Vector3d& centre_m, double yaw_deg, double pitch_deg =
   return {aa.angle() * aa.axis(), -r * centre_m};
 }
 
-Pose compose(const Pose& a_from_b, const Pose& b_from_c) {
-  const Eigen::Matrix3d r = rotation_matrix(a_from_b.rotation_rad) * rotation_matrix(b_from_c.rotation_rad);
-  const Eigen::AngleAxisd aa(r);
-  return {aa.angle() * aa.axis(), rotation_matrix(a_from_b.rotation_rad) * b_from_c.translation_m + a_from_b.translation_m};
-}
-
 struct Rig {
   std::vector<CameraIntrinsics> cameras;
   std::vector<Pose> cam_from_ref;  // truth; camera 0's is the identity

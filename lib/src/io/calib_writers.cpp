@@ -41,6 +41,13 @@ void check_intrinsics(const std::string& path, const CalibrationResult& r) {
   }
 }
 
+nlohmann::json camera_json(const CalibrationResult& r) {
+  return {{"model", to_string(r.intrinsics.model)},
+          {"image_width", r.intrinsics.width},
+          {"image_height", r.intrinsics.height},
+          {"parameters", parameters_json(r)}};
+}
+
 nlohmann::json parameters_json(const CalibrationResult& r) {
   const std::vector<std::string> names = parameter_names(r.intrinsics.model);
   nlohmann::json params = nlohmann::json::array();
@@ -147,13 +154,8 @@ void write_mrcal_cameramodel(const std::string& path, const CalibrationResult& r
 
 void write_report_json(const std::string& path, const CalibrationResult& r, const ReportExtras& extras) {
   using nlohmann::json;
-  const CameraIntrinsics& c = r.intrinsics;
-  json j;
-  j["model"] = to_string(c.model);
-  j["image_width"] = c.width;
-  j["image_height"] = c.height;
-  const std::vector<std::string> names = parameter_names(c.model);
-  j["parameters"] = io_detail::parameters_json(r);
+  json j = io_detail::camera_json(r);
+  const std::vector<std::string> names = parameter_names(r.intrinsics.model);
   j["status"] = to_string(r.status);
   j["converged"] = r.converged;
   j["message"] = r.message;

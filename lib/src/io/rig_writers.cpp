@@ -117,12 +117,8 @@ void write_rig_report_json(const std::string& path, const RigResult& rig, const 
   for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
     const RigCameraResult& cam = rig.cameras[c];
     const CalibrationResult& r = cam.calibration;
-    json jc;
+    json jc = io_detail::camera_json(r);
     jc["name"] = cam.name;
-    jc["model"] = to_string(r.intrinsics.model);
-    jc["image_width"] = r.intrinsics.width;
-    jc["image_height"] = r.intrinsics.height;
-    jc["parameters"] = io_detail::parameters_json(r);
     jc["rms_reprojection_error_px"] = r.rms_reprojection_error_px;
     jc["cam_from_ref"] = pose_json(cam.cam_from_ref);
     jc["cam_from_ref"]["sigma"] = cam.cam_from_ref_stddev;

@@ -12,6 +12,9 @@ namespace circlecal::io_detail {
 // [{name, value, sigma}] per parameter (parameter_names order); sigma null when not computed.
 nlohmann::json parameters_json(const CalibrationResult& r);
 
+// {model, image_width, image_height, parameters}: a report's camera.
+nlohmann::json camera_json(const CalibrationResult& r);
+
 // Throws circlecal::Error "cannot write 'PATH': ..." when the intrinsics do not fit their
 // model or the image size is not positive.
 void check_intrinsics(const std::string& path, const CalibrationResult& r);
