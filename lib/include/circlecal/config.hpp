@@ -73,7 +73,8 @@ RunConfig load_config(const std::string& path);
 RunConfig parse_config(const std::string& yaml_text, const std::string& path_for_messages);
 
 // Expands config.images with glob(3): all matches, sorted, duplicates removed. Throws
-// circlecal::Error naming the pattern and the config file when a pattern matches nothing.
+// circlecal::Error naming the pattern and the config file when a pattern matches nothing,
+// and for a rig's config (its images are per camera: pair_rig_images()).
 std::vector<std::string> expand_image_globs(const RunConfig& config);
 
 // A rig's images by instant: paths[camera][instant] is that camera's image of the instant,

@@ -495,6 +495,9 @@ std::vector<std::string> expand_globs(const std::vector<std::string>& patterns, 
 }  // namespace
 
 std::vector<std::string> expand_image_globs(const RunConfig& config) {
+  if (config.is_rig())
+    throw Error(config.source + ": lists cameras (a rig): its images are per camera (pair_rig_images(); "
+                "calib_circles calibrate runs a rig, docs/rigs.md)");
   return expand_globs(config.images, config.source, "images");
 }
 
