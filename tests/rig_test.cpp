@@ -17,23 +17,14 @@ namespace {
 
 GridSpec rig_grid() { return {GridKind::symmetric, 8, 6, 0.03, 0.009}; }
 
-CameraIntrinsics camera_of(CameraModel model, int w, int h, std::vector<double> params) {
-  CameraIntrinsics c;
-  c.model = model;
-  c.width = w;
-  c.height = h;
-  c.params = std::move(params);
-  return c;
-}
-
 CameraIntrinsics rgb() {
-  return camera_of(CameraModel::opencv5, 1280, 1024, {1100.0, 1098.0, 641.0, 510.0, -0.12, 0.05, 0.0008, -0.0004, 0.0});
+  return CameraIntrinsics{CameraModel::opencv5, 1280, 1024, {1100.0, 1098.0, 641.0, 510.0, -0.12, 0.05, 0.0008, -0.0004, 0.0}};
 }
 CameraIntrinsics thermal() {
-  return camera_of(CameraModel::opencv4, 640, 512, {560.0, 561.0, 322.0, 254.0, -0.2, 0.1, 0.0005, 0.0003});
+  return CameraIntrinsics{CameraModel::opencv4, 640, 512, {560.0, 561.0, 322.0, 254.0, -0.2, 0.1, 0.0005, 0.0003}};
 }
 CameraIntrinsics fisheye() {
-  return camera_of(CameraModel::fisheye4, 1024, 1024, {520.0, 519.0, 513.0, 510.0, 0.02, -0.01, 0.003, -0.0008});
+  return CameraIntrinsics{CameraModel::fisheye4, 1024, 1024, {520.0, 519.0, 513.0, 510.0, 0.02, -0.01, 0.003, -0.0008}};
 }
 
 // cam_from_ref of a camera at `centre_m` in the reference frame, turned by `yaw_deg` about y.
@@ -66,8 +57,10 @@ Rig make_rig(std::vector<CameraIntrinsics> cameras, std::vector<Pose> cam_from_r
 }
 
 // Each camera's views: the predicted measured centres + N(0, noise^2); a camera does not
-// see an instant (empty view) when a dot falls within 10 px of its image border.
-std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64_t seed) {
+// see an instant (empty view) when a dot falls within 10 px of its image border. warp_m:
+// the board bent as mrcal's calobject_warp (reprojection_cost.hpp's WarpedCost).
+std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64_t seed,
+                                    const Eigen::Vector2d& warp_m = Eigen::Vector2d::Zero()) {
   const GridSpec grid = rig_grid();
   const auto object = grid_object_points(grid);
   std::mt19937_64 rng(seed);
@@ -84,7 +77,12 @@ std::vector<RigCameraInput> observe(const Rig& rig, double noise_px, std::uint64
       const Pose cam_from_board = compose(rig.cam_from_ref[c], ref_from_board);
       ViewObservation v;
       for (const auto& p : object) {
-        const auto uv = predicted_circle_centre(cam, cam_from_board, p.head<2>(), grid.radius_m);
+        const double u = 2.0 * p.x() / ((grid.cols - 1) * grid.spacing_m) - 1.0;
+        const double w = 2.0 * p.y() / ((grid.rows - 1) * grid.spacing_m) - 1.0;
+        Pose bent = cam_from_board;  // the board frame moved along its z by the warp here
+        bent.translation_m += rotation_matrix(bent.rotation_rad) *
+                              Eigen::Vector3d(0.0, 0.0, warp_m.x() * (1 - u * u) + warp_m.y() * (1 - w * w));
+        const auto uv = predicted_circle_centre(cam, bent, p.head<2>(), grid.radius_m);
         if (!uv || uv->x() < 10 || uv->y() < 10 || uv->x() > cam.width - 11 || uv->y() > cam.height - 11) {
           v.points_px.clear();
           break;
@@ -150,6 +148,18 @@ TEST(Rig, TwoCamerasRgbAndThermal) {
   // The noise is 0.05 px per coordinate: the fit's estimate of it is close.
   EXPECT_NEAR(r.observation_sigma_px, 0.05, 0.01);
   for (double s : r.cameras[0].cam_from_ref_stddev) EXPECT_EQ(s, 0.0);
+  // The rig knows more than either camera alone: no intrinsic sigma grows.
+  for (size_t c = 0; c < 2; ++c) {
+    std::vector<ViewObservation> seen;
+    for (const auto& v : inputs[c].views)
+      if (!v.points_px.empty()) seen.push_back(v);
+    CalibrationOptions alone_options = bias_options().solve;
+    alone_options.model = inputs[c].options.model;
+    const CalibrationResult alone = calibrate(seen, rig_grid(), inputs[c].width, inputs[c].height, alone_options);
+    ASSERT_TRUE(alone.ok()) << alone.message;
+    for (size_t i = 0; i < alone.param_stddev.size(); ++i)
+      EXPECT_LT(r.cameras[c].calibration.param_stddev[i], 1.05 * alone.param_stddev[i]) << "camera " << c << " param " << i;
+  }
   // Each camera's calibration is the joint solution seen from it.
   for (size_t c = 0; c < 2; ++c) {
     const CalibrationResult& cal = r.cameras[c].calibration;
@@ -249,6 +259,24 @@ TEST(Rig, DesynchronisedViewIsRejected) {
   expect_extrinsics_within(r, rig, 4.0);
 }
 
+// The board's flex (calobject_warp) is one pair of parameters shared by every camera.
+TEST(Rig, BoardWarpIsRecovered) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 61);
+  const Eigen::Vector2d warp(0.0015, -0.0008);
+  RigOptions o = bias_options();
+  o.solve.board_warp = true;
+  const RigResult r = calibrate_rig(observe(rig, 0.05, 62, warp), rig_grid(), o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  for (size_t c = 0; c < 2; ++c) {
+    const CalibrationResult& cal = r.cameras[c].calibration;
+    ASSERT_EQ(cal.calobject_warp_m.size(), 2u);
+    ASSERT_EQ(cal.calobject_warp_sigma_m.size(), 2u);
+    for (int k = 0; k < 2; ++k)
+      EXPECT_LT(std::abs(cal.calobject_warp_m[k] - warp[k]), 4.0 * cal.calobject_warp_sigma_m[k]) << "warp " << k;
+  }
+  expect_extrinsics_within(r, rig, 4.0);
+}
+
 TEST(Rig, InvalidInputIsAStatusWithAMessage) {
   const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 8, 51);
   const auto inputs = observe(rig, 0.05, 52);
@@ -270,6 +298,10 @@ TEST(Rig, InvalidInputIsAStatusWithAMessage) {
   auto short_view = inputs;
   short_view[1].views[2].points_px.resize(5);
   expect_invalid(short_view, "instant 2");
+  auto not_finite = inputs;
+  ASSERT_FALSE(not_finite[1].views[2].points_px.empty());
+  not_finite[1].views[2].points_px[7].x() = std::nan("");
+  expect_invalid(not_finite, "instant 2: point 7 is not finite");
   RigOptions bad = bias_options();
   bad.solve.max_iterations = 0;
   EXPECT_EQ(calibrate_rig(inputs, rig_grid(), bad).status, CalibrationStatus::invalid_input);

@@ -40,8 +40,8 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   const int n = num_params(model);
   for (int i : fixed_params)
     if (i < 0 || i >= n) return fail("fixed parameter index " + std::to_string(i) + " outside 0.." + std::to_string(n - 1));
-  if (fix_k3 && model != CameraModel::opencv5 && model != CameraModel::opencv8)
-    return fail("fix_k3 needs the opencv5 or opencv8 model");
+  if (fix_k3 && lens_model_info(model).fix_k3_param < 0)
+    return fail(std::string("fix_k3 needs a model with OpenCV's radial k3 (opencv5, opencv8), not ") + to_string(model));
   if (!(loss_scale_px > 0.0) || !std::isfinite(loss_scale_px)) return fail("loss_scale_px must be positive");
   if (!(outlier_k_sigma >= 0.0) || !std::isfinite(outlier_k_sigma)) return fail("outlier_k_sigma must be >= 0");
   if (outlier_k_sigma > 0.0 && outlier_k_sigma < 1.0) return fail("outlier_k_sigma below 1 would reject most points");
@@ -111,7 +111,10 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
   std::vector<bool> held(total, false);
   for (int i : fixed) held[i] = true;
-  Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
+  std::vector<bool> eliminate(blocks.size(), true);  // the poses
+  eliminate.front() = false;                          // the intrinsics
+  if (spec.warp) eliminate.back() = false;            // the warp
+  Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
   if (full.size() == 0) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).

@@ -12,6 +12,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <Eigen/Sparse>
 
 #include <algorithm>
 #include <cmath>
@@ -136,9 +137,17 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
       return fail(CalibrationStatus::invalid_input, who + ": invalid options: " + error);
     for (size_t i = 0; i < instants; ++i) {
       const size_t n = in.views[i].points_px.size();
+      const std::string at = who + ", instant " + std::to_string(i) + ": ";
       if (n != 0 && static_cast<int>(n) != grid.num_points())
-        return fail(CalibrationStatus::invalid_input, who + ", instant " + std::to_string(i) + ": " + std::to_string(n) +
-                                                          " points, the grid has " + std::to_string(grid.num_points()));
+        return fail(CalibrationStatus::invalid_input,
+                    at + std::to_string(n) + " points, the grid has " + std::to_string(grid.num_points()));
+      const ViewObservation& v = in.views[i];
+      if (!v.present.empty() && v.present.size() != n)
+        return fail(CalibrationStatus::invalid_input, at + std::to_string(v.present.size()) + " presence flags for " +
+                                                          std::to_string(n) + " points");
+      for (size_t k = 0; k < n; ++k)
+        if (v.observed(k) && !v.points_px[k].allFinite())
+          return fail(CalibrationStatus::invalid_input, at + "point " + std::to_string(k) + " is not finite");
     }
   }
   const std::vector<Eigen::Vector3d> object = grid_object_points(grid);
@@ -234,6 +243,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   // ref_from_board per used instant, the warp.
   std::vector<double*> blocks;
   std::vector<int> block_size;
+  std::vector<bool> eliminate;  // the board poses: Schur-eliminated in the covariance
   std::vector<bool> held;
   std::vector<int> intrinsics_col(inputs.size()), ref_col(inputs.size(), -1), board_col(instants, -1);
   int free_params = 0;
@@ -241,12 +251,14 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     intrinsics_col[c] = static_cast<int>(held.size());
     blocks.push_back(cams[c].intrinsics.data());
     block_size.push_back(static_cast<int>(cams[c].intrinsics.size()));
+    eliminate.push_back(false);
     for (int k = 0; k < static_cast<int>(cams[c].intrinsics.size()); ++k) held.push_back(cams[c].fixed.count(k) > 0);
   }
   for (size_t c = 1; c < inputs.size(); ++c) {
     ref_col[c] = static_cast<int>(held.size());
     blocks.push_back(cams[c].cam_from_ref.data());
     block_size.push_back(6);
+    eliminate.push_back(false);
     held.insert(held.end(), 6, false);
   }
   for (size_t i = 0; i < instants; ++i) {
@@ -254,12 +266,14 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     board_col[i] = static_cast<int>(held.size());
     blocks.push_back(ref_from_board[i].data());
     block_size.push_back(6);
+    eliminate.push_back(true);
     held.insert(held.end(), 6, false);
   }
   const int warp_col = static_cast<int>(held.size());
   if (options.solve.board_warp) {
     blocks.push_back(warp.data());
     block_size.push_back(2);
+    eliminate.push_back(false);
     held.insert(held.end(), 2, false);
   }
   for (bool h : held) free_params += h ? 0 : 1;
@@ -283,7 +297,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     for (size_t b = 0; b < blocks.size(); ++b)
       if (!jacobian_problem.HasParameterBlock(blocks[b]))
         jacobian_problem.AddParameterBlock(blocks[b], block_size[b]);
-    Eigen::MatrixXd inv = calib::dense_inverse_jtj(&jacobian_problem, blocks, held);
+    Eigen::MatrixXd inv = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
     const int dof = residual_count - free_params;
     if (inv.size() == 0 || dof <= 0) return summary;
     const double variance = calib::inlier_sum_sq(calib::evaluate_residuals(obs), obs.inlier) / dof;
@@ -368,20 +382,27 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
       // This camera's covariance over [intrinsics, cam_from_board per used instant, warp]:
       // A Sigma A^T with A the derivative of those in the joint parameters.
       const int m = n + 6 * static_cast<int>(used.size()) + (options.solve.board_warp ? 2 : 0);
-      Eigen::MatrixXd a = Eigen::MatrixXd::Zero(m, total);
-      a.block(0, intrinsics_col[c], n, n).setIdentity();
+      std::vector<Eigen::Triplet<double>> entries;  // A: sparse, at most 12 entries a row
+      for (int i = 0; i < n; ++i) entries.emplace_back(i, intrinsics_col[c] + i, 1.0);
       for (size_t k = 0; k < used.size(); ++k) {
         const int row = n + 6 * static_cast<int>(k);
         if (c == 0) {
-          a.block(row, board_col[used[k]], 6, 6).setIdentity();
-        } else {
-          const Eigen::Matrix<double, 6, 12> j = compose_jacobian(cam.cam_from_ref, ref_from_board[used[k]]);
-          a.block(row, ref_col[c], 6, 6) = j.leftCols<6>();
-          a.block(row, board_col[used[k]], 6, 6) = j.rightCols<6>();
+          for (int i = 0; i < 6; ++i) entries.emplace_back(row + i, board_col[used[k]] + i, 1.0);
+          continue;
         }
+        const Eigen::Matrix<double, 6, 12> j = compose_jacobian(cam.cam_from_ref, ref_from_board[used[k]]);
+        for (int i = 0; i < 6; ++i)
+          for (int q = 0; q < 6; ++q) {
+            entries.emplace_back(row + i, ref_col[c] + q, j(i, q));
+            entries.emplace_back(row + i, board_col[used[k]] + q, j(i, 6 + q));
+          }
       }
-      if (options.solve.board_warp) a.block(m - 2, warp_col, 2, 2).setIdentity();
-      const Eigen::MatrixXd cov = a * covariance * a.transpose();
+      if (options.solve.board_warp)
+        for (int i = 0; i < 2; ++i) entries.emplace_back(m - 2 + i, warp_col + i, 1.0);
+      Eigen::SparseMatrix<double, Eigen::RowMajor> a(m, total);
+      a.setFromTriplets(entries.begin(), entries.end());
+      const Eigen::MatrixXd a_cov = a * covariance;
+      const Eigen::MatrixXd cov = a_cov * a.transpose();
       r.full_covariance.assign(cov.data(), cov.data() + cov.size());  // symmetric: row- = column-major
       r.param_covariance.resize(static_cast<size_t>(n) * n);
       r.param_stddev.resize(n);

@@ -299,8 +299,9 @@ class Parser {
   // In a rig (`rig`), max_iterations belongs to the joint solve (the top level's).
   void parse_camera(const YAML::Node& cam, const std::string& key, CalibrationOptions* opt, bool rig = false) const {
     check_map(cam, key, {"model", "fix", "max_iterations"}, {"model"});
-    const CameraModel model = *camera_model_from_string(
-        get_choice(cam["model"], key + ".model", {"pinhole", "opencv4", "opencv5", "opencv8", "fisheye4"}));
+    std::vector<std::string> models;
+    for (const LensModelInfo& m : lens_models()) models.push_back(m.name);
+    const CameraModel model = *camera_model_from_string(get_choice(cam["model"], key + ".model", models));
     opt->model = model;
     if (const YAML::Node fix = cam["fix"]; fix && !fix.IsNull()) parse_fix(fix, model, *opt, key + ".fix");
     if (const YAML::Node it = cam["max_iterations"]; it && !it.IsNull()) {
@@ -410,14 +411,8 @@ class Parser {
   void parse_fix(const YAML::Node& fix, CameraModel model, CalibrationOptions& opt, const std::string& fix_key) const {
     if (!fix.IsSequence()) fail(fix, fix_key, "expected a list of parameter names, got " + describe(fix));
     // Distortion names in camera_models.hpp order, per model; index = 4 + position.
-    std::vector<std::string> dist;
-    switch (model) {
-      case CameraModel::pinhole: break;
-      case CameraModel::opencv4: dist = {"k1", "k2", "p1", "p2"}; break;
-      case CameraModel::opencv5: dist = {"k1", "k2", "p1", "p2", "k3"}; break;
-      case CameraModel::opencv8: dist = {"k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"}; break;
-      case CameraModel::fisheye4: dist = {"k1", "k2", "k3", "k4"}; break;
-    }
+    const LensModelInfo& info = lens_model_info(model);
+    const std::vector<std::string> dist(info.param_names.begin() + 4, info.param_names.end());
     const std::vector<std::string> all = {"principal_point", "aspect_ratio", "tangential", "k1", "k2", "k3",
                                           "k4", "k5", "k6", "p1", "p2"};
     const std::string model_name = to_string(model);
@@ -439,7 +434,7 @@ class Parser {
           fail(fix[i], key, "model '" + model_name + "' has no tangential coefficients (p1, p2)");
         add(4 + index_of("p1"));
         add(4 + index_of("p2"));
-      } else if (name == "k3" && (model == CameraModel::opencv5 || model == CameraModel::opencv8)) {
+      } else if (info.fix_k3_param >= 0 && info.param_index(name) == info.fix_k3_param) {
         opt.fix_k3 = true;
       } else {
         const int j = index_of(name);
