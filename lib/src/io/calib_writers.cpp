@@ -141,10 +141,7 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   using nlohmann::json;
   json j = io_detail::camera_json(r);
   const std::vector<std::string> names = parameter_names(r.intrinsics.model);
-  j["status"] = to_string(r.status);
-  j["converged"] = r.converged;
-  j["message"] = r.message;
-  j["rms_reprojection_error_px"] = r.rms_reprojection_error_px;
+  io_detail::put_status(j, r);
   j["view_rms_px"] = r.view_rms_px;
   j["projection_sigma_rms_px"] = r.projection_sigma_rms_px;
   j["projection_sigma_max_px"] = r.projection_sigma_max_px;
@@ -174,8 +171,6 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
   json outliers = json::array();
   for (const PointIndex& o : r.outliers) outliers.push_back({{"view", o.view}, {"point", o.point}});
   j["outliers"] = outliers;
-  j["iterations"] = r.iterations;
-  j["solver_summary"] = r.solver_summary;
   json views = json::array();
   for (std::size_t v = 0; v < r.cam_from_board.size(); ++v) {
     const Pose& pose = r.cam_from_board[v];

@@ -105,12 +105,7 @@ void write_stereo_yaml(const std::string& path, const RigResult& rig, std::size_
 
 void write_rig_report_json(const std::string& path, const RigResult& rig, const RigReportExtras& extras) {
   json j;
-  j["status"] = to_string(rig.status);
-  j["converged"] = rig.converged;
-  j["message"] = rig.message;
-  j["iterations"] = rig.iterations;
-  j["solver_summary"] = rig.solver_summary;
-  j["rms_reprojection_error_px"] = rig.rms_reprojection_error_px;
+  io_detail::put_status(j, rig);
   j["observation_sigma_px"] = rig.observation_sigma_px;
   j["reference"] = rig.cameras.empty() ? json(nullptr) : json(rig.cameras.front().name);
   json cams = json::array();

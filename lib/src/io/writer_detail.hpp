@@ -12,6 +12,18 @@ namespace circlecal::io_detail {
 // [{name, value, sigma}] per parameter (parameter_names order); sigma null when not computed.
 nlohmann::json parameters_json(const CalibrationResult& r);
 
+// A result's status, converged, message, iterations, solver_summary and
+// rms_reprojection_error_px into `j` (CalibrationResult, RigResult).
+template <typename Result>
+void put_status(nlohmann::json& j, const Result& r) {
+  j["status"] = to_string(r.status);
+  j["converged"] = r.converged;
+  j["message"] = r.message;
+  j["iterations"] = r.iterations;
+  j["solver_summary"] = r.solver_summary;
+  j["rms_reprojection_error_px"] = r.rms_reprojection_error_px;
+}
+
 // {model, image_width, image_height, parameters}: a report's camera.
 nlohmann::json camera_json(const CalibrationResult& r);
 
