@@ -71,12 +71,6 @@ Pose mounted(const Eigen::Vector3d& centre_m, double yaw_deg) {
   return {aa.angle() * aa.axis(), -r * centre_m};
 }
 
-Pose compose(const Pose& a_from_b, const Pose& b_from_c) {
-  const Eigen::Matrix3d ra = rotation_matrix(a_from_b.rotation_rad);
-  const Eigen::AngleAxisd aa(ra * rotation_matrix(b_from_c.rotation_rad));
-  return {aa.angle() * aa.axis(), ra * b_from_c.translation_m + a_from_b.translation_m};
-}
-
 GridSpec asymmetric(int cols, int rows, double spacing_m, double radius_m) {
   return {GridKind::asymmetric, cols, rows, spacing_m, radius_m};
 }
