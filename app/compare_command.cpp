@@ -162,6 +162,7 @@ CommonViews restrict_to_common_views(std::vector<std::optional<DetectionRun>>* d
 int run_compare(const CompareArgs& args) {
   install_interrupt_handler();
   const RunConfig cfg = load_config(args.config);
+  require_one_camera(cfg);
   std::vector<std::string> locators = args.locators;
   if (locators.empty()) locators = cfg.locators.size() > 1 ? cfg.locators : locator_names();
   const std::vector<std::string> known = locator_names();
@@ -245,7 +246,7 @@ int run_compare(const CompareArgs& args) {
   OutputSet set;
   const std::filesystem::path out(out_dir);
   for (const Row& r : rows)
-    if (r.run) stage_outputs(&set, *r.run, cfg.grid, (out / r.dir_name).string(), out_what);
+    if (r.run) stage_outputs(&set, *r.run, cfg.grid, (out / r.dir_name).string(), out_what, OutputLayout{});
   set.make_directory(out_dir, out_what);
   const std::string md_path = (out / "comparison.md").string();
   write_file_atomically(set.stage(md_path), md);
