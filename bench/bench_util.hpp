@@ -7,6 +7,7 @@
 #include <circlecal/error.hpp>
 #include <circlecal/grid.hpp>
 #include <circlecal/image.hpp>
+#include <circlecal/synth.hpp>
 
 #include <opencv2/core.hpp>
 
@@ -19,6 +20,18 @@
 #include <vector>
 
 namespace circlecal::bench {
+
+// Pose sampling for a bench scene: any struct with max_tilt_deg, min_fill and max_fill.
+template <typename Scene>
+PoseSamplingOptions scene_poses(const Scene& s, int count, std::uint64_t seed) {
+  PoseSamplingOptions po;
+  po.count = count;
+  po.max_tilt_deg = s.max_tilt_deg;
+  po.min_fill = s.min_fill;
+  po.max_fill = s.max_fill;
+  po.seed = seed;
+  return po;
+}
 
 inline cv::Mat to_cv(const GrayImage& img) {
   cv::Mat m(img.height, img.width, CV_8UC1);

@@ -65,12 +65,7 @@ struct Measured {
 };
 
 Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const std::string& locator) {
-  PoseSamplingOptions po;
-  po.count = views;
-  po.max_tilt_deg = s.max_tilt_deg;
-  po.min_fill = s.min_fill;
-  po.max_fill = s.max_fill;
-  po.seed = seed;
+  PoseSamplingOptions po = bench::scene_poses(s, views, seed);
   ViewRenderOptions ro;
   ro.blur_sigma_px = 0.6;
   ro.noise.snr_db = 45;

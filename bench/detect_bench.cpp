@@ -66,12 +66,7 @@ struct RenderedSet {
 };
 
 RenderedSet render_set(const Scene& s, int views, std::uint64_t seed) {
-  PoseSamplingOptions po;
-  po.count = views;
-  po.max_tilt_deg = s.max_tilt_deg;
-  po.min_fill = s.min_fill;
-  po.max_fill = s.max_fill;
-  po.seed = seed;
+  PoseSamplingOptions po = bench::scene_poses(s, views, seed);
   ViewRenderOptions ro;
   ro.blur_sigma_px = s.blur_px;
   ro.noise.snr_db = 40;

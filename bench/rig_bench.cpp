@@ -87,13 +87,8 @@ struct Measured {
 };
 
 Measured render_and_detect(const Scene& s, int instants, std::uint64_t seed) {
-  PoseSamplingOptions po;
-  po.count = instants;
-  po.max_tilt_deg = s.max_tilt_deg;
-  po.min_fill = s.min_fill;
-  po.max_fill = s.max_fill;
+  PoseSamplingOptions po = bench::scene_poses(s, instants, seed);
   po.border_margin_px = 80.0;
-  po.seed = seed;
   const std::vector<Pose> ref_from_board = sample_board_poses(s.camera[0], s.grid, po);
   const GridLocators locators = make_grid_locators("");
   GridDetectOptions det;
