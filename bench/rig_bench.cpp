@@ -166,12 +166,19 @@ std::vector<RigCameraInput> rig_inputs(const Scene& s, const std::vector<ViewObs
   return in;
 }
 
+// known: every camera's intrinsics held there, only the poses solved (what
+// stereoCalibrate(CALIB_FIX_INTRINSIC) solves).
 RigResult solve_rig(const Scene& s, const std::vector<ViewObservation> views[2], BiasCorrection bias,
-                    bool weight_by_camera_noise = true) {
+                    bool weight_by_camera_noise = true, const CameraIntrinsics* known = nullptr) {
   RigOptions o;
   o.solve.bias = bias;
   o.weight_by_camera_noise = weight_by_camera_noise;
-  return calibrate_rig(rig_inputs(s, views), s.grid, o);
+  std::vector<RigCameraInput> in = rig_inputs(s, views);
+  for (int c = 0; known && c < 2; ++c) {
+    in[c].start_params = known[c].params;
+    for (int k = 0; k < num_params(in[c].options.model); ++k) in[c].options.fixed_params.push_back(k);
+  }
+  return calibrate_rig(in, s.grid, o);
 }
 
 Errors rig_errors(const Scene& s, const Measured& m, const RigResult& r) {
@@ -192,9 +199,10 @@ CameraIntrinsics from_cv(const cv::Mat& k, const cv::Mat& d, int w, int h) {
   return c;
 }
 
-// calibrateCamera per camera, then stereoCalibrate with `flags` (CALIB_FIX_INTRINSIC: the
-// usual pipeline; CALIB_USE_INTRINSIC_GUESS: the joint problem), on the shared instants.
-OpenCVRig opencv_rig(const Scene& s, const Measured& m, int flags) {
+// calibrateCamera per camera (or the intrinsics `given`), then stereoCalibrate with `flags`
+// (CALIB_FIX_INTRINSIC: the usual pipeline; CALIB_USE_INTRINSIC_GUESS: the joint problem), on
+// the shared instants.
+OpenCVRig opencv_rig(const Scene& s, const Measured& m, int flags, const CameraIntrinsics* given = nullptr) {
   std::vector<std::vector<cv::Point3f>> object;
   std::vector<std::vector<cv::Point2f>> image[2];
   std::vector<cv::Point3f> o;
@@ -213,6 +221,13 @@ OpenCVRig opencv_rig(const Scene& s, const Measured& m, int flags) {
   const cv::TermCriteria crit(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, DBL_EPSILON);
   cv::Mat k[2], d[2];
   for (int c = 0; c < 2; ++c) {
+    if (given) {
+      const std::vector<double>& q = given[c].params;
+      k[c] = (cv::Mat_<double>(3, 3) << q[0], 0, q[2], 0, q[1], q[3], 0, 0, 1);
+      d[c] = cv::Mat(1, static_cast<int>(q.size()) - 4, CV_64F);
+      for (size_t i = 4; i < q.size(); ++i) d[c].at<double>(static_cast<int>(i - 4)) = q[i];
+      continue;
+    }
     std::vector<cv::Mat> rv, tv;
     cv::calibrateCamera(object, image[c], cv::Size(s.camera[c].width, s.camera[c].height), k[c], d[c], rv, tv, 0, crit);
   }
@@ -233,6 +248,7 @@ struct Row {
   Measured m;
   Errors floor, model, none, opencv;
   double agreement_sigma = 0.0;  // max |ours - OpenCV| / sigma over the 6 extrinsic parameters, bias off
+  double agreement_fixed_sigma = 0.0;  // the same, intrinsics fixed at our per-camera solve (CALIB_FIX_INTRINSIC)
   double t_model_s = 0.0;
 };
 
@@ -277,20 +293,40 @@ Row run_scene(const Scene& s, int instants, std::uint64_t seed) {
   std::vector<ViewObservation> shared[2] = {m.located[0], m.located[1]};
   for (size_t i = 0; i < shared[0].size(); ++i)
     if (shared[0][i].points_px.empty() || shared[1][i].points_px.empty()) shared[0][i] = shared[1][i] = {};
-  const RigResult ours = solve_rig(s, shared, BiasCorrection::none, false);
-  const OpenCVRig cv_joint = opencv_rig(s, m, cv::CALIB_USE_INTRINSIC_GUESS);
-  row.agreement_sigma = std::nan("");
-  if (ours.ok() && cv_joint.ok) {
-    row.agreement_sigma = 0.0;
+  // max |ours - OpenCV| / our sigma over camera 1's six cam_from_ref parameters; NaN if either failed.
+  auto agreement = [](const RigResult& ours, const OpenCVRig& cv_rig) {
+    if (!ours.ok() || !cv_rig.ok) return std::nan("");
+    double worst = 0.0;
     const Pose& a = ours.cameras[1].cam_from_ref;
     for (int k = 0; k < 3; ++k) {
-      row.agreement_sigma = std::max(row.agreement_sigma, std::abs(a.rotation_rad[k] - cv_joint.cam1_from_ref.rotation_rad[k]) /
-                                                              ours.cameras[1].cam_from_ref_stddev[k]);
-      row.agreement_sigma =
-          std::max(row.agreement_sigma, std::abs(a.translation_m[k] - cv_joint.cam1_from_ref.translation_m[k]) /
-                                            ours.cameras[1].cam_from_ref_stddev[3 + k]);
+      worst = std::max(worst, std::abs(a.rotation_rad[k] - cv_rig.cam1_from_ref.rotation_rad[k]) /
+                                  ours.cameras[1].cam_from_ref_stddev[k]);
+      worst = std::max(worst, std::abs(a.translation_m[k] - cv_rig.cam1_from_ref.translation_m[k]) /
+                                  ours.cameras[1].cam_from_ref_stddev[3 + k]);
     }
+    return worst;
+  };
+  row.agreement_sigma = agreement(solve_rig(s, shared, BiasCorrection::none, false),
+                                  opencv_rig(s, m, cv::CALIB_USE_INTRINSIC_GUESS));
+  // The brief's set-up: our per-camera solve (bias off), then the extrinsics alone on both sides.
+  row.agreement_fixed_sigma = std::nan("");
+  CameraIntrinsics alone[2];
+  bool alone_ok = true;
+  for (int c = 0; c < 2; ++c) {
+    std::vector<ViewObservation> seen;
+    for (const ViewObservation& v : shared[c])
+      if (!v.points_px.empty()) seen.push_back(v);
+    CalibrationOptions co;
+    co.model = CameraModel::opencv5;
+    co.bias = BiasCorrection::none;
+    co.compute_covariance = false;
+    const CalibrationResult r = calibrate(seen, s.grid, s.camera[c].width, s.camera[c].height, co);
+    alone_ok = alone_ok && r.ok();
+    alone[c] = r.intrinsics;
   }
+  if (alone_ok)
+    row.agreement_fixed_sigma = agreement(solve_rig(s, shared, BiasCorrection::none, false, alone),
+                                          opencv_rig(s, m, cv::CALIB_FIX_INTRINSIC, alone));
   return row;
 }
 
@@ -318,14 +354,16 @@ Row combine(const std::vector<Row>& rows) {
   out.opencv = rms(&Row::opencv);
   out.m.rendered = out.m.found[0] = out.m.found[1] = out.m.shared = 0;
   double loc_sq = 0.0, bias_sq = 0.0;
-  out.agreement_sigma = 0.0;
+  out.agreement_sigma = out.agreement_fixed_sigma = 0.0;
   out.t_model_s = 0.0;
   for (const Row& r : rows) {
     out.m.rendered += r.m.rendered, out.m.found[0] += r.m.found[0], out.m.found[1] += r.m.found[1];
     out.m.shared += r.m.shared;
     loc_sq += r.m.locator_rms_px * r.m.locator_rms_px, bias_sq += r.m.bias_rms_px * r.m.bias_rms_px;
-    out.agreement_sigma = std::max(out.agreement_sigma, r.agreement_sigma);  // NaN (a failed solve) stays out
-    if (!(r.agreement_sigma == r.agreement_sigma)) out.agreement_sigma = r.agreement_sigma;
+    for (double Row::*a : {&Row::agreement_sigma, &Row::agreement_fixed_sigma}) {
+      out.*a = std::max(out.*a, r.*a);  // NaN (a failed solve) stays out
+      if (!(r.*a == r.*a)) out.*a = r.*a;
+    }
     out.t_model_s += r.t_model_s / static_cast<double>(rows.size());
   }
   out.m.locator_rms_px = std::sqrt(loc_sq / static_cast<double>(rows.size()));
@@ -409,16 +447,21 @@ int main(int argc, char** argv) {
     const double cv_ratio = r.opencv.trans_mm / r.model.trans_mm;
     targets << "| " << s.label << " | " << fmt(floor_ratio, "%.2f") << (floor_ratio <= 2.0 ? " (met)" : " (missed)")
             << " | " << fmt(cv_ratio, "%.1f") << (cv_ratio >= 5.0 ? " (met)" : " (missed)") << " | " << fmt(r.agreement_sigma, "%.4f")
-            << (r.agreement_sigma <= 0.1 ? " (met)" : " (missed)") << " |\n";
+            << (r.agreement_sigma <= 0.1 ? " (met)" : " (missed)") << " | " << fmt(r.agreement_fixed_sigma, "%.4f")
+            << (r.agreement_fixed_sigma <= 0.1 ? " (met)" : " (missed)") << " |\n";
     std::fprintf(stderr, "rig_bench: %s done in %.1f s\n", s.label.c_str(), dt);
   }
   md << "## Targets\n\n| scene | translation / floor (goal <= 2) | OpenCV translation / ours (goal >= 5 where the bias is "
-        "large) | bias off: max abs(ours - stereoCalibrate) / sigma (goal <= 0.1) |\n|---|---|---|---|\n"
+        "large) | bias off, joint: max abs(ours - stereoCalibrate) / sigma (goal <= 0.1) | bias off, intrinsics fixed: the same "
+        "(goal <= 0.1) |\n|---|---|---|---|---|\n"
      << targets.str()
      << "\nThe agreement compares our joint bias-off solve with stereoCalibrate(CALIB_USE_INTRINSIC_GUESS) started "
         "from calibrateCamera: the same problem (both cameras' intrinsics, R, T, the board poses, every residual "
         "weighing the same: weight_by_camera_noise off) on the same float-rounded points of the shared instants; "
-        "sigma is our cam_from_ref sigma.\n\n"
+        "sigma is our cam_from_ref sigma. The intrinsics-fixed agreement is the usual pipeline's: every camera "
+        "calibrated alone by us (bias off), then only the extrinsics and board poses solved, by calibrate_rig with "
+        "every intrinsic held and by stereoCalibrate(CALIB_FIX_INTRINSIC) given the same intrinsics; sigma is then "
+        "the conditional sigma (intrinsics known), a stricter yardstick.\n\n"
         "Notes. The floor's noise is white, per axis the locator's RMS error / sqrt 2; a ratio below 1 is within "
         "the scatter of a few rigs (each figure is an RMS over them). With the bias model off, ours and OpenCV "
         "solve the same problem and land together; the bias (0.14 px RMS in the tilted scenes) then dominates "

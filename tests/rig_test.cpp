@@ -348,5 +348,29 @@ TEST(Rig, InvalidInputIsAStatusWithAMessage) {
   EXPECT_EQ(calibrate_rig(inputs, rig_grid(), bad).status, CalibrationStatus::invalid_input);
 }
 
+TEST(Rig, KnownIntrinsicsAreHeldAndOnlyThePosesSolved) {
+  // stereoCalibrate's CALIB_FIX_INTRINSIC: every intrinsic given (here the truth) and held.
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 3);
+  auto inputs = observe(rig, 0.05, 4);
+  for (size_t c = 0; c < 2; ++c) {
+    inputs[c].start_params = rig.cameras[c].params;
+    for (int k = 0; k < num_params(rig.cameras[c].model); ++k) inputs[c].options.fixed_params.push_back(k);
+  }
+  const RigResult r = calibrate_rig(inputs, rig_grid(), bias_options());
+  ASSERT_TRUE(r.ok()) << r.message;
+  for (size_t c = 0; c < 2; ++c) EXPECT_EQ(r.cameras[c].calibration.intrinsics.params, rig.cameras[c].params);
+  expect_extrinsics_within(r, rig, 4.0);
+  // Known intrinsics leave less to chance than free ones: the baseline's sigma shrinks.
+  const RigResult free_rig = calibrate_rig(observe(rig, 0.05, 4), rig_grid(), bias_options());
+  ASSERT_TRUE(free_rig.ok()) << free_rig.message;
+  EXPECT_LT(r.cameras[1].cam_from_ref_stddev[3], free_rig.cameras[1].cam_from_ref_stddev[3]);
+  // Start values of the wrong length are refused with the camera named.
+  inputs[1].start_params.pop_back();
+  const RigResult bad = calibrate_rig(inputs, rig_grid(), bias_options());
+  EXPECT_EQ(bad.status, CalibrationStatus::invalid_input);
+  EXPECT_NE(bad.message.find("cam1"), std::string::npos) << bad.message;
+  EXPECT_NE(bad.message.find("start_params"), std::string::npos) << bad.message;
+}
+
 }  // namespace
 }  // namespace circlecal

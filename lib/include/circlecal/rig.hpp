@@ -30,6 +30,11 @@ struct RigCameraInput {
   // RigOptions::solve.
   CalibrationOptions options;
   std::vector<ViewObservation> views;
+  // Optional, num_params(options.model) values: the camera's intrinsics start here instead
+  // of at its own calibration (which still gives its start poses). With every parameter in
+  // options.fixed_params they are held there and only the poses are solved: intrinsics
+  // known from an earlier calibration (cv::stereoCalibrate's CALIB_FIX_INTRINSIC).
+  std::vector<double> start_params;
 };
 
 struct RigOptions {

@@ -135,6 +135,10 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     if (in.width <= 0 || in.height <= 0) return fail(CalibrationStatus::invalid_input, who + ": image size must be positive");
     if (!camera_options(options, in).IsValid(&error))
       return fail(CalibrationStatus::invalid_input, who + ": invalid options: " + error);
+    if (!in.start_params.empty()) {
+      const CameraIntrinsics start{in.options.model, in.width, in.height, in.start_params};
+      if (!start.IsValid(&error)) return fail(CalibrationStatus::invalid_input, who + ": start_params: " + error);
+    }
     for (size_t i = 0; i < instants; ++i) {
       const size_t n = in.views[i].points_px.size();
       const std::string at = who + ", instant " + std::to_string(i) + ": ";
@@ -166,6 +170,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
       if (!in.views[i].points_px.empty()) cam.seen.push_back(static_cast<int>(i)), seen_views.push_back(in.views[i]);
     CalibrationOptions start_options = cam.options;
     start_options.compute_covariance = false;
+    if (!in.start_params.empty()) start_options.fixed_params.clear();  // the start poses from a free solve
     cam.start = calibrate(seen_views, grid, in.width, in.height, start_options);
     if (cam.start.status != CalibrationStatus::converged && cam.start.status != CalibrationStatus::not_converged)
       return fail(cam.start.status, "camera " + std::to_string(c) + " ('" + in.name + "') alone: " + cam.start.message);
@@ -173,7 +178,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     cam.start_pose.assign(instants, Pose{});
     for (size_t k = 0; k < cam.seen.size(); ++k)
       if (cam.start.view_used[k]) cam.used[cam.seen[k]] = true, cam.start_pose[cam.seen[k]] = cam.start.cam_from_board[k];
-    cam.intrinsics = cam.start.intrinsics.params;
+    cam.intrinsics = in.start_params.empty() ? cam.start.intrinsics.params : in.start_params;
   }
 
   // Link the cameras: a maximum spanning tree over the number of shared instants, grown
