@@ -148,6 +148,8 @@ std::vector<std::string> write_rig_outputs(const RigRun& run, const GridSpec& gr
   const fs::path out(out_dir);
   if (run.result.cameras.size() == 2)
     set.write((out / "stereo.yaml").string(), [&](const std::string& p) { write_stereo_yaml(p, run.result); });
+  if (kalibr_camchain_supported(run.result, nullptr))
+    set.write((out / "camchain.yaml").string(), [&](const std::string& p) { write_kalibr_camchain(p, run.result); });
   set.write((out / "report.json").string(), [&](const std::string& p) { write_rig_report_json(p, run.result, extras); });
   set.commit();
   return set.targets();

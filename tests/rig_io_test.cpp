@@ -17,6 +17,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include <fstream>
 #include <random>
@@ -190,6 +191,50 @@ TEST_F(RigIo, MixedFisheyeAndPinholeHasNoRectification) {
   EXPECT_FALSE(fs["R"].empty());
   EXPECT_TRUE(fs["R1"].empty());
   EXPECT_TRUE(fs["Q"].empty());
+}
+
+TEST_F(RigIo, KalibrCamchainChainsTheCameras) {
+  // Three cameras, camera 0 not at the reference origin: T_cn_cnm1 maps camN-1's frame to camN's.
+  const Pose left_from_ref{{-0.01, 0.03, 0.02}, {0.02, -0.01, 0.005}};
+  const CameraIntrinsics fish = camera(CameraModel::fisheye4, {400, 401, 320, 240, 0.05, -0.01, 0.002, -0.0005});
+  const CameraIntrinsics plain = camera(CameraModel::opencv4, {615, 613, 316, 242, -0.18, 0.06, -0.0003, 0.0001});
+  RigResult rig = make_rig(kRight, fish, left_from_ref);  // kRight: opencv5 with k3 = 0
+  const Pose third_from_ref{{0.0, -0.04, 0.01}, {-0.2, 0.01, 0.0}};
+  rig.cameras.push_back(rig_camera("thermal", plain, third_from_ref));
+  ASSERT_TRUE(kalibr_camchain_supported(rig, nullptr));
+  const std::string path = dir_.file("camchain.yaml");
+  write_kalibr_camchain(path, rig);
+  const YAML::Node y = YAML::LoadFile(path);
+  ASSERT_TRUE(y["cam0"] && y["cam1"] && y["cam2"] && !y["cam3"]);
+  EXPECT_FALSE(y["cam0"]["T_cn_cnm1"]);
+  EXPECT_EQ(y["cam0"]["distortion_model"].as<std::string>(), "radtan");
+  EXPECT_EQ(y["cam0"]["distortion_coeffs"].as<std::vector<double>>(),
+            std::vector<double>(kRight.params.begin() + 4, kRight.params.begin() + 8));
+  EXPECT_EQ(y["cam1"]["distortion_model"].as<std::string>(), "equidistant");
+  EXPECT_EQ(y["cam1"]["intrinsics"].as<std::vector<double>>(), std::vector<double>(fish.params.begin(), fish.params.begin() + 4));
+  EXPECT_EQ(y["cam2"]["resolution"].as<std::vector<int>>(), (std::vector<int>{640, 480}));
+  EXPECT_EQ(y["cam2"]["rostopic"].as<std::string>(), "/thermal/image_raw");
+  EXPECT_EQ(y["cam2"]["cam_overlaps"].as<std::vector<int>>(), std::vector<int>{1});
+  const Pose from_ref[3] = {left_from_ref, kRightFromRef, third_from_ref};
+  for (const Eigen::Vector3d& x : scene_points()) {
+    for (int n = 1; n < 3; ++n) {
+      Eigen::Matrix4d t;
+      const YAML::Node rows = y["cam" + std::to_string(n)]["T_cn_cnm1"];
+      ASSERT_EQ(rows.size(), 4u);
+      for (int i = 0; i < 4; ++i)
+        for (int k = 0; k < 4; ++k) t(i, k) = rows[i][k].as<double>();
+      const Eigen::Vector3d prev = apply(from_ref[n - 1], x), mine = apply(from_ref[n], x);
+      EXPECT_LT((t * prev.homogeneous() - mine.homogeneous()).norm(), 1e-12) << "cam" << n;
+    }
+  }
+  // A lens Kalibr cannot hold: refused with the camera named, nothing written.
+  rig.cameras[0].calibration.intrinsics = kLeft;  // opencv5, k3 = -0.01
+  std::string why;
+  EXPECT_FALSE(kalibr_camchain_supported(rig, &why));
+  EXPECT_NE(why.find("'left'"), std::string::npos) << why;
+  const std::string refused = dir_.file("refused.yaml");
+  EXPECT_THROW(write_kalibr_camchain(refused, rig), Error);
+  EXPECT_FALSE(fs::exists(refused));
 }
 
 TEST_F(RigIo, CameramodelCarriesRtCamRef) {

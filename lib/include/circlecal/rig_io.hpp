@@ -34,6 +34,16 @@ Pose second_from_first(const RigResult& rig, std::size_t first = 0, std::size_t 
 //   rms_reprojection_error_px (the rig's).
 void write_stereo_yaml(const std::string& path, const RigResult& rig, std::size_t first = 0, std::size_t second = 1);
 
+// Kalibr's camchain.yaml for the rig (Kalibr's own calibration output, read by its tools
+// and by e.g. OpenVINS and VINS-Fusion): per camera camN (rig order) camera_model pinhole,
+// intrinsics [fu, fv, pu, pv], distortion_model and distortion_coeffs, resolution [w, h],
+// rostopic /NAME/image_raw; from cam1 on, T_cn_cnm1 (4x4: x_camN = T x_camN-1, metres) and
+// cam_overlaps [N-1]. Kalibr's lenses are radtan (k1 k2 p1 p2) and equidistant (= fisheye4),
+// so the file exists only for pinhole (radtan zeros), opencv4, opencv5 with k3 exactly 0
+// (fix_k3) and fisheye4 cameras: kalibr_camchain_supported() says which, and why not.
+bool kalibr_camchain_supported(const RigResult& rig, std::string* why);
+void write_kalibr_camchain(const std::string& path, const RigResult& rig);
+
 // Run context of the rig's report.json.
 struct RigCameraTruthFigures {
   double rotation_error_rad = 0.0;    // angle of R_est R_true^T of cam_from_ref

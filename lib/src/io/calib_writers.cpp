@@ -16,17 +16,13 @@
 
 namespace circlecal {
 
-namespace {
+namespace io_detail {
 
 std::string format_g17(double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.17g", v);
   return buf;
 }
-
-}  // namespace
-
-namespace io_detail {
 
 void check_intrinsics(const std::string& path, const CalibrationResult& r) {
   const CameraIntrinsics& c = r.intrinsics;
@@ -63,6 +59,8 @@ nlohmann::json parameters_json(const CalibrationResult& r) {
 }
 
 }  // namespace io_detail
+
+using io_detail::format_g17;
 
 using io_detail::check_intrinsics;
 

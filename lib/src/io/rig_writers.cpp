@@ -48,6 +48,77 @@ Pose second_from_first(const RigResult& rig, std::size_t first, std::size_t seco
   return {angle_axis_of(R), b.translation_m - R * a.translation_m};
 }
 
+namespace {
+
+// A camera's Kalibr distortion model and coefficients; false when Kalibr has none for it.
+bool kalibr_lens(const CameraIntrinsics& c, std::string* model, std::vector<double>* coeffs) {
+  const std::vector<double> d(c.params.begin() + 4, c.params.end());
+  switch (c.model) {
+    case CameraModel::pinhole: *model = "radtan", *coeffs = {0.0, 0.0, 0.0, 0.0}; return true;
+    case CameraModel::opencv4: *model = "radtan", *coeffs = d; return true;
+    case CameraModel::opencv5:
+      if (d[4] != 0.0) return false;
+      *model = "radtan", *coeffs = {d.begin(), d.begin() + 4};
+      return true;
+    case CameraModel::fisheye4: *model = "equidistant", *coeffs = d; return true;
+    default: return false;
+  }
+}
+
+}  // namespace
+
+bool kalibr_camchain_supported(const RigResult& rig, std::string* why) {
+  for (const RigCameraResult& cam : rig.cameras) {
+    std::string model;
+    std::vector<double> coeffs;
+    const CameraIntrinsics& c = cam.calibration.intrinsics;
+    if (static_cast<int>(c.params.size()) == num_params(c.model) && kalibr_lens(c, &model, &coeffs)) continue;
+    if (why)
+      *why = "camera '" + cam.name + "' is " + to_string(c.model) +
+             (c.model == CameraModel::opencv5 ? " with k3 != 0" : "") +
+             ", which Kalibr's lenses (radtan k1 k2 p1 p2, equidistant) cannot hold; "
+             "calibrate with pinhole, opencv4, opencv5 with fix_k3, or fisheye4";
+    return false;
+  }
+  return true;
+}
+
+void write_kalibr_camchain(const std::string& path, const RigResult& rig) {
+  std::string why;
+  if (!kalibr_camchain_supported(rig, &why)) throw Error("cannot write '" + path + "': " + why);
+  auto list = [](const std::vector<double>& v) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + io_detail::format_g17(v[i]);
+    return s + "]";
+  };
+  std::string text;
+  for (std::size_t n = 0; n < rig.cameras.size(); ++n) {
+    const CalibrationResult& r = rig.cameras[n].calibration;
+    io_detail::check_intrinsics(path, r);
+    const CameraIntrinsics& c = r.intrinsics;
+    std::string model;
+    std::vector<double> coeffs;
+    kalibr_lens(c, &model, &coeffs);
+    text += "cam" + std::to_string(n) + ":\n";
+    if (n > 0) {
+      const Pose rel = second_from_first(rig, n - 1, n);
+      const Eigen::Matrix3d R = rotation_matrix(rel.rotation_rad);
+      text += "  T_cn_cnm1:\n";
+      for (int i = 0; i < 3; ++i)
+        text += "  - " + list({R(i, 0), R(i, 1), R(i, 2), rel.translation_m[i]}) + "\n";
+      text += "  - [0.0, 0.0, 0.0, 1.0]\n";
+      text += "  cam_overlaps: [" + std::to_string(n - 1) + "]\n";
+    }
+    text += "  camera_model: pinhole\n";
+    text += "  distortion_coeffs: " + list(coeffs) + "\n";
+    text += "  distortion_model: " + model + "\n";
+    text += "  intrinsics: " + list({c.params[0], c.params[1], c.params[2], c.params[3]}) + "\n";
+    text += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+    text += "  rostopic: /" + rig.cameras[n].name + "/image_raw\n";
+  }
+  write_file_atomically(path, text);
+}
+
 double rig_baseline_m(const Pose& cam_from_ref) { return cam_from_ref.translation_m.norm(); }
 
 void write_stereo_yaml(const std::string& path, const RigResult& rig, std::size_t first, std::size_t second) {

@@ -9,6 +9,9 @@
 
 namespace circlecal::io_detail {
 
+// %.17g: a double's round-trip text.
+std::string format_g17(double v);
+
 // [{name, value, sigma}] per parameter (parameter_names order); sigma null when not computed.
 nlohmann::json parameters_json(const CalibrationResult& r);
 
