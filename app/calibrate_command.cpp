@@ -63,7 +63,7 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
     }
     std::printf("\n");
   }
-  if (!result.full_covariance.empty()) {
+  if (!result.compact_covariance.empty()) {
     const UncertaintySummary u = uncertainty_of(run);
     const std::string at = u.range_m > 0.0 ? "at " + std::to_string(u.range_m) + " m" : "at infinity";
     std::printf("  projection uncertainty %s (mrcal rms-stdev, 1 sigma, observation sigma %.4f px): observed region "

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "covariance_check.hpp"
+
 #include <cmath>
 
 using circlecal::CameraIntrinsics;
@@ -186,15 +188,17 @@ TEST(ProjectionUncertainty, PropagatesTheIntrinsicsCovariance) {
   const std::vector<Eigen::Vector2d> samples = region_samples(region, 16.0);
   // Principal point with sigma 0.3 px in x and y (poses certain): every pixel moves by
   // that in x and in y, rms-stdev sqrt((0.09 + 0.09) / 2) = 0.3.
-  cal.full_covariance.assign(total * total, 0.0);
-  cal.full_covariance[2 * total + 2] = cal.full_covariance[3 * total + 3] = 0.09;
+  std::vector<double> cov(total * total, 0.0);
+  cov[2 * total + 2] = cov[3 * total + 3] = 0.09;
+  cal.compact_covariance = test::dense_as_compact(cov, total);
   ProjectionUncertainty u = projection_uncertainty(cal, samples);
   ASSERT_GT(u.count, 100);
   EXPECT_NEAR(u.rms_px, 0.3, 1e-6);
   EXPECT_NEAR(u.max_px, 0.3, 1e-6);
   // fx with sigma 2 px: u - cx = fx * x moves by x * 2, i.e. |u - cx| / fx * 2, in x only.
-  std::fill(cal.full_covariance.begin(), cal.full_covariance.end(), 0.0);
-  cal.full_covariance[0] = 4.0;
+  std::fill(cov.begin(), cov.end(), 0.0);
+  cov[0] = 4.0;
+  cal.compact_covariance = test::dense_as_compact(cov, total);
   u = projection_uncertainty(cal, samples);
   double sum2 = 0.0;
   int n = 0;
@@ -209,13 +213,14 @@ TEST(ProjectionUncertainty, PropagatesTheIntrinsicsCovariance) {
   // One board, its rotation uncertain by 1 mrad about y, everything else exact: at
   // infinity the ray turns with the (only) frame, by 1 mrad, so q moves by fx * 1e-3 / cos^2
   // at the centre: 0.5 px (the angle-axis derivative turns the axis by ~1e-3 rad only).
-  std::fill(cal.full_covariance.begin(), cal.full_covariance.end(), 0.0);
-  cal.full_covariance[5 * total + 5] = 1e-6;
+  std::fill(cov.begin(), cov.end(), 0.0);
+  cov[5 * total + 5] = 1e-6;
+  cal.compact_covariance = test::dense_as_compact(cov, total);
   const auto var = projection_covariance(cal, Eigen::Vector2d(320.0, 240.0));
   ASSERT_TRUE(var);
   EXPECT_NEAR(std::sqrt(var->trace()), 0.5, 0.005);
   // A covariance of the wrong size gives nothing.
-  cal.full_covariance.assign(9, 0.0);
+  cal.compact_covariance = test::dense_as_compact(std::vector<double>(9, 0.0), 3);
   EXPECT_EQ(projection_uncertainty(cal, samples).count, 0);
 }
 

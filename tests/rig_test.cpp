@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "covariance_check.hpp"
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <functional>
@@ -322,6 +324,17 @@ TEST(Rig, BoardWarpIsRecovered) {
       EXPECT_LT(std::abs(cal.calobject_warp_m[k] - warp[k]), 4.0 * cal.calobject_warp_sigma_m[k]) << "warp " << k;
   }
   expect_extrinsics_within(r, rig, 4.0);
+}
+
+// Each camera's compact covariance (A Sigma A^T of the joint one) against its dense
+// full_covariance: param_covariance, the warp sigma, the projection uncertainty.
+TEST(Rig, CompactCovarianceMatchesTheDenseOne) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 61);
+  RigOptions o = bias_options();
+  o.solve.board_warp = true;
+  const RigResult r = calibrate_rig(observe(rig, 0.05, 62, Eigen::Vector2d(0.0015, -0.0008)), rig_grid(), o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  for (size_t c = 0; c < 2; ++c) test::expect_compact_matches_dense(r.cameras[c].calibration);
 }
 
 TEST(Rig, InvalidInputIsAStatusWithAMessage) {

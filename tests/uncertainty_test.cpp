@@ -73,7 +73,7 @@ void check_coverage(double range_m) {
     ASSERT_EQ(views.size(), poses.size());
     const CalibrationResult est = calibrate(views, grid, truth.width, truth.height, options);
     ASSERT_TRUE(est.ok()) << est.message;
-    ASSERT_FALSE(est.full_covariance.empty());
+    ASSERT_FALSE(est.compact_covariance.empty());
     for (const Eigen::Vector2d& q : pixels) {
       const auto q_est = estimated_projection(truth, poses, est, q, range_m);
       // The covariance at the estimated camera's pixel of that point (a first-order match).
@@ -114,10 +114,10 @@ TEST(Uncertainty, FramesAbsorbTheImpliedRotation) {
   ASSERT_TRUE(est.ok());
   CalibrationResult intrinsics_only = est;
   const int n = static_cast<int>(est.intrinsics.params.size());
-  const int total = static_cast<int>(std::lround(std::sqrt(static_cast<double>(est.full_covariance.size()))));
-  for (int i = 0; i < total; ++i)
-    for (int k = 0; k < total; ++k)
-      if (i >= n || k >= n) intrinsics_only.full_covariance[static_cast<std::size_t>(i) * total + k] = 0.0;
+  CompactCovariance& cov = intrinsics_only.compact_covariance;
+  cov.map.bottomRows(cov.size() - n).setZero();
+  cov.block.clear();
+  cov.block_start.clear();
   const std::vector<Eigen::Vector2d> samples = image_samples(truth.width, truth.height, 64.0);
   const ProjectionUncertainty full = projection_uncertainty(est, samples);
   const ProjectionUncertainty fixed_rays = projection_uncertainty(intrinsics_only, samples);

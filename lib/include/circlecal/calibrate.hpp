@@ -82,6 +82,30 @@ struct PointIndex {
   int point = 0;
 };
 
+// A covariance over N variables in a form whose size is linear in N (the board poses of a
+// calibration: none of them shares a residual with another, so their joint covariance is a
+// block diagonal plus a low-rank part; calibrate.cpp's note):
+//   Sigma = map * shared * map^T + sum_b (block[b] at rows and columns block_start[b]...)
+// shared m x m (m: the few shared parameters, intrinsics and warp), map N x m (zero rows for
+// held parameters), block[b] the b-th pose's own part. Empty when not computed.
+struct CompactCovariance {
+  Eigen::MatrixXd shared;
+  Eigen::MatrixXd map;
+  std::vector<int> block_start;
+  std::vector<Eigen::MatrixXd> block;
+  int size() const { return static_cast<int>(map.rows()); }
+  bool empty() const { return map.rows() == 0; }
+};
+
+// left * Sigma * right^T (left k x N, right l x N), in O(N) for the compact form.
+Eigen::MatrixXd covariance_product(const CompactCovariance& covariance, const Eigen::MatrixXd& left,
+                                   const Eigen::MatrixXd& right);
+// The count x count diagonal block of Sigma at rows and columns [first, first + count).
+Eigen::MatrixXd covariance_block(const CompactCovariance& covariance, int first, int count);
+
+// CalibrationResult::full_covariance is filled up to this many variables (2,000: 32 MB).
+constexpr int full_covariance_max_size = 2000;
+
 struct CalibrationResult {
   CalibrationStatus status = CalibrationStatus::invalid_input;
   std::string message;
@@ -93,11 +117,15 @@ struct CalibrationResult {
   // order: the n intrinsics (param_covariance is its top-left block), then, for each used
   // view in input order (view_used), its cam_from_board rotation_rad (x, y, z) and
   // translation_m (x, y, z); with options.board_warp, the 2 warp parameters last. Scaled by observation_sigma_px^2 (J^T J inverse times the
-  // residual variance); zero rows/columns for held parameters. Empty when not computed.
+  // residual variance); zero rows/columns for held parameters. Empty when not computed, and
+  // above full_covariance_max_size variables (N^2 doubles): compact_covariance holds it.
   std::vector<double> full_covariance;
+  // The same covariance (same order and scaling) in compact form, whatever the view count;
+  // what the projection uncertainty and the warp sigma use. Empty when not computed.
+  CompactCovariance compact_covariance;
   double observation_sigma_px = 0.0;         // sqrt(sum |r|^2 / (residuals - free parameters))
   // With options.board_warp: the two warp parameters (metres, board z at the centre of each
-  // parabola) and their sigma; they are the last 2 rows/columns of full_covariance. Empty otherwise.
+  // parabola) and their sigma; they are the last 2 rows/columns of the covariance. Empty otherwise.
   std::vector<double> calobject_warp_m;
   std::vector<double> calobject_warp_sigma_m;
   // The projection's uncertainty at infinity over the observed region (the hull of the

@@ -66,7 +66,7 @@ std::vector<Eigen::Vector2d> region_samples(const std::vector<Eigen::Vector2d>& 
 // How uncertain the camera's projection is, as mrcal defines it (mrcal 2.x
 // projection_uncertainty, "mean-frames"): the observation noise (observation_sigma_px, from
 // the residuals) is propagated through every optimised variable, intrinsics and board poses
-// (CalibrationResult::full_covariance). At pixel q the ray v = unproject(q) is taken at the
+// (CalibrationResult::compact_covariance). At pixel q the ray v = unproject(q) is taken at the
 // range (r v; at infinity only the direction, no translation) and expressed in every board
 // frame i, p_i = T_i^-1 (r v). A perturbed calibration maps these back through its perturbed
 // poses and averages them, p' = mean_i T'_i p_i, then projects with its perturbed

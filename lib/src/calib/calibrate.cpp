@@ -80,7 +80,7 @@ struct SolveOutput {
   ceres::Solver::Summary summary;
   std::vector<double> stddev;
   std::vector<double> covariance;  // n x n row-major, scaled by the residual variance; empty: none
-  std::vector<double> full_covariance;  // [intrinsics, poses], same scaling (CalibrationResult)
+  CompactCovariance full;               // [intrinsics, poses, warp], same scaling (CalibrationResult)
   double observation_sigma_px = 0.0;    // sqrt(sum r^2 / dof)
 };
 
@@ -97,7 +97,7 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   ceres::Solve(calib::solver_options(options, spec.bias_model, precision), &problem, &out.summary);
   if (!covariance) return out;
 
-  // The covariance over [intrinsics, poses, warp] (CalibrationResult::full_covariance),
+  // The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance),
   // from a copy of the problem without manifolds (every column there; held ones are then
   // left out). With the bias model, the plain residuals' Jacobian at the same parameters:
   // the bias changes it by ~1e-4 of itself (its derivatives are the bias's, a fraction of a
@@ -114,8 +114,8 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   std::vector<bool> eliminate(blocks.size(), true);  // the poses
   eliminate.front() = false;                          // the intrinsics
   if (spec.warp) eliminate.back() = false;            // the warp
-  Eigen::MatrixXd full = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
-  if (full.size() == 0) return out;
+  CompactCovariance full = calib::inverse_jtj(&jacobian_problem, blocks, eliminate, held);
+  if (full.empty()) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
   // residuals, also under a robust loss).
   const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(p->poses.size()) +
@@ -125,13 +125,12 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   const double variance = calib::inlier_sum_sq(o, calib::evaluate_residuals(o)) / dof;
   out.observation_sigma_px = std::sqrt(variance);
   if (spec.aspect > 0.0) calib::tie_aspect(&full, 0, spec.aspect);
-  full *= variance;
-  out.full_covariance.resize(static_cast<size_t>(total) * total);
-  for (int i = 0; i < total; ++i)
-    for (int k = 0; k < total; ++k) out.full_covariance[static_cast<size_t>(i) * total + k] = full(i, k);
+  calib::scale_covariance(&full, variance);
+  out.full = std::move(full);
+  const Eigen::MatrixXd intrinsics = covariance_block(out.full, 0, n);
   out.covariance.resize(static_cast<size_t>(n) * n);
   for (int i = 0; i < n; ++i)
-    for (int k = 0; k < n; ++k) out.covariance[i * n + k] = out.full_covariance[static_cast<size_t>(i) * total + k];
+    for (int k = 0; k < n; ++k) out.covariance[i * n + k] = intrinsics(i, k);
   out.stddev.resize(n);
   for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, out.covariance[i * n + i]));
   return out;
@@ -361,14 +360,16 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.intrinsics.params = p.intrinsics;
   result.param_stddev = out.stddev;
   result.param_covariance = out.covariance;
-  result.full_covariance = out.full_covariance;
+  result.compact_covariance = out.full;
+  result.full_covariance = calib::full_covariance_of(out.full);
   result.observation_sigma_px = out.observation_sigma_px;
   if (options.board_warp) {
     result.calobject_warp_m = {p.warp[0], p.warp[1]};
-    const std::size_t total = static_cast<std::size_t>(n) + 6 * pv.used.size() + 2;
-    if (result.full_covariance.size() == total * total)
-      for (std::size_t k = total - 2; k < total; ++k)
-        result.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, result.full_covariance[k * total + k])));
+    const int total = result.compact_covariance.size();
+    if (total == n + 6 * static_cast<int>(pv.used.size()) + 2) {
+      const Eigen::MatrixXd warp = covariance_block(result.compact_covariance, total - 2, 2);
+      for (int k = 0; k < 2; ++k) result.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, warp(k, k))));
+    }
   }
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());

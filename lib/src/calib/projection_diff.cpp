@@ -216,10 +216,10 @@ std::optional<UncertaintyBasis> uncertainty_basis(const CalibrationResult& calib
   // [intrinsics, poses] and, with the board warp, its 2 parameters last (q' does not depend
   // on them: their columns of J are zero).
   const int core = n + 6 * static_cast<int>(poses.size());
-  const std::size_t size = calibration.full_covariance.size();
-  const int total = size == static_cast<std::size_t>(core + 2) * (core + 2) ? core + 2 : core;
+  const CompactCovariance& cov = calibration.compact_covariance;
+  const int total = cov.size();
   if (!options.IsValid(nullptr) || n != num_params(camera.model) || poses.empty() ||
-      size != static_cast<std::size_t>(total) * total)
+      (total != core && total != core + 2))
     return std::nullopt;
   const bool finite = options.range_m > 0.0;
   const double u = static_cast<double>(poses.size());
@@ -241,18 +241,14 @@ std::optional<UncertaintyBasis> uncertainty_basis(const CalibrationResult& calib
       }
     }
   }
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> cov(
-      calibration.full_covariance.data(), total, total);
   UncertaintyBasis basis;
   basis.n = n;
-  basis.c_ii = cov.topLeftCorner(n, n);
-  std::array<Eigen::MatrixXd, 4> bc;
+  basis.c_ii = covariance_block(cov, 0, n);
+  const Eigen::MatrixXd intrinsics = Eigen::MatrixXd::Identity(n, total);
   for (int j = 0; j < 4; ++j) {
-    bc[j] = b[j] * cov;
-    basis.r[j] = bc[j].leftCols(n);
+    basis.r[j] = covariance_product(cov, b[j], intrinsics);
+    for (int l = 0; l < 4; ++l) basis.p[j][l] = covariance_product(cov, b[j], b[l]);
   }
-  for (int j = 0; j < 4; ++j)
-    for (int l = 0; l < 4; ++l) basis.p[j][l] = bc[j] * b[l].transpose();
   return basis;
 }
 

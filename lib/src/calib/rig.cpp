@@ -280,7 +280,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   const int total = static_cast<int>(held.size());
 
   ceres::Solver::Summary summary;
-  Eigen::MatrixXd covariance;  // total x total, scaled by the residual variance; empty: none
+  CompactCovariance covariance;  // total variables, scaled by the residual variance; empty: none
   const bool bias_model = options.solve.bias == BiasCorrection::model;
   auto solve = [&](bool with_covariance) {
     ceres::Problem problem;
@@ -288,7 +288,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     for (Camera& cam : cams)
       calib::hold_params(cam.intrinsics.data(), static_cast<int>(cam.intrinsics.size()), cam.fixed, &problem);
     ceres::Solve(calib::solver_options(options.solve, bias_model, calib::Precision::full), &problem, &summary);
-    covariance.resize(0, 0);
+    covariance = {};
     if (!with_covariance) return summary;
     // As calibrate(): the plain residuals' Jacobian, scaled by the residual variance.
     ceres::Problem jacobian_problem;
@@ -297,14 +297,15 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     for (size_t b = 0; b < blocks.size(); ++b)
       if (!jacobian_problem.HasParameterBlock(blocks[b]))
         jacobian_problem.AddParameterBlock(blocks[b], block_size[b]);
-    Eigen::MatrixXd inv = calib::dense_inverse_jtj(&jacobian_problem, blocks, eliminate, held);
+    CompactCovariance inv = calib::inverse_jtj(&jacobian_problem, blocks, eliminate, held);
     const int dof = residual_count - free_params;
-    if (inv.size() == 0 || dof <= 0) return summary;
+    if (inv.empty() || dof <= 0) return summary;
     const double variance = calib::inlier_sum_sq(obs, calib::evaluate_residuals(obs)) / dof;
     result.observation_sigma_px = std::sqrt(variance);
     for (size_t c = 0; c < inputs.size(); ++c)
       if (cams[c].spec.aspect > 0.0) calib::tie_aspect(&inv, intrinsics_col[c], cams[c].spec.aspect);
-    covariance = inv * variance;
+    calib::scale_covariance(&inv, variance);
+    covariance = std::move(inv);
     return summary;
   };
   // With outlier rounds on, a view the start cannot explain (a synchronisation slip, a
@@ -408,7 +409,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
     for (const PointIndex& o : rejected)
       if (group_of[o.view].first == static_cast<int>(c)) r.outliers.push_back({group_of[o.view].second, o.point});
     const int n = static_cast<int>(cam.intrinsics.size());
-    if (covariance.size() > 0) {
+    if (!covariance.empty()) {
       // This camera's covariance over [intrinsics, cam_from_board per used instant, warp]:
       // A Sigma A^T with A the derivative of those in the joint parameters.
       const int m = n + 6 * static_cast<int>(used.size()) + (options.solve.board_warp ? 2 : 0);
@@ -431,20 +432,23 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
         for (int i = 0; i < 2; ++i) entries.emplace_back(m - 2 + i, warp_col + i, 1.0);
       Eigen::SparseMatrix<double, Eigen::RowMajor> a(m, total);
       a.setFromTriplets(entries.begin(), entries.end());
-      const Eigen::MatrixXd a_cov = a * covariance;
-      const Eigen::MatrixXd cov = a_cov * a.transpose();
-      r.full_covariance.assign(cov.data(), cov.data() + cov.size());  // symmetric: row- = column-major
+      r.compact_covariance = calib::transformed_covariance(covariance, a);
+      r.full_covariance = calib::full_covariance_of(r.compact_covariance);
+      const Eigen::MatrixXd cov = covariance_block(r.compact_covariance, 0, n);
       r.param_covariance.resize(static_cast<size_t>(n) * n);
       r.param_stddev.resize(n);
       for (int i = 0; i < n; ++i) {
         for (int k = 0; k < n; ++k) r.param_covariance[static_cast<size_t>(i) * n + k] = cov(i, k);
         r.param_stddev[i] = std::sqrt(std::max(0.0, cov(i, i)));
       }
-      if (c > 0)
-        for (int k = 0; k < 6; ++k)
-          out.cam_from_ref_stddev[k] = std::sqrt(std::max(0.0, covariance(ref_col[c] + k, ref_col[c] + k)));
-      if (options.solve.board_warp)
-        for (int k = m - 2; k < m; ++k) r.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, cov(k, k))));
+      if (c > 0) {
+        const Eigen::MatrixXd ref = covariance_block(covariance, ref_col[c], 6);
+        for (int k = 0; k < 6; ++k) out.cam_from_ref_stddev[k] = std::sqrt(std::max(0.0, ref(k, k)));
+      }
+      if (options.solve.board_warp) {
+        const Eigen::MatrixXd w = covariance_block(r.compact_covariance, m - 2, 2);
+        for (int k = 0; k < 2; ++k) r.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, w(k, k))));
+      }
     }
     if (options.solve.board_warp) r.calobject_warp_m = {warp[0], warp[1]};
     calib::fill_view_results(inputs[c].views, used, poses, res, inlier, object, grid.radius_m, &r);
@@ -462,7 +466,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   for (bool u : result.instant_used) used_instants += u ? 1 : 0;
   msg << "; " << inputs.size() << " cameras, " << used_instants << " of " << instants << " instants, RMS "
       << result.rms_reprojection_error_px << " px, " << rejected.size() << " outliers";
-  if (options.solve.compute_covariance && covariance.size() == 0) msg << "; covariance unavailable (rank-deficient)";
+  if (options.solve.compute_covariance && covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
   result.message = msg.str();
   return result;
 }

@@ -134,9 +134,8 @@ std::set<int> held_params(const CalibrationOptions& options) {
   return fixed;
 }
 
-void tie_aspect(Eigen::MatrixXd* covariance, int offset, double aspect) {
-  covariance->row(offset + 1) = aspect * covariance->row(offset);
-  covariance->col(offset + 1) = aspect * covariance->col(offset);
+void tie_aspect(CompactCovariance* covariance, int offset, double aspect) {
+  covariance->map.row(offset + 1) = aspect * covariance->map.row(offset);
 }
 
 void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Problem* problem) {
@@ -210,8 +209,8 @@ bool invert_spd(const Eigen::MatrixXd& a, Eigen::MatrixXd* inverse) {
 
 }  // namespace
 
-Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                                  const std::vector<bool>& eliminate, const std::vector<bool>& held) {
+CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
+                              const std::vector<bool>& eliminate, const std::vector<bool>& held) {
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = blocks;
   eo.num_threads = 1;
@@ -286,32 +285,51 @@ Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<dou
     g[e] = dinv[e] * b.transpose();
     schur.noalias() -= b * g[e];
   }
-  Eigen::MatrixXd skk;
-  if (!invert_spd(0.5 * (schur + schur.transpose()), &skk)) return {};
-  // The inverse, scaled back: [S^-1, -S^-1 G^T; -G S^-1, D^-1 + G S^-1 G^T].
-  Eigen::MatrixXd full = Eigen::MatrixXd::Zero(total, total);
-  for (int i = 0; i < m; ++i)
-    for (int k = 0; k < m; ++k) full(kept_cols[i], kept_cols[k]) = skk(i, k) * sk[i] * sk[k];
-  std::vector<Eigen::MatrixXd> h(ne);  // G_e S^-1
-  for (int e = 0; e < ne; ++e) h[e] = g[e] * skk;
+  CompactCovariance out;
+  if (!invert_spd(0.5 * (schur + schur.transpose()), &out.shared)) return {};
+  // The inverse, scaled back: [S^-1, -S^-1 G^T; -G S^-1, D^-1 + G S^-1 G^T], i.e. map rows
+  // sk (kept) and -se G (eliminated), blocks se D^-1 se.
+  out.map = Eigen::MatrixXd::Zero(total, m);
+  for (int i = 0; i < m; ++i) out.map(kept_cols[i], i) = sk[i];
   for (int e = 0; e < ne; ++e) {
-    for (int r = 0; r < elim_size[e]; ++r) {
-      const int row = elim_start[e] + r;
-      for (int i = 0; i < m; ++i) {
-        const double v = -h[e](r, i) * se[e][r] * sk[i];
-        full(row, kept_cols[i]) = v;
-        full(kept_cols[i], row) = v;
-      }
-    }
-    for (int f = 0; f < ne; ++f) {
-      Eigen::MatrixXd block = h[e] * g[f].transpose();
-      if (f == e) block += dinv[e];
-      for (int r = 0; r < elim_size[e]; ++r)
-        for (int c = 0; c < elim_size[f]; ++c)
-          full(elim_start[e] + r, elim_start[f] + c) = block(r, c) * se[e][r] * se[f][c];
-    }
+    out.map.middleRows(elim_start[e], elim_size[e]) = -(se[e].asDiagonal() * g[e]);
+    out.block_start.push_back(elim_start[e]);
+    out.block.push_back(se[e].asDiagonal() * dinv[e] * se[e].asDiagonal());
   }
-  return full;
+  return out;
+}
+
+void scale_covariance(CompactCovariance* covariance, double factor) {
+  covariance->shared *= factor;
+  for (Eigen::MatrixXd& b : covariance->block) b *= factor;
+}
+
+CompactCovariance transformed_covariance(const CompactCovariance& covariance,
+                                         const Eigen::SparseMatrix<double, Eigen::RowMajor>& a) {
+  CompactCovariance out;
+  out.shared = covariance.shared;
+  out.map = a * covariance.map;
+  const Eigen::SparseMatrix<double, Eigen::ColMajor> by_col = a;
+  for (std::size_t b = 0; b < covariance.block.size(); ++b) {
+    const int s = covariance.block_start[b], z = static_cast<int>(covariance.block[b].rows());
+    int lo = static_cast<int>(a.rows()), hi = -1;  // the rows of A on this block's columns
+    for (int c = s; c < s + z; ++c)
+      for (Eigen::SparseMatrix<double, Eigen::ColMajor>::InnerIterator it(by_col, c); it; ++it)
+        lo = std::min(lo, static_cast<int>(it.row())), hi = std::max(hi, static_cast<int>(it.row()));
+    if (hi < lo) continue;
+    const Eigen::MatrixXd ab = Eigen::MatrixXd(by_col.block(lo, s, hi - lo + 1, z));
+    out.block_start.push_back(lo);
+    out.block.push_back(ab * covariance.block[b] * ab.transpose());
+  }
+  return out;
+}
+
+std::vector<double> full_covariance_of(const CompactCovariance& covariance) {
+  const int size = covariance.size();
+  if (size > full_covariance_max_size) return {};
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> full =
+      covariance_block(covariance, 0, size);
+  return std::vector<double>(full.data(), full.data() + full.size());
 }
 
 std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
@@ -389,7 +407,7 @@ void fill_view_results(const std::vector<ViewObservation>& views, const std::vec
     total_n += cnt;
   }
   result->rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
-  if (!result->full_covariance.empty()) {
+  if (!result->compact_covariance.empty()) {
     const ProjectionUncertainty u = projection_uncertainty(*result, region_samples(region, 16.0), UncertaintyOptions{});
     result->projection_sigma_rms_px = u.rms_px;
     result->projection_sigma_max_px = u.max_px;

@@ -10,6 +10,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
+#include <Eigen/Sparse>
 #include <array>
 #include <functional>
 #include <set>
@@ -70,9 +71,9 @@ int add_residuals(const Observations& obs, const CalibrationOptions& options, bo
 // The intrinsics a camera's options hold: fixed_params and the fix_* switches.
 std::set<int> held_params(const CalibrationOptions& options);
 
-// fix_aspect_ratio in a covariance: fy (column offset + 1) = aspect * fx (offset), so fy's
+// fix_aspect_ratio in a covariance: fy (variable offset + 1) = aspect * fx (offset), so fy's
 // row and column are fx's, scaled.
-void tie_aspect(Eigen::MatrixXd* covariance, int offset, double aspect);
+void tie_aspect(CompactCovariance* covariance, int offset, double aspect);
 
 // Holds the listed parameters of an intrinsics block of n (all of them: constant).
 void hold_params(double* block, int n, const std::set<int>& fixed, ceres::Problem* problem);
@@ -92,12 +93,26 @@ ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bi
 // inverse(J^T J) over `blocks` (in that column order) of `problem`, J its Jacobian; columns
 // with held[c] are left out (zero rows and columns). The blocks with eliminate[b] (poses:
 // no residual holds two of them) are eliminated by their Schur complement, so the cost is
-// that of the few shared parameters, not of every column. Empty when rank-deficient (the
-// reciprocal condition of a Jacobi-scaled pose block or of the Schur complement below
-// 1e-14, as ceres's DENSE_SVD). Dense, so that the result does not depend on heap
-// addresses as ceres::Covariance's elimination order does.
-Eigen::MatrixXd dense_inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                                  const std::vector<bool>& eliminate, const std::vector<bool>& held);
+// that of the few shared parameters, not of every column; the result is in compact form
+// (calibrate.hpp), of size linear in the columns: shared = S^-1, map rows the Jacobi scale
+// (kept columns) and -G_e (eliminated block e, G_e = D_e^-1 B_e^T), blocks D_e^-1. Empty when
+// rank-deficient (the reciprocal condition of a Jacobi-scaled pose block or of the Schur
+// complement below 1e-14, as ceres's DENSE_SVD). Dense, so that the result does not depend
+// on heap addresses as ceres::Covariance's elimination order does.
+CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
+                              const std::vector<bool>& eliminate, const std::vector<bool>& held);
+
+// Multiplies a covariance by `factor` (the residual variance).
+void scale_covariance(CompactCovariance* covariance, double factor);
+
+// A Sigma A^T in compact form, A sparse; the rows of A on a block's columns should be few
+// (each block of the result spans them).
+CompactCovariance transformed_covariance(const CompactCovariance& covariance,
+                                         const Eigen::SparseMatrix<double, Eigen::RowMajor>& a);
+
+// The dense N x N matrix of a covariance, row-major, when N is at most
+// full_covariance_max_size (CalibrationResult::full_covariance); empty otherwise.
+std::vector<double> full_covariance_of(const CompactCovariance& covariance);
 
 // The k-sigma outlier rounds: solve(false) then, while options ask for it, reject every
 // inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again
@@ -113,7 +128,7 @@ std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, cons
 
 // One camera's per-view figures: view_used, cam_from_board, residuals_px (NaN where not
 // observed), bias_px, view_rms_px and rms_reprojection_error_px over the inliers, and the
-// projection uncertainty when full_covariance is set. used[k] is the input view of group
+// projection uncertainty when compact_covariance is set. used[k] is the input view of group
 // k, residuals/inlier/observed per group.
 void fill_view_results(const std::vector<ViewObservation>& views, const std::vector<int>& used,
                        const std::vector<Pose>& cam_from_board, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
