@@ -20,7 +20,20 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const double far_u = 1.0 + (3.0 + 2.0 * sigma) / bb;
   const double near_u = 1.0 + (1.0 + sigma) / bb;
   const auto unit_d2 = [&](int px, int y) { return (M * (Eigen::Vector2d(px, y) - c)).squaredNorm(); };
-  const auto v = [&](int px, int y) { return (image.at(px, y) - light.background(px, y)) / light.contrast(px, y); };
+  // v, the pixel's grey from the background towards the dot grey, on whole rows of the
+  // square (a loop that vectorises), three rows at a time: rows r - 1, r, r + 1 at r % 3.
+  std::vector<double> vrows(3 * static_cast<std::size_t>(side));
+  const auto fill_v = [&](int r) {
+    const int y = w.y0 + r;
+    const float* in = image.pixels.data() + static_cast<std::size_t>(y) * image.width + w.x0;
+    double* out = vrows.data() + static_cast<std::size_t>(r % 3) * side;
+    for (int q = 0; q < side; ++q) {
+      const int px = w.x0 + q;
+      out[q] = (in[q] - light.background(px, y)) / light.contrast(px, y);
+    }
+  };
+  const auto v_row = [&](int r) { return vrows.data() + static_cast<std::size_t>(r % 3) * side; };
+  if (height > 0) fill_v(0);
   // Seeds: dot-like pixels of the far zone. Along a row |M (p - c)|² is a quadratic in x,
   // so the row's part inside far_u is skipped as a whole.
   std::vector<std::uint8_t> seed;
@@ -28,6 +41,8 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const double a2 = m1.squaredNorm();
   for (int r = 0; r < height; ++r) {
     const int y = w.y0 + r;
+    if (r + 1 < height) fill_v(r + 1);
+    const double* v0 = v_row(r);
     const Eigen::Vector2d q0 = M * (Eigen::Vector2d(w.x0, y) - c);
     const double b1 = q0.dot(m1), disc = b1 * b1 - a2 * (q0.squaredNorm() - far_u * far_u);
     int skip_a = side, skip_b = side;  // [skip_a, skip_b): within far_u (conservatively)
@@ -43,13 +58,14 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
       }
       const int px = w.x0 + q;
       const std::size_t i = static_cast<std::size_t>(r) * side + q;
-      if (!(v(px, y) > 0.5)) continue;
+      if (!(v0[q] > 0.5)) continue;
       if (!(unit_d2(px, y) > far_u * far_u)) continue;
       bool s = false;
       if (r > 0 && q > 0 && r + 1 < height && q + 1 < side) {
         double sum = 0.0;
         for (int dr = -1; dr <= 1; ++dr) {
-          for (int dq = -1; dq <= 1; ++dq) sum += v(px + dq, y + dr);
+          const double* vr = v_row(r + dr);
+          for (int dq = -1; dq <= 1; ++dq) sum += vr[q + dq];
         }
         s = sum > 4.5;
       }
