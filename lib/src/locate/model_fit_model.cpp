@@ -6,6 +6,32 @@
 
 namespace circlecal::model_fit_detail {
 
+void Model::bind(const GrayImage* image, const Window& window) {
+  image_ = image;
+  win_ = window;
+  const int side = win_.side(), rows = win_.y1 - win_.y0 + 1;
+  const std::size_t n = side > 0 && rows > 0 ? static_cast<std::size_t>(side + 1) * rows : 0;
+  sum_i_.resize(n);
+  sum_iu_.resize(n);
+  sum_ii_.resize(n);
+  const double inv_s = win_.radius > 0.0 ? 1.0 / win_.radius : 1.0;
+  for (int r = 0; r < rows && side > 0; ++r) {
+    const float* row = image_->pixels.data() + static_cast<std::size_t>(win_.y0 + r) * image_->width + win_.x0;
+    const std::size_t o = static_cast<std::size_t>(r) * (side + 1);
+    double si = 0.0, siu = 0.0, sii = 0.0;
+    sum_i_[o] = sum_iu_[o] = sum_ii_[o] = 0.0;
+    for (int q = 0; q < side; ++q) {
+      const double I = row[q], u = (win_.x0 + q - win_.cx) * inv_s;
+      si += I;
+      siu += I * u;
+      sii += I * I;
+      sum_i_[o + q + 1] = si;
+      sum_iu_[o + q + 1] = siu;
+      sum_ii_[o + q + 1] = sii;
+    }
+  }
+}
+
 void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev) {
   const Eigen::Matrix2d A = matrix_of(x);
   const Eigen::Matrix2d M = A.inverse();
@@ -169,19 +195,21 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
     o0_.resize(static_cast<std::size_t>(gw));
     o1_.resize(static_cast<std::size_t>(gw));
   }
-  const auto constant = [&](const float* obs, int px0, int n, double v, bool inside) {
+  // A run of n constant pixels from px0 in row y: residual base0 + slope u - I, its sums
+  // from the row's prefix sums of I, I u, I² and the closed forms of Σ u, Σ u².
+  const int side = win_.side();
+  const auto constant = [&](int y, int px0, int n, double v, bool inside) {
+    if (n <= 0) return;
     const double hr = h + hy * v, kr = k + ky * v;
     const double base0 = inside ? hr + kr : hr, slope = inside ? hx + kx : hx;
-    double c2 = 0.0, c1 = 0.0, cu = 0.0, su = 0.0, suu = 0.0;
-    for (int j = 0; j < n; ++j) {
-      const double u = (px0 + j - win_.cx) * inv_s;
-      const double res = base0 + slope * u - obs[j];
-      c2 += res * res;
-      c1 += res;
-      cu += res * u;
-      su += u;
-      suu += u * u;
-    }
+    const std::size_t a = static_cast<std::size_t>(y - win_.y0) * (side + 1) + (px0 - win_.x0), b = a + n;
+    const double si = sum_i_[b] - sum_i_[a], siu = sum_iu_[b] - sum_iu_[a], sii = sum_ii_[b] - sum_ii_[a];
+    const double d = px0 - win_.cx, nn = n, t1 = 0.5 * nn * (nn - 1.0), t2 = t1 * (2.0 * nn - 1.0) / 3.0;
+    const double su = (nn * d + t1) * inv_s;
+    const double suu = (nn * d * d + 2.0 * d * t1 + t2) * inv_s * inv_s;
+    const double c1 = nn * base0 + slope * su - si;
+    const double cu = base0 * su + slope * suu - siu;
+    const double c2 = nn * base0 * base0 + 2.0 * base0 * slope * su + slope * slope * suu - 2.0 * (base0 * si + slope * siu) + sii;
     cost += c2;
     g_light[0] += c1;
     g_light[2] += cu;
@@ -210,12 +238,12 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
       const std::size_t grow = static_cast<std::size_t>(s.y - gy0) * gw;
       const int xa = std::max(s.x_begin, ox0), xb = std::min(s.x_end, ox1 + 1);
       if (xa < xb) {
-        constant(row + px, px, xa - px, v, false);  // left of the output region: B = 0
+        constant(s.y, px, xa - px, v, false);  // left of the output region: B = 0
         px = xa;
         for (int kk = oact_.off[oy]; kk < oact_.off[oy + 1] && px < xb; ++kk) {
           const int ra = std::max(oact_.runs[kk].a + gx0, px), rb = std::min(oact_.runs[kk].b + gx0, xb);
           if (ra >= rb) continue;
-          if (ra > px) constant(row + px, px, ra - px, v, C_[grow + (px - gx0)] > 0.5);
+          if (ra > px) constant(s.y, px, ra - px, v, C_[grow + (px - gx0)] > 0.5);
           const std::size_t i0 = grow + (ra - gx0);
           const int n = rb - ra;
           // Column pass: B and dB/dt of the run.
@@ -291,11 +319,11 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
           n_model += static_cast<std::size_t>(n);
           px = rb;
         }
-        if (px < xb) constant(row + px, px, xb - px, v, C_[grow + (px - gx0)] > 0.5);
+        if (px < xb) constant(s.y, px, xb - px, v, C_[grow + (px - gx0)] > 0.5);
         px = xb;
       }
     }
-    if (px < s.x_end) constant(row + px, px, s.x_end - px, v, false);  // outside the output region
+    if (px < s.x_end) constant(s.y, px, s.x_end - px, v, false);  // outside the output region
   }
 
   // ---- Adjoint for the geometry gradient: U = residuals convolved along the row, on the

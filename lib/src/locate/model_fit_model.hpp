@@ -286,10 +286,7 @@ inline void window_union(const RowRuns& in, int R, int y_begin, int y_end, int w
 class Model {
  public:
   // Per-thread instances re-use their buffers across calls; bind() before evaluating.
-  void bind(const GrayImage* image, const Window& window) {
-    image_ = image;
-    win_ = window;
-  }
+  void bind(const GrayImage* image, const Window& window);
   void evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev);
 
  private:
@@ -310,6 +307,10 @@ class Model {
 
   const GrayImage* image_ = nullptr;
   Window win_;
+  // Per window row, prefix sums over its columns of the grey I, I u and I² (u as in the
+  // light): the constant pixels' cost and light gradient from them, O(1) per run. Row r's
+  // sums are at [r * (side + 1), (r + 1) * (side + 1)).
+  std::vector<double> sum_i_, sum_iu_, sum_ii_;
   // Grid buffers, row-major gw x gh (60 bytes a cell), reused across evaluations. T1_, TJ_
   // and Rg_ are zero outside the cells an evaluation writes, which it resets before
   // returning.
