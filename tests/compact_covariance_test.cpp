@@ -12,7 +12,6 @@
 #include "covariance_check.hpp"
 #include "test_util.hpp"
 
-#include <chrono>
 #include <random>
 
 namespace circlecal {
@@ -117,29 +116,26 @@ TEST(CompactCovariance, ConsumersMatchTheDenseCovariance) {
     }
 }
 
-// 1,500 views of a 4 x 3 grid: N = 9 + 6 * 1500 + 2 variables, no dense full_covariance,
-// the uncertainty and the warp sigma from the compact form, in seconds. Against 300 views
-// (N = 1,811: the dense one there too, and the same figures from it): sigma about
-// sqrt(300 / 1500) = 0.45 of theirs.
+// 400 views of a 4 x 3 grid: N = 9 + 6 * 400 + 2 variables, over full_covariance_max_size,
+// so no dense full_covariance: the uncertainty and the warp sigma come from the compact
+// form alone. Against 100 views (N = 611: the dense one there too, and the same figures
+// from it): sigma about sqrt(100 / 400) = 0.5 of theirs. (Speed is calib_bench's, not a
+// test's.)
 TEST(CompactCovariance, ManyViews) {
   const GridSpec grid{GridKind::symmetric, 4, 3, 0.06, 0.015};
-  const CalibrationResult few = synthetic(grid, 300, true);
+  const CalibrationResult few = synthetic(grid, 100, true);
   ASSERT_TRUE(few.ok()) << few.message;
   test::expect_compact_matches_dense(few);
-  const auto start = std::chrono::steady_clock::now();
-  const CalibrationResult r = synthetic(grid, 1500, true);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("1500 views: %.2f s, projection sigma RMS %.5f px (300 views: %.5f px)\n", seconds,
-              r.projection_sigma_rms_px, few.projection_sigma_rms_px);
+  const CalibrationResult r = synthetic(grid, 400, true);
   ASSERT_TRUE(r.ok()) << r.message;
-  EXPECT_EQ(r.compact_covariance.size(), 9 + 6 * 1500 + 2);
+  ASSERT_GT(9 + 6 * 400 + 2, full_covariance_max_size);
+  EXPECT_EQ(r.compact_covariance.size(), 9 + 6 * 400 + 2);
   EXPECT_TRUE(r.full_covariance.empty());
   EXPECT_EQ(r.param_stddev.size(), 9u);
   EXPECT_EQ(r.calobject_warp_sigma_m.size(), 2u);
   EXPECT_GT(r.projection_sigma_rms_px, 0.0);
-  EXPECT_NEAR(r.projection_sigma_rms_px / few.projection_sigma_rms_px, std::sqrt(300.0 / 1500.0), 0.1);
+  EXPECT_NEAR(r.projection_sigma_rms_px / few.projection_sigma_rms_px, std::sqrt(100.0 / 400.0), 0.1);
   EXPECT_GE(r.projection_sigma_max_px, r.projection_sigma_rms_px);
-  EXPECT_LT(seconds, 60.0);
 }
 
 }  // namespace
