@@ -159,8 +159,8 @@ void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vecto
   std::printf("  %d of %zu instants used; RMS reprojection error %.4f px over every camera\n", used,
               run.images.instants.size(), r.rms_reprojection_error_px);
   if (run.renumbered > 0)
-    std::printf("  %d views renumbered to %s's numbering of the symmetric board (align %.2f s)\n", run.renumbered,
-                r.cameras[0].name.c_str(), run.align_s);
+    std::printf("  %d views renumbered to %s's numbering of the symmetric board\n", run.renumbered,
+                r.cameras[0].name.c_str());
   std::string list;
   for (const std::string& f : files) list += (list.empty() ? "" : ",") + std::filesystem::path(f).filename().string();
   std::printf("  wrote %s/{%s}\n", out_dir.c_str(), list.c_str());

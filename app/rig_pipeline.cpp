@@ -3,7 +3,6 @@
 #include "interrupt.hpp"
 
 #include <circlecal/error.hpp>
-#include <circlecal/rig_align.hpp>
 #include <circlecal/truth.hpp>
 
 #include <Eigen/Geometry>
@@ -77,20 +76,16 @@ RigRun run_rig_calibration(const RunConfig& cfg) {
     cam.detection = detect_camera(cfg, c, run.images.paths[c]);
     cam.options = cfg.cameras[c].calibration;
     cam.uncertainty_range_m = cfg.uncertainty_range_m;
-    inputs.push_back({cfg.cameras[c].name, cam.detection.width, cam.detection.height, cam.options, cam.detection.views});
+    RigCameraInput in;
+    in.name = cfg.cameras[c].name;
+    in.width = cam.detection.width;
+    in.height = cam.detection.height;
+    in.options = cam.options;
+    in.views = cam.detection.views;
+    inputs.push_back(std::move(in));
     run.cameras.push_back(std::move(cam));
   }
   run.detect_s = seconds_since(t0);
-
-  // One numbering of the board in every camera (a symmetric grid's point 0 is chosen per
-  // image); the renumbered views are also the ones the outputs show.
-  const auto t_align = std::chrono::steady_clock::now();
-  RigAlignment aligned = align_rig_views(inputs, cfg.grid, cfg.calibration);
-  run.align_s = seconds_since(t_align);
-  run.renumbered = aligned.renumbered;
-  inputs = std::move(aligned.cameras);
-  for (std::size_t c = 0; c < inputs.size(); ++c) run.cameras[c].detection.views = inputs[c].views;
-  throw_if_interrupted();
 
   RigOptions options;
   options.solve = cfg.calibration;
@@ -106,8 +101,11 @@ RigRun run_rig_calibration(const RunConfig& cfg) {
   if (run.result.cameras.size() != run.cameras.size())
     throw Error("rig calibration returned " + std::to_string(run.result.cameras.size()) + " cameras for " +
                 std::to_string(run.cameras.size()));
+  run.renumbered = run.result.renumbered;
   for (std::size_t c = 0; c < run.cameras.size(); ++c) {
     CalibrationRun& cam = run.cameras[c];
+    // The views as solved: a symmetric board's renumbered to camera 0's numbering.
+    cam.detection.views = run.result.cameras[c].views;
     cam.result = run.result.cameras[c].calibration;
     cam.solve_s = run.solve_s;
     if (truth_of[c]) {
@@ -127,7 +125,7 @@ std::vector<std::string> write_rig_outputs(const RigRun& run, const GridSpec& gr
   RigReportExtras extras;
   extras.locator = run.cameras.empty() ? "" : run.cameras[0].detection.locator;
   extras.bias = run.cameras.empty() ? "" : bias_name(run.cameras[0].options.bias);
-  extras.timings_s = {{"detect", run.detect_s}, {"align", run.align_s}, {"solve", run.solve_s}};
+  extras.timings_s = {{"detect", run.detect_s}, {"solve", run.solve_s}};
   extras.instants = run.images.instants;
   extras.image_paths = run.images.paths;
   extras.has_truth = run.has_truth;

@@ -1,8 +1,8 @@
 #pragma once
 // The rig's pipeline (docs/rigs.md), for `calibrate` with a config that lists `cameras`:
 // every camera's images detected with its own polarity (detect_image_files), paired into
-// instants (pair_rig_images), one numbering of the board (align_rig_views), one joint
-// calibrate_rig, the comparison with a rendered
+// instants (pair_rig_images), one joint calibrate_rig (which also gives a symmetric
+// board one numbering in every camera), the comparison with a rendered
 // rig's truth, and the outputs as one all-or-nothing set.
 
 #include "pipeline.hpp"
@@ -23,8 +23,8 @@ struct RigRun {
   // part of the joint result and, with a truth, its figures against its true camera.
   std::vector<CalibrationRun> cameras;
   RigResult result;
-  double detect_s = 0.0, align_s = 0.0, solve_s = 0.0;
-  int renumbered = 0;  // views renumbered to camera 0's numbering of the board (rig_align.hpp)
+  double detect_s = 0.0, solve_s = 0.0;
+  int renumbered = 0;  // views renumbered to camera 0's numbering of the board (RigResult::renumbered)
   bool has_truth = false;
   std::string truth_path;
   std::vector<RigCameraTruthFigures> truth;  // per camera

@@ -53,6 +53,12 @@ struct RigCameraResult {
   // the grid), view_used per instant, residuals, bias_px, outliers, per-view RMS.
   CalibrationResult calibration;
   Pose cam_from_ref;  // identity for camera 0
+  // The views as solved, per instant: the input's, except that on a board with rotational
+  // symmetry each view is renumbered to camera 0's numbering of the board (order_grid()
+  // picks point 0 per image, so two cameras may number one board differently).
+  std::vector<ViewObservation> views;
+  // Per instant, the index into grid_symmetries(grid) the view was renumbered by (0: as given).
+  std::vector<int> view_symmetry;
   // sigma of cam_from_ref: rotation_rad x y z, then translation_m x y z; zeros for camera 0.
   std::array<double, 6> cam_from_ref_stddev{};
 };
@@ -71,6 +77,7 @@ struct RigResult {
   double observation_sigma_px = 0.0;
   std::string solver_summary;
   int iterations = 0;
+  int renumbered = 0;  // views renumbered to camera 0's numbering of a symmetric board
   bool ok() const { return status == CalibrationStatus::converged; }
 };
 
@@ -78,8 +85,9 @@ struct RigResult {
 // instants in each, each camera with >= 3 usable views (it is first calibrated alone), and
 // every camera linked to camera 0 by at least one instant both see (directly or through
 // other cameras); otherwise invalid_input (or the failing camera's status) with a message
-// naming the camera. Every camera must number the grid's dots alike: use a grid without
-// rotational symmetry. Method: docs/rig_calibration.md.
+// naming the camera. On a board with rotational symmetry each camera's views are first
+// renumbered to camera 0's numbering (RigCameraResult::views, view_symmetry), from the
+// relative poses of the cameras' own calibrations. Method: docs/rig_calibration.md.
 RigResult calibrate_rig(const std::vector<RigCameraInput>& cameras, const GridSpec& grid, const RigOptions& options);
 
 }  // namespace circlecal

@@ -1,11 +1,12 @@
-// calibrate_rig(): every camera calibrated alone (the start), the cameras linked by the
-// median relative pose over the instants they share (a maximum spanning tree from camera
-// 0), then one Ceres problem over every camera's intrinsics, cam_from_ref (c > 0) and one
+// calibrate_rig(): every camera calibrated alone (the start), a symmetric board's views
+// renumbered to camera 0's numbering, the cameras linked by the median relative pose over
+// the instants they share (a maximum spanning tree from camera 0), then one Ceres problem over every camera's intrinsics, cam_from_ref (c > 0) and one
 // ref_from_board per instant, through calibrate()'s stages (calib/stages.*).
 
 #include <circlecal/rig.hpp>
 
 #include "calib/reprojection_cost.hpp"
+#include "calib/rig_numbering.hpp"
 #include "calib/stages.hpp"
 
 #include <ceres/jet.h>
@@ -17,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -33,18 +35,6 @@ CalibrationOptions camera_options(const RigOptions& rig, const RigCameraInput& c
   o.fix_aspect_ratio = camera.options.fix_aspect_ratio;
   o.fix_k3 = camera.options.fix_k3;
   return o;
-}
-
-Eigen::Isometry3d iso(const Pose& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = rotation_matrix(p.rotation_rad);
-  t.translation() = p.translation_m;
-  return t;
-}
-
-Pose pose_of_iso(const Eigen::Isometry3d& t) {
-  const Eigen::AngleAxisd aa(t.rotation());
-  return {aa.angle() * aa.axis(), t.translation()};
 }
 
 // The robust middle of relative-pose candidates: the rotation with the smallest summed
@@ -217,6 +207,40 @@ Check start_cameras(const std::vector<RigCameraInput>& inputs, const GridSpec& g
   return {};
 }
 
+// One numbering of a symmetric board (rig_numbering.hpp): each view of a camera c > 0 at an
+// instant camera 0 used is renumbered to agree with camera 0's, and its start pose turned
+// with it (a symmetric board renumbered is the same set of correspondences, so the start's
+// intrinsics stand). Into *symmetry per camera and instant the symmetry applied (0: none);
+// returns the number of views renumbered.
+int align_numbering(const GridSpec& grid, std::vector<RigCameraInput>* rig, std::vector<Camera>* cams,
+                    std::vector<std::vector<int>>* symmetry) {
+  const size_t instants = (*rig)[0].views.size();
+  symmetry->assign(rig->size(), std::vector<int>(instants, 0));
+  const calib::BoardSymmetries symmetries = calib::board_symmetries(grid);
+  if (symmetries.turn.size() < 2) return 0;
+  auto start_poses = [&](const Camera& cam) {
+    std::vector<std::optional<Eigen::Isometry3d>> poses(instants);
+    for (size_t i = 0; i < instants; ++i)
+      if (cam.used[i]) poses[i] = calib::isometry_of(cam.start_pose[i]);
+    return poses;
+  };
+  const auto cam0_from_board = start_poses((*cams)[0]);
+  int renumbered = 0;
+  for (size_t c = 1; c < rig->size(); ++c) {
+    Camera& cam = (*cams)[c];
+    (*symmetry)[c] = calib::choose_symmetries(symmetries, cam0_from_board, start_poses(cam));
+    for (size_t i = 0; i < instants; ++i) {
+      const int s = (*symmetry)[c][i];
+      if (s == 0) continue;
+      ViewObservation& v = (*rig)[c].views[i];
+      v = calib::renumbered(v, symmetries.perm[static_cast<size_t>(s)]);
+      cam.start_pose[i] = calib::pose_of_isometry(calib::isometry_of(cam.start_pose[i]) * symmetries.turn[static_cast<size_t>(s)].inverse());
+      ++renumbered;
+    }
+  }
+  return renumbered;
+}
+
 // Link the cameras: a maximum spanning tree over the number of shared instants, grown
 // from camera 0; each new camera's cam_from_ref is the median over the shared instants of
 // cam_from_board(new) * inverse(cam_from_board(linked)), times the linked one's. Sets each
@@ -248,11 +272,11 @@ Check link_cameras(const std::vector<RigCameraInput>& inputs, std::vector<Camera
     }
     std::vector<Eigen::Isometry3d> candidates;
     for (int i : shared(best_a, best_b))
-      candidates.push_back(iso((*cams)[best_b].start_pose[i]) * iso((*cams)[best_a].start_pose[i]).inverse());
+      candidates.push_back(calib::isometry_of((*cams)[best_b].start_pose[i]) * calib::isometry_of((*cams)[best_a].start_pose[i]).inverse());
     (*cam_from_ref)[best_b] = median_pose(candidates) * (*cam_from_ref)[best_a];
     linked[best_b] = true;
   }
-  for (size_t c = 1; c < inputs.size(); ++c) (*cams)[c].cam_from_ref = calib::pose6_of(pose_of_iso((*cam_from_ref)[c]));
+  for (size_t c = 1; c < inputs.size(); ++c) (*cams)[c].cam_from_ref = calib::pose6_of(calib::pose_of_isometry((*cam_from_ref)[c]));
   return {};
 }
 
@@ -266,7 +290,7 @@ Instants start_instants(const std::vector<Camera>& cams, const std::vector<Eigen
   for (size_t i = 0; i < instants; ++i)
     for (size_t c = 0; c < cams.size() && !out.used[i]; ++c)
       if (cams[c].used[i]) {
-        out.ref_from_board[i] = calib::pose6_of(pose_of_iso(cam_from_ref[c].inverse() * iso(cams[c].start_pose[i])));
+        out.ref_from_board[i] = calib::pose6_of(calib::pose_of_isometry(cam_from_ref[c].inverse() * calib::isometry_of(cams[c].start_pose[i])));
         out.used[i] = true;
       }
   if (options.solve.board_warp && cams[0].start.calobject_warp_m.size() == 2)
@@ -595,19 +619,26 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   std::vector<Camera> cams;
   const Check started = start_cameras(inputs, grid, options, object, &cams);
   if (!started.ok) return fail(started);
+  std::vector<RigCameraInput> rig = inputs;  // the views as solved: renumbered where the board is symmetric
+  std::vector<std::vector<int>> symmetry;
+  result.renumbered = align_numbering(grid, &rig, &cams, &symmetry);
   std::vector<Eigen::Isometry3d> cam_from_ref;
-  const Check linked = link_cameras(inputs, &cams, &cam_from_ref);
+  const Check linked = link_cameras(rig, &cams, &cam_from_ref);
   if (!linked.ok) return fail(linked);
-  Instants instants = start_instants(cams, cam_from_ref, inputs[0].views.size(), options);
+  Instants instants = start_instants(cams, cam_from_ref, rig[0].views.size(), options);
 
   // The joint problem; cams and instants hold its parameters, which joint and columns
   // point into.
-  Joint joint = joint_observations(inputs, object, &cams, &instants);
+  Joint joint = joint_observations(rig, object, &cams, &instants);
   const Columns columns = parameter_columns(&cams, &instants, options);
   std::vector<PointIndex> rejected = screen_start(options, cams.size(), &joint);
   const Solution solution = solve_joint(options, &cams, columns, &joint, std::move(rejected));
 
-  fill_results(inputs, grid, options, cams, joint, instants, columns, solution, &result);
+  fill_results(rig, grid, options, cams, joint, instants, columns, solution, &result);
+  for (size_t c = 0; c < rig.size(); ++c) {
+    result.cameras[c].views = std::move(rig[c].views);
+    result.cameras[c].view_symmetry = std::move(symmetry[c]);
+  }
   return result;
 }
 
