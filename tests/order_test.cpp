@@ -1105,6 +1105,46 @@ TEST(OrderGrid, ClutterNearTheGridNeverGivesAWrongOrder) {
   }
 }
 
+TEST(OrderGrid, StripesHalfwayBetweenDotsAreClutterButRoundDotsThereAreNot) {
+  // Between neighbouring dots a shadow stripe (uneven light folded between the dots) can
+  // be thresholded into a thin candidate of the dots' size, half-way along a step. A thin
+  // one is clutter (the grid is found, in the right order); one shaped like the dots means
+  // the labels skip a dot, and the grid must not be found.
+  const GridSpec g = make_grid(GridKind::symmetric, 7, 6, 0.25);
+  const auto syms = symmetry_permutations(g);
+  const CameraIntrinsics cam = make_camera(CameraModel::pinhole);
+  const auto poses = sampled_poses(cam, g, 6, 45.0, 31);
+  ASSERT_GE(poses.size(), 4u);
+  Tally thin, round;
+  for (std::size_t v = 0; v < poses.size(); ++v) {
+    for (bool is_thin : {true, false}) {
+      Scene s;
+      ASSERT_TRUE(make_scene(cam, poses[v], g, &s));
+      // Three stripes, between dots (row 1, dots 1-2), (row 3, dots 3-4), (row 4, dots 0-1).
+      for (const auto& [row, dot] : {std::pair{1, 1}, std::pair{3, 3}, std::pair{4, 0}}) {
+        const DotCandidate& a = s.dots[static_cast<std::size_t>(row * g.cols + dot)];
+        const DotCandidate& b = s.dots[static_cast<std::size_t>(row * g.cols + dot + 1)];
+        DotCandidate d = a;
+        d.hint.center_px = d.ellipse.center_px = 0.5 * (a.hint.center_px + b.hint.center_px);
+        if (is_thin) {  // as long as the dot is wide, a quarter as wide, across the step
+          const Eigen::Vector2d step = b.hint.center_px - a.hint.center_px;
+          d.ellipse.semi_axis_a_px = 2.0 * a.hint.radius_px;
+          d.ellipse.semi_axis_b_px = 0.5 * a.hint.radius_px;
+          d.ellipse.angle_rad = std::atan2(step.y(), step.x()) + 0.5 * kPi;
+        }
+        s.dots.push_back(d);
+        s.truth.push_back(-1);
+      }
+      const GridOrderResult r = order_grid(s.dots, g);
+      (is_thin ? thin : round).add(r, s, syms, "view " + std::to_string(v));
+    }
+  }
+  EXPECT_EQ(thin.wrong, 0) << thin.summary();
+  EXPECT_EQ(thin.found_right, thin.trials) << thin.summary();
+  EXPECT_EQ(round.wrong, 0) << round.summary();
+  EXPECT_EQ(round.found_right, 0) << round.summary();
+}
+
 TEST(OrderGrid, ClutterAloneIsNeverAGrid) {
   // Random candidates of one size (no grid at all), sparse to dense: never found.
   const CameraIntrinsics cam = make_camera(CameraModel::pinhole);

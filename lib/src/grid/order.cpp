@@ -25,8 +25,10 @@
 //     put it (along a line, between two, completing a parallelogram, or by a homography of
 //     its neighbourhood); others are dropped. This removes a seed off the lattice (a seed is
 //     never predicted) and candidates taken on a poor prediction. A step with a candidate
-//     half-way along it means the labels skip a dot: inconsistent (one such may be clutter
-//     when the seed was strong).
+//     half-way along it, shaped like the step's dots (moment ellipses alike up to scale),
+//     means the labels skip a dot: inconsistent (one such may be clutter when the seed was
+//     strong). A half-way candidate of another shape (a stripe of shadow between dots) is
+//     clutter.
 //  5. Components may overlap (a growth from a poor seed, e.g. clutter beside the grid, must
 //     not take dots from the grid's own growth); a candidate in a component of 4 or more is
 //     no longer a seed.
@@ -311,7 +313,28 @@ struct Point {
   Vec2 p{0.0, 0.0};
   double r = 0.0;
   bool ok = false;
+  // The moment ellipse's shape, scale removed: R diag(a/b, b/a) R^T (the identity for a
+  // circle, the zero matrix when unknown).
+  Mat2 shape = Mat2::Zero();
 };
+
+// Whether two candidates look alike: shapes within 1 in Frobenius norm (a circle and an
+// ellipse of axis ratio 1.8 at 0.92; ratio 2 at 1.12). A neighbour of a dot under perspective
+// differs by a few percent; a stripe or a smudge between dots does not look like them.
+// Unknown shapes are alike.
+bool alike(const Point& a, const Point& b) {
+  if (a.shape.isZero() || b.shape.isZero()) return true;
+  return (a.shape - b.shape).norm() <= 1.0;
+}
+
+Mat2 candidate_shape(const DotCandidate& d) {
+  const double a = d.ellipse.semi_axis_a_px, b = d.ellipse.semi_axis_b_px;
+  if (!(a > 0.0 && b > 0.0 && std::isfinite(a) && std::isfinite(b) && std::isfinite(d.ellipse.angle_rad))) return Mat2::Zero();
+  const double c = std::cos(d.ellipse.angle_rad), s = std::sin(d.ellipse.angle_rad);
+  Mat2 R;
+  R << c, -s, s, c;
+  return R * Eigen::Vector2d(a / b, b / a).asDiagonal() * R.transpose();
+}
 
 double candidate_radius(const DotCandidate& d) {
   if (d.hint.radius_px > 0.0 && std::isfinite(d.hint.radius_px)) return d.hint.radius_px;
@@ -750,7 +773,11 @@ class Orderer {
         if (k < 0) continue;
         const Vec2 mid = 0.5 * (P.p + pos(k));
         const Nearest nb = nearest_two(mid, 0.5 * opt_.max_prediction_error * L.spacing, P.r);
-        if (nb.best >= 0 && nb.best != comp.cand[q] && nb.best != comp.cand[static_cast<std::size_t>(k)]) ++halfway;
+        if (nb.best < 0 || nb.best == comp.cand[q] || nb.best == comp.cand[static_cast<std::size_t>(k)]) continue;
+        // A skipped dot looks like the dots beside it; clutter half-way (a stripe of shadow
+        // between dots) need not.
+        const Point& H = pts_[static_cast<std::size_t>(nb.best)];
+        if (alike(H, P) || alike(H, pts_[static_cast<std::size_t>(comp.cand[static_cast<std::size_t>(k)])])) ++halfway;
       }
     }
     if (halfway >= (strong ? 2 : 1)) comp.conflicts += halfway;
@@ -1083,6 +1110,7 @@ std::vector<Point> usable_points(const std::vector<DotCandidate>& dots, int* usa
   for (std::size_t i = 0; i < dots.size(); ++i) {
     pts[i].p = dots[i].hint.center_px;
     pts[i].r = candidate_radius(dots[i]);
+    pts[i].shape = candidate_shape(dots[i]);
     // Beyond 1e7 px a centre is garbage (and would make the bucket grid useless).
     pts[i].ok = pts[i].p.allFinite() && pts[i].p.cwiseAbs().maxCoeff() < 1e7 && pts[i].r > 0.0 && pts[i].r < 1e7;
     *usable += pts[i].ok ? 1 : 0;
