@@ -55,7 +55,7 @@ if(CIRCLECAL_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 # Not under the sanitizers: an instrumented module cannot be loaded by an uninstrumented python3.
-if(CIRCLECAL_BUILD_PYTHON AND NOT CIRCLECAL_SANITIZE AND NOT CIRCLECAL_FUZZ)
+if(CIRCLECAL_BUILD_PYTHON AND CIRCLECAL_BUILD_APP AND NOT CIRCLECAL_SANITIZE AND NOT CIRCLECAL_FUZZ)
   # Prefer Debian's interpreter, the one python3-numpy and python3-pytest install into, over
   # one found first on PATH (pyenv and the like); -DPython3_EXECUTABLE=... overrides.
   if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)

@@ -6,7 +6,7 @@ set_target_properties(circlecal_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 target_compile_options(circlecal_python PRIVATE ${CIRCLECAL_WARNINGS})
 target_compile_definitions(circlecal_python PRIVATE CIRCLECAL_VERSION="${PROJECT_VERSION}")
-target_link_libraries(circlecal_python PRIVATE circlecal::circlecal)
+target_link_libraries(circlecal_python PRIVATE calib_circles_pipeline)
 
 if(CIRCLECAL_BUILD_TESTS)
   # pytest under ctest; exit 77 (skipped) when pytest or NumPy is not installed.

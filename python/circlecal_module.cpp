@@ -6,6 +6,9 @@
 // of (x, y) pixels. circlecal::Error (files, configs) becomes circlecal.Error (a
 // RuntimeError); bad arguments ValueError or TypeError. Long computations release the GIL.
 
+#include "pipeline.hpp"
+#include "rig_pipeline.hpp"
+
 #include <circlecal/batch.hpp>
 #include <circlecal/calib_io.hpp>
 #include <circlecal/calibrate.hpp>
@@ -307,62 +310,70 @@ PyCalibration calibrate_points(const py::object& views_obj, const std::string& g
   return out;
 }
 
-// The pipeline of `calib_circles calibrate` (app/pipeline.cpp) on the library: the config,
-// detection over its images, the calibration; outputs only into `out`.
+// The config's overrides from the keyword arguments: the locator, the bias (every camera's
+// too, for a rig), the threads.
+RunConfig load_config_with(const std::string& config_path, const std::optional<std::string>& locator,
+                           const std::optional<std::string>& bias, std::optional<int> threads) {
+  RunConfig cfg = load_config(config_path);
+  if (locator) cfg.locators = {to_method(locator)};
+  if (bias) {
+    cfg.calibration.bias = to_bias(*bias);
+    for (RigCameraConfig& cam : cfg.cameras) cam.calibration.bias = cfg.calibration.bias;
+  }
+  if (threads) {
+    if (*threads < 0 || *threads > 256) throw py::value_error("threads: expected 0 (all cores) to 256");
+    cfg.threads = *threads;
+  }
+  return cfg;
+}
+
+// `calib_circles calibrate` for one camera (app/pipeline.hpp, the CLI's own code): the
+// config, detection over its images, the calibration; with `out`, every output the CLI
+// writes, all together or none.
 PyCalibration calibrate_config(const std::string& config_path, std::optional<std::string> locator,
                                std::optional<std::string> bias, std::optional<int> threads, std::optional<std::string> out) {
-  RunConfig cfg = load_config(config_path);
-  if (bias) cfg.calibration.bias = to_bias(*bias);
-  const std::string name = locator ? to_method(locator) : cfg.locators.front();
+  RunConfig cfg = load_config_with(config_path, locator, bias, threads);
+  if (cfg.is_rig()) throw Error(cfg.source + " lists cameras (a rig): use circlecal.calibrate_rig");
   PyCalibration r;
-  std::vector<ViewObservation> views;
-  int width = 0, height = 0;
-  {
-    py::gil_scoped_release release;
-    const std::vector<std::string> images = expand_image_globs(cfg);
-    GridDetectOptions detect;
-    detect.candidates.polarity = cfg.polarity;
-    const GridLocators locators = make_grid_locators(name);
-    BatchOptions batch;
-    batch.threads = threads ? *threads : cfg.threads;
-    const std::vector<ImageDetection> dets =
-        detect_grids_in_files(images, cfg.grid, detect, *locators.locator, locators.fallback.get(), batch);
-    for (const ImageDetection& d : dets) {
-      if (!d.read_ok) throw Error(d.error + " (listed by " + cfg.source + ")");
-      if (!d.observation.found()) {
-        r.rejected_images.push_back(d.path);
-        r.rejected_reasons.push_back(std::string(to_string(d.observation.status)) + ": " + d.observation.message);
-        continue;
-      }
-      if (width == 0) width = d.width, height = d.height;
-      if (d.width != width || d.height != height)
-        throw Error("image '" + d.path + "' is " + std::to_string(d.width) + "x" + std::to_string(d.height) +
-                    ", the others " + std::to_string(width) + "x" + std::to_string(height) + ": one camera, one image size");
-      views.push_back({d.observation.points_px});
-      r.images.push_back(d.path);
-    }
-    if (views.empty()) {
-      std::string why;
-      for (std::size_t i = 0; i < r.rejected_images.size() && i < 5; ++i)
-        why += "\n  " + r.rejected_images[i] + ": " + r.rejected_reasons[i];
-      throw Error("no image listed by " + cfg.source + " shows the complete grid " + grid_text(cfg.grid) + " (locator " +
-                  name + "):" + why);
-    }
-    r.result = calibrate(views, cfg.grid, width, height, cfg.calibration);
-  }
-  if (out && r.result.ok()) {
-    const std::string dir = *out;
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    if (ec) throw Error("cannot create the output directory '" + dir + "': " + ec.message());
-    write_opencv_yaml(dir + "/camera.yaml", r.result);
-    if (r.result.intrinsics.model != CameraModel::fisheye4) write_mrcal_cameramodel(dir + "/camera.cameramodel", r.result);
-    ReportExtras extras;
-    extras.locator = name;
-    extras.bias = cfg.calibration.bias == BiasCorrection::model ? "model" : "none";
-    extras.image_paths = r.images;
-    for (std::size_t i = 0; i < r.rejected_images.size(); ++i) extras.rejected_images.push_back({r.rejected_images[i], r.rejected_reasons[i]});
-    write_report_json(dir + "/report.json", r.result, extras);
+  py::gil_scoped_release release;
+  const app::CalibrationRun run = app::run_calibration(cfg, std::string());
+  if (out) app::write_outputs(run, cfg.grid, *out, "out");
+  r.result = run.result;
+  r.images = run.detection.used_paths;
+  for (const RejectedImage& x : run.detection.rejected) r.rejected_images.push_back(x.path), r.rejected_reasons.push_back(x.reason);
+  return r;
+}
+
+struct PyRigCamera {
+  std::string name;
+  PyCalibration calibration;
+  Pose cam_from_ref;
+  std::array<double, 6> cam_from_ref_stddev{};
+};
+
+struct PyRig {
+  RigResult result;
+  std::vector<PyRigCamera> cameras;
+};
+
+// `calib_circles calibrate` for a config that lists `cameras` (app/rig_pipeline.hpp).
+PyRig calibrate_rig_config(const std::string& config_path, std::optional<std::string> locator,
+                           std::optional<std::string> bias, std::optional<int> threads, std::optional<std::string> out) {
+  RunConfig cfg = load_config_with(config_path, locator, bias, threads);
+  if (!cfg.is_rig()) throw Error(cfg.source + " lists no cameras (one camera): use circlecal.calibrate");
+  PyRig r;
+  py::gil_scoped_release release;
+  const app::RigRun run = app::run_rig_calibration(cfg);
+  if (out) app::write_rig_outputs(run, cfg.grid, *out, "out");
+  r.result = run.result;
+  for (std::size_t c = 0; c < run.cameras.size(); ++c) {
+    PyRigCamera cam;
+    cam.name = run.result.cameras[c].name;
+    cam.calibration.result = run.cameras[c].result;
+    cam.calibration.images = run.cameras[c].detection.used_paths;
+    cam.cam_from_ref = run.result.cameras[c].cam_from_ref;
+    cam.cam_from_ref_stddev = run.result.cameras[c].cam_from_ref_stddev;
+    r.cameras.push_back(std::move(cam));
   }
   return r;
 }
@@ -551,6 +562,29 @@ PYBIND11_MODULE(circlecal, m) {
         return o;
       }, "calibrate(config): (image, reason) of the listed images not used");
 
+  py::class_<PyRigCamera>(m, "RigCamera", "One camera of a rig calibration")
+      .def_readonly("name", &PyRigCamera::name)
+      .def_readonly("calibration", &PyRigCamera::calibration, "its part of the joint solve (a CalibrationResult, views = instants)")
+      .def_property_readonly("cam_from_ref", [](const PyRigCamera& c) { return pose_dict(c.cam_from_ref); },
+                             "mrcal's rt_cam_ref: x_cam = R x_ref + t, camera 0 the reference")
+      .def_property_readonly("cam_from_ref_stddev", [](const PyRigCamera& c) {
+        return vector_array(std::vector<double>(c.cam_from_ref_stddev.begin(), c.cam_from_ref_stddev.end()));
+      }, "sigma: rotation_rad x y z, translation_m x y z");
+
+  py::class_<PyRig>(m, "RigResult", "A rig calibration: every camera, one status")
+      .def_property_readonly("ok", [](const PyRig& r) { return r.result.ok(); })
+      .def_property_readonly("status", [](const PyRig& r) { return std::string(to_string(r.result.status)); })
+      .def_property_readonly("message", [](const PyRig& r) { return r.result.message; })
+      .def_property_readonly("rms_px", [](const PyRig& r) { return r.result.rms_reprojection_error_px; })
+      .def_property_readonly("renumbered", [](const PyRig& r) { return r.result.renumbered; },
+                             "views renumbered to camera 0's numbering of a symmetric board")
+      .def_readonly("cameras", &PyRig::cameras)
+      .def("__getitem__", [](const PyRig& r, const std::string& name) {
+        for (const PyRigCamera& c : r.cameras)
+          if (c.name == name) return c;
+        throw py::key_error("no camera named '" + name + "'");
+      });
+
   m.def("locator_names", &locator_names, "The registered centre locators (the `method` names)");
   m.def("default_locator", &default_locator_name);
   m.def("locate", &locate, py::arg("image"), py::arg("method") = py::none(), py::arg("polarity") = "auto",
@@ -562,8 +596,13 @@ PYBIND11_MODULE(circlecal, m) {
         "Detects the grid 'KIND:COLSxROWS' (or boofcv-grid:/boofcv-hexagonal:ROWSxCOLS); unpacks as (found, points).");
   m.def("calibrate", &calibrate_config, py::arg("config_path"), py::arg("locator") = py::none(), py::arg("bias") = py::none(),
         py::arg("threads") = py::none(), py::arg("out") = py::none(),
-        "Runs `calib_circles calibrate`'s detection and calibration for a config file; writes camera.yaml, "
-        "camera.cameramodel and report.json only into `out` when given.");
+        "Runs `calib_circles calibrate` for a one-camera config file (the CLI's own pipeline); with `out`, writes "
+        "every output the CLI writes (camera.yaml, camera.cameramodel, report.json, plots, report.html, ...) into "
+        "`out`, all together or none. Raises circlecal.Error when the calibration fails.");
+  m.def("calibrate_rig", &calibrate_rig_config, py::arg("config_path"), py::arg("locator") = py::none(),
+        py::arg("bias") = py::none(), py::arg("threads") = py::none(), py::arg("out") = py::none(),
+        "Runs `calib_circles calibrate` for a rig config (one with `cameras:`); with `out`, writes the rig's outputs "
+        "(camera-NAME.*, stereo.yaml for two cameras, report.json) into `out`, all together or none.");
   m.def("calibrate_points", &calibrate_points, py::arg("views"), py::arg("grid"), py::arg("spacing_m"), py::arg("radius_m"),
         py::arg("image_size"), py::arg("model") = "opencv5", py::arg("bias") = "model", py::arg("fix_k3") = false,
         py::arg("fix_principal_point") = false, py::arg("fix_aspect_ratio") = false, py::arg("outlier_k_sigma") = 0.0,

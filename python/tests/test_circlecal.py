@@ -2,6 +2,7 @@
 round trips. Run by ctest (python_pytest) with PYTHONPATH=build/python."""
 
 import json
+import subprocess
 import math
 import os
 from pathlib import Path
@@ -142,7 +143,12 @@ def test_calibrate_config_runs_the_demo_against_its_truth(tmp_path):
     assert not any(tmp_path.iterdir())  # nothing written unless asked
     out = tmp_path / "out"
     res2 = circlecal.calibrate(str(SOURCE / "config/demo.yaml"), threads=2, bias="none", out=str(out))
-    assert sorted(p.name for p in out.iterdir()) == ["camera.cameramodel", "camera.yaml", "report.json"]
+    # The CLI's outputs (the same pipeline), all together.
+    names = sorted(p.name for p in out.iterdir())
+    for f in ("camera.cameramodel", "camera.yaml", "camera_info.yaml", "report.json", "report.html", "detections.vnl",
+              "residuals.png"):
+        assert f in names, names
+    assert not [n for n in names if ".tmp" in n or "staged" in n], names
     report = json.loads((out / "report.json").read_text())
     assert report["rms_reprojection_error_px"] == pytest.approx(res2.rms_px, rel=1e-12)
     assert report["rejected_images"] == []
@@ -259,3 +265,37 @@ def test_real_calibration_with_boofcvs_own_target_file_agrees_with_its_chessboar
     for i, key in ((0, "fx"), (1, "fy")):
         assert abs(res.params[i] - ref[key]) < 2 * res.stddev[i] + 0.01 * ref[key], (key, res.params[i], ref[key])
     assert not (tmp_path / "out").exists()
+
+
+def test_calibrate_rig_recovers_a_rendered_stereo_rig(tmp_path):
+    # The CLI renders the rig (the module has no rig renderer); calibrate_rig runs the CLI's rig
+    # pipeline on its rig.yaml. The right camera sits 0.08 m along the left's x, turned 4 deg.
+    exe = Path(circlecal.__file__).resolve().parent.parent / "app" / "calib_circles"
+    if not exe.exists():
+        pytest.skip(f"calib_circles is not built beside the module ({exe})")
+    rig = tmp_path / "rig"
+    subprocess.run([str(exe), "render", "rig", "--out", str(rig), "--size", "640x480", "--views", "8",
+                    "--grid", "symmetric:7x5", "--spacing-m", "0.02", "--radius-m", "0.006", "--baseline-m", "0.08",
+                    "--toe-in-deg", "4", "--snr", "40", "--seed", "3"], check=True, capture_output=True)
+    truth = json.loads((rig / "truth.json").read_text())
+    out = tmp_path / "out"
+    r = circlecal.calibrate_rig(str(rig / "rig.yaml"), threads=2, out=str(out))
+    assert r.ok, r.message
+    assert [c.name for c in r.cameras] == ["left", "right"]
+    right = r["right"]
+    true_t = np.array(truth["cameras"][1]["cam_from_ref"]["translation_m"])
+    t = right.cam_from_ref["translation_m"]
+    assert np.linalg.norm(t - true_t) < 1e-3  # 1 mm of an 80 mm baseline
+    sigma = right.cam_from_ref_stddev
+    assert sigma.shape == (6,) and np.all(sigma > 0) and np.all(np.isfinite(sigma))
+    assert abs(np.linalg.norm(t - true_t)) < 10 * np.linalg.norm(sigma[3:]) + 1e-4
+    assert r["left"].calibration.ok and r.rms_px < 0.2
+    names = sorted(p.name for p in out.iterdir())
+    for f in ("camera-left.cameramodel", "camera-right.yaml", "stereo.yaml", "report.json"):
+        assert f in names, names
+    with pytest.raises(KeyError):
+        r["middle"]
+    with pytest.raises(circlecal.Error, match="calibrate_rig"):
+        circlecal.calibrate(str(rig / "rig.yaml"))
+    with pytest.raises(circlecal.Error, match="calibrate"):
+        circlecal.calibrate_rig(str(SOURCE / "config/demo.yaml"))
