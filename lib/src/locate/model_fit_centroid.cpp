@@ -3,6 +3,9 @@
 
 #include "geometry/coverage.hpp"
 
+#include <cmath>
+#include <limits>
+
 namespace circlecal::model_fit_detail {
 
 constexpr double kRelitMinSemiAxisPx = 11.0;
@@ -10,14 +13,14 @@ constexpr double kRelitMinSemiAxisPx = 11.0;
 namespace {
 
 // The box of cells around the fitted ellipse, each cell's squared radius in the ellipse's
-// unit frame (1 on the boundary) and the blurred coverage B = K ⊛ C: the coverage is exact
+// unit frame (1 on the boundary), its signed distance in pixels from the boundary (negative
+// inside; to first order, (u - 1) / |grad u|, exact for a circle) and the blurred coverage B = K ⊛ C: the coverage is exact
 // on the boundary cells only (0 or 1 elsewhere), the blur separable with the box's edge
 // replicated. Buffers are per thread (no allocation per dot).
 struct CoverageBox {
   int x0 = 0, y0 = 0, w = 0, h = 0;
-  std::vector<double> unit2, blurred;
-  double unit2_at(int px, int py) const { return unit2[static_cast<std::size_t>(py - y0) * w + (px - x0)]; }
-  bool contains(int px, int py) const { return px >= x0 && px < x0 + w && py >= y0 && py < y0 + h; }
+  std::vector<double> unit2, edge_px, blurred;
+  std::size_t index(int px, int py) const { return static_cast<std::size_t>(py - y0) * w + (px - x0); }
 };
 
 void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Kernel& K, double cell_u, CoverageBox* box) {
@@ -27,6 +30,7 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
   thread_local std::vector<double> cov, tmp;
   if (cov.size() < n) cov.resize(n), tmp.resize(n);
   box->unit2.resize(n);
+  box->edge_px.resize(n);
   box->blurred.resize(n);
   const double in2 = cell_u < 1.0 ? (1.0 - cell_u) * (1.0 - cell_u) : -1.0;
   const double out2 = (1.0 + cell_u) * (1.0 + cell_u);
@@ -35,9 +39,14 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
     // The unit-frame position along the row: q0 + q M e_x.
     const Eigen::Vector2d q0 = M * (Eigen::Vector2d(box->x0, y) - c);
     double* u2row = box->unit2.data() + static_cast<std::size_t>(r) * w;
+    double* edge_row = box->edge_px.data() + static_cast<std::size_t>(r) * w;
     for (int q = 0; q < w; ++q) {
       const double ux = q0.x() + q * M(0, 0), uy = q0.y() + q * M(1, 0);
       u2row[q] = ux * ux + uy * uy;
+      // grad u = M^T (ux, uy) / u, so (u - 1) / |grad u| = (u - 1) u / |M^T (ux, uy)|.
+      const double u = std::sqrt(u2row[q]);
+      const double gx = M(0, 0) * ux + M(1, 0) * uy, gy = M(0, 1) * ux + M(1, 1) * uy;
+      edge_row[q] = u < 0.5 ? -std::numeric_limits<double>::infinity() : (u - 1.0) * u / std::sqrt(gx * gx + gy * gy);
     }
     for (int q = 0; q < w; ++q) {
       const std::size_t i = static_cast<std::size_t>(r) * w + q;
@@ -73,13 +82,11 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
 }
 
 // The light, refitted (affine background and contrast, as in the fit) by least squares on
-// the fit pixels off the band [inner_u, outer_u]: phi = (1, B, u, v, B u, B v). Per row v
+// the fit pixels off the band (within band_px of the boundary): phi = (1, B, u, v, B u, B v). Per row v
 // is constant, so the normal equations are assembled from per-row sums. *interior counts
 // the pixels inside the band.
 Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vector<Span>& fit_spans,
-                                        const CoverageBox& box, const Light& fitted, double inner_u, double outer_u,
-                                        int* interior) {
-  const double in2 = inner_u * inner_u, out2 = outer_u * outer_u;
+                                        const CoverageBox& box, const Light& fitted, double band_px, int* interior) {
   Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
   *interior = 0;
@@ -106,10 +113,11 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
     const int bx1 = row_in_box ? std::clamp(box.x0 + box.w, bx0, sp.x_end) : sp.x_end;
     outside(sp.x_begin, bx0);
     for (int px = bx0; px < bx1; ++px) {
-      const double u2 = box.unit2_at(px, sp.y);
-      if (u2 >= in2 && u2 <= out2) continue;
-      *interior += u2 < in2;
-      const double B = box.blurred[static_cast<std::size_t>(sp.y - box.y0) * box.w + (px - box.x0)];
+      const std::size_t i = box.index(px, sp.y);
+      const double d = box.edge_px[i];
+      if (std::abs(d) <= band_px) continue;
+      *interior += d < -band_px;
+      const double B = box.blurred[i];
       double du, I;
       add_light(px, &du, &I);
       sb += B;
@@ -146,13 +154,18 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   const double sigma = sigma_of_t(x[kT]);
   const Kernel K = make_kernel(x[kT]);
   const double band = 0.5 + 2.5 * sigma + 0.01 * e.large;  // px either side of the boundary
-  const double inner_u = std::max(0.0, 1.0 - band / e.small), outer_u = 1.0 + band / e.small;
+  // A dot whose minor semi-axis is under 2.5 bands (a small dot, or a thin one seen at a
+  // steep tilt) is nearly all band across: the band's residual then holds the whole dot's
+  // profile mismatch, at the major axis' lever arm, and not the outline's bend.
+  if (e.small < 2.5 * band) return false;
+  // The band and the ring beyond it are measured in pixels from the boundary, so a thin
+  // (tilted) ellipse's band is as wide along its major axis as along its minor one.
   // A ring beyond the band must hold background only: a neighbour (on a tight, tilted
   // grid) whose blurred edge reached into the band would bias the moment.
-  const double ring_u = outer_u + (2.0 + 1.5 * sigma) / e.small;
+  const double ring = band + 2.0 + 1.5 * sigma;
   const double cell_u = 0.7072 / e.small;  // a pixel's half-diagonal in the unit frame
   const Eigen::Vector2d c(x[kCx], x[kCy]);
-  const int pad = static_cast<int>(std::ceil(band + 2.0 + 1.5 * sigma)) + K.radius + 2;
+  const int pad = static_cast<int>(std::ceil(ring)) + K.radius + 2;
   const int x0 = static_cast<int>(std::floor(c.x() - A.row(0).norm())) - pad;
   const int x1 = static_cast<int>(std::ceil(c.x() + A.row(0).norm())) + pad;
   const int y0 = static_cast<int>(std::floor(c.y() - A.row(1).norm())) - pad;
@@ -171,7 +184,7 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   // bend, so this light leaves it in the residual.
   const Light fitted(x, fit_window);
   int interior = 0;
-  const Eigen::Matrix<double, 6, 1> l = relit_light(image, fit_spans, box, fitted, inner_u, outer_u, &interior);
+  const Eigen::Matrix<double, 6, 1> l = relit_light(image, fit_spans, box, fitted, band, &interior);
   Params relit = x;
   // A narrow interior makes the contrast's slopes noise (they then cost more than the bend
   // they recover, which is small on small dots anyway): the fit's light is kept there.
@@ -179,7 +192,6 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   const Light light(relit, fit_window);
   const double k = light.contrast(c.x(), c.y());
   if (!(std::abs(k) > 0.0)) return false;
-  const double in2 = inner_u * inner_u, out2 = outer_u * outer_u, ring2 = ring_u * ring_u;
   Eigen::Vector2d moment(0.0, 0.0);
   for (int r = 0; r < box.h; ++r) {
     const int py = y0 + r;
@@ -187,10 +199,10 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
     for (int q = 0; q < box.w; ++q) {
       const int px = x0 + q;
       const std::size_t i = static_cast<std::size_t>(r) * box.w + q;
-      const double u2 = box.unit2[i];
-      if (u2 < in2 || u2 > ring2) continue;
+      const double d = box.edge_px[i];
+      if (d < -band || d > ring) continue;
       const double background = light.background(px, py);
-      if (u2 > out2) {
+      if (d > band) {
         if (!(std::abs(row[px] - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
         continue;
       }
