@@ -36,3 +36,9 @@ target_link_libraries(stress_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
 add_executable(rig_bench rig_bench.cpp)
 target_compile_options(rig_bench PRIVATE ${CIRCLECAL_WARNINGS})
 target_link_libraries(rig_bench PRIVATE circlecal::circlecal ${OpenCV_LIBS})
+
+# Every locator's centres on a fixed varied set of dots, and the largest change against an
+# earlier run's file: speed changes must not move centres (docs/locators.md, issue 13).
+add_executable(locator_check locator_check.cpp)
+target_compile_options(locator_check PRIVATE ${CIRCLECAL_WARNINGS})
+target_link_libraries(locator_check PRIVATE circlecal::circlecal)
