@@ -17,8 +17,22 @@ namespace circlecal::model_fit_detail {
 // a relative error e in H only slows convergence to a rate ~e per step, and J varies on the
 // scale of the edge width (~1 px or 2σ), so such a step changes H by ~1%. The final step,
 // below tolerance, is taken without evaluating it.
+//
+// With predicted_stop, a step is also the last when the next one is predicted to be tiny:
+// the fit converges linearly (rate ρ = this step / the last accepted one, in units of the
+// tolerances; ~0.01-0.03 at r = 20), so the next step is ~ρ times this one. It is taken
+// without evaluating it when ρ < 0.1 and the predicted next step is below kPredictedTol of
+// every tolerance and below kPredictedPx in the geometry: the result is then within about
+// that of the full fit's (which would evaluate once more and take that next step).
 constexpr double kSettledPx = 2e-4;
 constexpr double kRefreshPx = 0.01;
+constexpr double kPredictedTol = 0.25;
+constexpr double kPredictedPx = 2e-5;
+
+// The largest of the shape parameters' steps in units of their tolerances.
+inline double scaled_step(const Params& delta, const Eigen::Matrix<double, kNumShape, 1>& tol) {
+  return (delta.head<kNumShape>().cwiseAbs().array() / tol.array()).maxCoeff();
+}
 
 // The t column of J is k dB/dσ · dσ/dt, with dσ/dt = σ³/t changing much faster than
 // dB/dσ once the blur is resolved (σ >~ 0.6 px): H computed at t_at, rescaled to t.
@@ -34,7 +48,8 @@ inline ParamMatrix rescaled_for_blur(const ParamMatrix& H, double t_at, double t
 }
 template <typename OutOfBounds>
 inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const OutOfBounds& out_of_bounds,
-                         int max_iterations, bool affine_light, Params* x_io, Evaluation* ev_out) {
+                         int max_iterations, bool affine_light, bool predicted_stop, Params* x_io,
+                         Evaluation* ev_out) {
   Params x = *x_io;
   std::size_t n_pixels = 0;
   for (const Span& s : spans) n_pixels += static_cast<std::size_t>(s.x_end - s.x_begin);
@@ -69,6 +84,7 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
   double lambda = 1e-6;
   bool converged = false;
   double last_accepted_step = std::numeric_limits<double>::infinity();
+  double last_scaled = std::numeric_limits<double>::infinity();  // scaled_step of the last step, if accepted
   int since_full = 0;
   for (int it = 0; it < max_iterations && !converged; ++it) {
     ParamMatrix Hd = H;
@@ -81,10 +97,14 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     }
     const bool small = (delta.head<kNumShape>().cwiseAbs().array() < tol.array()).all();
     const double step = delta.head<5>().cwiseAbs().maxCoeff();
+    const double scaled = scaled_step(delta, tol);
+    const double rate = scaled / last_scaled;  // 0 (no prediction) after a rejected step
+    const bool next_small = predicted_stop && rate > 0.0 && rate < 0.1 && scaled * rate < kPredictedTol &&
+                            step * rate < kPredictedPx;
     const Params x_new = x + delta;
-    if (small) {
-      // Within tolerance of the minimum: take the step without evaluating it (it is below
-      // 10% of the standard errors, and inside the bounds unless x is on one).
+    if (small || next_small) {
+      // Within tolerance of the minimum (or the next step predicted well within it): take
+      // the step without evaluating it (inside the bounds unless x is on one).
       if (!out_of_bounds(x_new)) x = x_new;
       converged = true;
       break;
@@ -100,6 +120,7 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
         ev = ev_new;
         accepted = true;
         last_accepted_step = step;
+        last_scaled = scaled;
         lambda = std::max(lambda * 0.1, 1e-12);
         if (ev.has_normal) {
           H = H_at = ev.H;
@@ -113,6 +134,7 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
       }
     }
     if (!accepted) {
+      last_scaled = std::numeric_limits<double>::infinity();
       lambda *= 10.0;
       if (lambda > 1e12) break;
     }
