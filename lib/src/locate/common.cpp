@@ -90,6 +90,19 @@ void sobel_row(const float* up, const float* mid, const float* down, float* __re
   }
 }
 
+// The largest of p[a..b) and m (no NaN), in eight lanes that vectorise (max is exact, so
+// the order does not matter).
+float max_of(const float* p, int a, int b, float m) {
+  float lane[8] = {m, m, m, m, m, m, m, m};
+  int i = a;
+  for (; i + 8 <= b; i += 8) {
+    for (int l = 0; l < 8; ++l) lane[l] = std::max(lane[l], p[i + l]);
+  }
+  for (; i < b; ++i) lane[0] = std::max(lane[0], p[i]);
+  for (int l = 1; l < 8; ++l) lane[0] = std::max(lane[0], lane[l]);
+  return lane[0];
+}
+
 double median(std::vector<float>* v) {
   if (v->empty()) return 0.0;
   auto mid = v->begin() + static_cast<std::ptrdiff_t>(v->size() / 2);
@@ -158,52 +171,72 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     const std::size_t row = static_cast<std::size_t>(j) * w;
     sobel_row(up, up + image.width, up + 2 * image.width, &gx[row], &gy[row], &mag2[row], ia, ib);
   }
-  // The annulus's rows: [i0, i1] holds the row's pixels within r_out (the exact test
-  // follows per pixel).
-  const auto row_range = [&](int j, int* i0, int* i1) {
+  // The annulus's pixels in row j: [o0, o1] minus the inner disc's chord [n0, n1] (n0 > n1:
+  // none), the exact tests r_in2 <= d2 <= r_out2 of the pixels' computed d2, which is
+  // monotone along the row on either side of the centre: the bounds from square roots,
+  // then moved until the tests agree.
+  const auto row_annulus = [&](int j, int* o0, int* o1, int* n0, int* n1) {
     const double dy = y0 + j - hint.center_px.y();
-    const double half = r_out2 - dy * dy;
+    const double dy2 = dy * dy;
+    const double half = r_out2 - dy2;
     if (half < 0.0) return false;
+    const auto d2 = [&](int i) {
+      const double dx = x0 + i - hint.center_px.x();
+      return dx * dx + dy2;
+    };
     const double s = std::sqrt(half);
-    *i0 = std::max(1, static_cast<int>(std::floor(hint.center_px.x() - s)) - x0);
-    *i1 = std::min(w - 2, static_cast<int>(std::ceil(hint.center_px.x() + s)) - x0);
+    int a = std::max(1, static_cast<int>(std::floor(hint.center_px.x() - s)) - x0);
+    int b = std::min(w - 2, static_cast<int>(std::ceil(hint.center_px.x() + s)) - x0);
+    while (a <= b && d2(a) > r_out2) ++a;
+    while (b >= a && d2(b) > r_out2) --b;
+    if (a > b) return false;
+    *o0 = a;
+    *o1 = b;
+    *n0 = b + 1;
+    *n1 = b;
+    const double inner = r_in2 - dy2;
+    if (inner > 0.0) {
+      const double t = std::sqrt(inner);
+      int p = std::max(a, static_cast<int>(std::lround(hint.center_px.x() - t)) - x0);
+      int q = std::min(b, static_cast<int>(std::lround(hint.center_px.x() + t)) - x0);
+      while (p > a && d2(p - 1) < r_in2) --p;
+      while (q < b && d2(q + 1) < r_in2) ++q;
+      while (p <= q && !(d2(p) < r_in2)) ++p;
+      while (q >= p && !(d2(q) < r_in2)) --q;
+      if (p <= q) *n0 = p, *n1 = q;
+    }
     return true;
   };
   // The strongest magnitude in the annulus, then the pixels above a quarter of it.
   float max_mag2 = 0.0f;
   for (int j = 1; j < h - 1; ++j) {
-    int i0, i1;
-    if (!row_range(j, &i0, &i1)) continue;
-    const double dy = y0 + j - hint.center_px.y();
+    int o0, o1, n0, n1;
+    if (!row_annulus(j, &o0, &o1, &n0, &n1)) continue;
     const float* m0 = &mag2[static_cast<std::size_t>(j) * w];
-    for (int i = i0; i <= i1; ++i) {
-      const double dx = x0 + i - hint.center_px.x();
-      const double d2 = dx * dx + dy * dy;
-      if (d2 >= r_in2 && d2 <= r_out2) max_mag2 = std::max(max_mag2, m0[i]);
-    }
+    max_mag2 = max_of(m0, o0, std::min(n0, o1 + 1), max_mag2);
+    max_mag2 = max_of(m0, std::max(n1 + 1, o0), o1 + 1, max_mag2);
   }
   const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
   constexpr float kTan22_5 = 0.41421356f;
   const double outward = polarity == Polarity::light ? -1.0 : 1.0;
   for (int j = 1; j < h - 1; ++j) {
-    int i0, i1;
-    if (!row_range(j, &i0, &i1)) continue;
+    int o0, o1, n0, n1;
+    if (!row_annulus(j, &o0, &o1, &n0, &n1)) continue;
     const double dy = y0 + j - hint.center_px.y();
     const std::size_t row = static_cast<std::size_t>(j) * w;
     const float* m0 = &mag2[row];
     const float* mu = m0 - w;
     const float* md = m0 + w;
-    for (int i = i0; i <= i1; ++i) {
+    const auto edge_pixel = [&](int i) {
       const float m = m0[i];
-      if (m < threshold2) continue;
+      if (m < threshold2) return;
       const double dx = x0 + i - hint.center_px.x();
       const double d2 = dx * dx + dy * dy;
-      if (d2 < r_in2 || d2 > r_out2) continue;
       const float sx = gx[row + i], sy = gy[row + i];
       // Gradient towards the bright side (outward for a dark dot, inward for a light one),
       // within 60 degrees of the radial direction: cos > 0.5.
       const double radial = (sx * dx + sy * dy) * outward;
-      if (!(radial > 0.0 && radial * radial > 0.25 * static_cast<double>(m) * d2)) continue;
+      if (!(radial > 0.0 && radial * radial > 0.25 * static_cast<double>(m) * d2)) return;
       // Non-maximum suppression along the gradient, direction quantised to 4 axes; ties are
       // kept on both sides so that the choice has no bias.
       const float ax = std::abs(sx), ay = std::abs(sy);
@@ -218,7 +251,9 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
         a = mu[i + 1], b = md[i - 1];
       }
       if (m >= a && m >= b && m > 0.0f) edges.push_back({x0 + i, y0 + j, sx, sy});
-    }
+    };
+    for (int i = o0; i < std::min(n0, o1 + 1); ++i) edge_pixel(i);
+    for (int i = std::max(n1 + 1, o0); i <= o1; ++i) edge_pixel(i);
   }
   return edges;
 }
