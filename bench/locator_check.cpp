@@ -19,8 +19,8 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -93,7 +93,7 @@ void add_views(std::vector<Case>* cases) {
       // The hint's radius: the mean distance to four projected points of the dot's circle.
       double r = 0.0;
       for (int q = 0; q < 4; ++q) {
-        const double a = q * M_PI / 2;
+        const double a = q * 1.57079632679489662;  // q pi / 2
         const Eigen::Vector3d p = board[d] + grid.radius_m * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0);
         r += 0.25 * (*project(camera, transform(pose, p)) - c).norm();
       }
