@@ -164,7 +164,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
 
     // ---- Output runs of rows [R, gh - R): the row-pass cells dilated by R along the column.
     // Elsewhere B = C (0 or 1). The column pass itself runs in the fit loop, on fit cells.
-    window_union(tact_, R, R, gh - R, gw, &count_, &oact_);
+    window_union(tact_, R, R, gh - R, gw, &union_scratch_, &oact_);
   }
 
   // ---- Cost, exact gradient for (t, light), and for a full evaluation J^T J, over the fit
@@ -339,7 +339,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
       }
       inner.end_row();
     }
-    window_union(inner, R, 0, gh, gw, &count_, &uact_);
+    window_union(inner, R, 0, gh, gw, &union_scratch_, &uact_);
     for (int ly = 0; ly < gh; ++ly) {
       const std::size_t row = static_cast<std::size_t>(ly) * gw;
       for (int kk = uact_.off[ly]; kk < uact_.off[ly + 1]; ++kk) {

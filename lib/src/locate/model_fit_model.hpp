@@ -205,21 +205,12 @@ struct Run {
 struct RowRuns {
   std::vector<Run> runs;
   std::vector<int> off;
-  std::vector<int> lo, hi;  // hull of each row's runs (lo >= hi: none)
   void reset(int rows) {
     runs.clear();
     off.assign(1, 0);
-    lo.clear();
-    hi.clear();
     off.reserve(static_cast<std::size_t>(rows) + 1);
   }
-  void end_row() {
-    const int begin = off.back();
-    const int end = static_cast<int>(runs.size());
-    off.push_back(end);
-    lo.push_back(end > begin ? runs[begin].a : 0);
-    hi.push_back(end > begin ? runs[end - 1].b : 0);
-  }
+  void end_row() { off.push_back(static_cast<int>(runs.size())); }
   // Appends [a, b) (clipped to [min, max)) to the current row, merging with its last run.
   void add(int a, int b, int min, int max) {
     a = std::max(a, min);
@@ -234,38 +225,20 @@ struct RowRuns {
 };
 
 // out (rows [0, y_end - y_begin) for grid rows [y_begin, y_end)): the union over rows
-// [y - R, y + R] of in's runs, from per-column cover counts.
-inline void window_union(const RowRuns& in, int R, int y_begin, int y_end, int width, std::vector<int>* count,
-                  RowRuns* out) {
+// [y - R, y + R] of in's runs, by merging those rows' runs sorted by their start (a few per
+// row: no scan of the columns between them).
+inline void window_union(const RowRuns& in, int R, int y_begin, int y_end, int width, std::vector<Run>* scratch,
+                         RowRuns* out) {
   const int rows = static_cast<int>(in.off.size()) - 1;
-  count->assign(static_cast<std::size_t>(width), 0);
-  int* cnt = count->data();
-  const auto add_row = [&](int r, int d) {
-    if (r < 0 || r >= rows) return;
-    for (int k = in.off[r]; k < in.off[r + 1]; ++k) {
-      for (int x = in.runs[k].a; x < in.runs[k].b; ++x) cnt[x] += d;
-    }
-  };
   out->reset(y_end - y_begin);
-  for (int r = y_begin - R; r < y_begin + R; ++r) add_row(r, 1);
   for (int y = y_begin; y < y_end; ++y) {
-    add_row(y + R, 1);
-    int lo = width, hi = 0;
-    for (int r = std::max(0, y - R); r <= std::min(rows - 1, y + R); ++r) {
-      if (in.lo[r] < in.hi[r]) {
-        lo = std::min(lo, in.lo[r]);
-        hi = std::max(hi, in.hi[r]);
-      }
-    }
-    int x = lo;
-    while (x < hi) {
-      while (x < hi && cnt[x] == 0) ++x;
-      const int a = x;
-      while (x < hi && cnt[x] > 0) ++x;
-      if (x > a) out->runs.push_back({a, x});
+    const int r0 = std::max(0, y - R), r1 = std::min(rows - 1, y + R);
+    if (r0 <= r1) {
+      scratch->assign(in.runs.begin() + in.off[r0], in.runs.begin() + in.off[r1 + 1]);
+      std::sort(scratch->begin(), scratch->end(), [](const Run& p, const Run& q) { return p.a < q.a; });
+      for (const Run& r : *scratch) out->add(r.a, r.b, 0, width);
     }
     out->end_row();
-    add_row(y - R, -1);
   }
 }
 
@@ -331,7 +304,7 @@ class Model {
   std::array<std::vector<float>, kNumParams> J_;  // Jacobian rows of the fit cells (full)
   std::vector<double> o0_, o1_;                   // one output run of the column pass
   RowRuns band_, tact_, oact_, inner_, uact_;
-  std::vector<int> count_;
+  std::vector<Run> union_scratch_;  // window_union's
   std::vector<Run> fit_runs_;  // grid index ranges [a, b) of the fit cells written to Rg_
 };
 
