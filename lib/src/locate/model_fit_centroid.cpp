@@ -20,6 +20,46 @@ struct CoverageBox {
   bool contains(int px, int py) const { return px >= x0 && px < x0 + w && py >= y0 && py < y0 + h; }
 };
 
+// The kernel along each row of the w x h src, the edge replicated: the cells at least R from
+// both ends as sums of the shifted row (a loop along the row, which vectorises), the others
+// with the index clamped; each cell's sum over the taps in the same order either way.
+void blur_rows(const double* src, double* dst, int w, int h, const Kernel& K) {
+  const int R = K.radius;
+  for (int r = 0; r < h; ++r) {
+    const double* s = src + static_cast<std::size_t>(r) * w;
+    double* d = dst + static_cast<std::size_t>(r) * w;
+    const auto clamped = [&](int j) {
+      double sum = 0.0;
+      for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, w - 1)];
+      d[j] = sum;
+    };
+    for (int j = 0; j < std::min(R, w); ++j) clamped(j);
+    if (w > 2 * R) {
+      std::fill(d + R, d + w - R, 0.0);
+      for (int m = -R; m <= R; ++m) {
+        const double wm = K.w[m + R];
+        for (int j = R; j < w - R; ++j) d[j] += wm * s[j + m];
+      }
+    }
+    for (int j = std::max(R, w - R); j < w; ++j) clamped(j);
+  }
+}
+
+// The kernel along each column, the edge replicated: each output row the sum of the rows
+// r + m (clamped), along the row (vectorises); each cell's sum in the tap order.
+void blur_columns(const double* src, double* dst, int w, int h, const Kernel& K) {
+  const int R = K.radius;
+  for (int r = 0; r < h; ++r) {
+    double* d = dst + static_cast<std::size_t>(r) * w;
+    std::fill(d, d + w, 0.0);
+    for (int m = -R; m <= R; ++m) {
+      const double wm = K.w[m + R];
+      const double* s = src + static_cast<std::size_t>(std::clamp(r + m, 0, h - 1)) * w;
+      for (int q = 0; q < w; ++q) d[q] += wm * s[q];
+    }
+  }
+}
+
 void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Kernel& K, double cell_u, CoverageBox* box) {
   const Eigen::Matrix2d M = A.inverse();
   const int w = box->w, h = box->h;
@@ -48,28 +88,8 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
       cov[i] = v;
     }
   }
-  const int R = K.radius;
-  const auto pass = [&](const double* src, double* dst, std::ptrdiff_t step, int len, int lines, std::ptrdiff_t line_step) {
-    for (int l = 0; l < lines; ++l) {
-      const double* s = src + l * line_step;
-      double* d = dst + l * line_step;
-      const auto clamped = [&](int j) {
-        double sum = 0.0;
-        for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, len - 1) * step];
-        d[j * step] = sum;
-      };
-      // The taps leave the line only within R of its ends.
-      for (int j = 0; j < std::min(R, len); ++j) clamped(j);
-      for (int j = R; j < len - R; ++j) {
-        double sum = 0.0;
-        for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[(j + m) * step];
-        d[j * step] = sum;
-      }
-      for (int j = std::max(R, len - R); j < len; ++j) clamped(j);
-    }
-  };
-  pass(cov.data(), tmp.data(), 1, w, h, w);                 // along the rows
-  pass(tmp.data(), box->blurred.data(), w, h, w, 1);        // along the columns
+  blur_rows(cov.data(), tmp.data(), w, h, K);
+  blur_columns(tmp.data(), box->blurred.data(), w, h, K);
 }
 
 // The light, refitted (affine background and contrast, as in the fit) by least squares on
