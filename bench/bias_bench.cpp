@@ -13,7 +13,7 @@
 //   opencv: cv::findCirclesGrid (blob detector sized for the dots) + cv::calibrateCamera,
 //           same lens model, the peer in the same run.
 // It also times calibrate() with the bias model on and off on the same detections.
-// Usage: bias_bench [--out docs/bias_benchmark.md] [--views N] [--locator NAME]
+// Usage: bias_bench [--out docs/bias_benchmark.md] [--views N] [--locator NAME] [--no-affine-light]
 
 #include <circlecal/calibrate.hpp>
 #include <circlecal/grid_detect.hpp>
@@ -64,7 +64,8 @@ struct Measured {
   int views = 0, found = 0, opencv_found = 0;
 };
 
-Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const std::string& locator) {
+Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const std::string& locator,
+                           const LocatorOptions& locator_options) {
   PoseSamplingOptions po = bench::scene_poses(s, views, seed);
   ViewRenderOptions ro;
   ro.blur_sigma_px = 0.6;
@@ -74,7 +75,7 @@ Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const 
   GridDetectOptions det;
   det.candidates.polarity = Polarity::automatic;
   std::string why;
-  const GridLocators locators = make_grid_locators(locator, kDefaultFallbackLocator, {}, &why);
+  const GridLocators locators = make_grid_locators(locator, kDefaultFallbackLocator, locator_options, &why);
   if (!locators.locator) {
     std::fprintf(stderr, "bias_bench: %s\n", why.c_str());
     std::exit(2);
@@ -149,10 +150,10 @@ double truth_error(const CameraIntrinsics& est, const Scene& s, const Measured& 
   return projection_difference(est, s.camera, m.region).rms_px;
 }
 
-Row run_scene(const Scene& s, int views, const std::string& locator) {
+Row run_scene(const Scene& s, int views, const std::string& locator, const LocatorOptions& locator_options) {
   Row r;
   r.label = s.label;
-  r.m = render_and_detect(s, views, 11, locator);
+  r.m = render_and_detect(s, views, 11, locator, locator_options);
   CalibrationOptions o;
   o.model = CameraModel::opencv5;
   // The floor: true projected centres with the locator's noise (per axis: RMS / sqrt 2),
@@ -207,13 +208,15 @@ int main(int argc, char** argv) {
   std::string out_path;
   int views = 14;
   std::string locator = default_locator_name();
+  LocatorOptions locator_options;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--out" && i + 1 < argc) out_path = argv[++i];
     else if (a == "--views" && i + 1 < argc) views = std::atoi(argv[++i]);
     else if (a == "--locator" && i + 1 < argc) locator = argv[++i];
+    else if (a == "--no-affine-light") locator_options.affine_light = false;  // LocatorOptions::affine_light
     else {
-      std::fprintf(stderr, "usage: bias_bench [--out FILE.md] [--views N] [--locator NAME]\n");
+      std::fprintf(stderr, "usage: bias_bench [--out FILE.md] [--views N] [--locator NAME] [--no-affine-light]\n");
       return 2;
     }
   }
@@ -244,7 +247,7 @@ int main(int argc, char** argv) {
   both("| scene | found (ours / opencv) | locator error | bias RMS | floor | none | model | opencv | model / floor | "
        "none / model | opencv / model | solve time model / none |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Scene& s : scenes) {
-    const Row r = run_scene(s, views, locator);
+    const Row r = run_scene(s, views, locator, locator_options);
     both("| " + s.label + " | " + std::to_string(r.m.found) + "/" + std::to_string(r.m.views) + " / " +
          std::to_string(r.m.opencv_found) + "/" + std::to_string(r.m.views) + " | " + fmt(r.m.locator_rms_px, "%.4f") +
          " | " + fmt(r.m.bias_rms_px, "%.3f") + " | " + fmt(r.floor, "%.4f") + " | " + fmt(r.none, "%.4f") + " (" +
