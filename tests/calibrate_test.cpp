@@ -10,6 +10,7 @@
 
 #include "test_util.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/calib3d.hpp>
@@ -246,6 +247,32 @@ TEST(Calibrate, RejectsGrossOutliers) {
   EXPECT_LE(r.outliers.size(), 6u);
   for (int i = 0; i < 4; ++i)
     EXPECT_LT(std::abs(r.intrinsics.params[i] - truth.params[i]), 4.0 * r.param_stddev[i]) << "param " << i;
+}
+
+// A garbage view (its points alternately 20 px left and right) whose every point the outlier
+// rounds reject leaves its pose block without a residual: the covariance leaves it out
+// (held) instead of aborting in Ceres, and the other views' covariance stands.
+TEST(Calibrate, FullyRejectedViewKeepsTheCovariance) {
+  const GridSpec grid = test_grid();
+  const CameraIntrinsics truth = test_camera(CameraModel::opencv5);
+  auto views = synth_views(truth, grid, 12, kNoisePx, 9);
+  for (size_t i = 0; i < views[4].points_px.size(); ++i)  // no pose explains it: every point 20 px off
+    views[4].points_px[i].x() += i % 2 == 0 ? 20.0 : -20.0;
+  CalibrationOptions options;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
+  options.outlier_k_sigma = 3.0;
+  options.compute_covariance = true;
+  const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
+  ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
+  int rejected_at_4 = 0;
+  for (const PointIndex& o : r.outliers) rejected_at_4 += o.view == 4 ? 1 : 0;
+  ASSERT_EQ(rejected_at_4, grid.num_points()) << r.message;  // the case under test: the whole view rejected
+  ASSERT_EQ(r.param_stddev.size(), truth.params.size()) << r.message;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(r.param_stddev[i], 0.0);
+    EXPECT_LT(std::abs(r.intrinsics.params[i] - truth.params[i]), 4.0 * r.param_stddev[i]) << "param " << i;
+  }
+  EXPECT_EQ(r.message.find("covariance unavailable"), std::string::npos) << r.message;
 }
 
 TEST(Calibrate, FixedParametersStay) {

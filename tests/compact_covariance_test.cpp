@@ -51,13 +51,14 @@ TEST(CompactCovariance, IsTheInverseOfJtJ) {
   for (auto& yb : y)
     for (int k = 0; k < 3; ++k) problem.AddResidualBlock(new LinearCost(&rng), nullptr, x.data(), yb.data());
   std::vector<double*> blocks = {x.data()};
-  for (auto& yb : y) blocks.push_back(yb.data());
+  std::vector<int> block_size = {3};
+  for (auto& yb : y) blocks.push_back(yb.data()), block_size.push_back(6);
   std::vector<bool> eliminate(blocks.size(), true);
   eliminate[0] = false;
   const int total = 3 + 6 * static_cast<int>(y.size());
   std::vector<bool> held(total, false);
   held[1] = true;
-  const CompactCovariance c = calib::inverse_jtj(&problem, blocks, eliminate, held);
+  const CompactCovariance c = calib::inverse_jtj(&problem, blocks, block_size, eliminate, &held);
   ASSERT_EQ(c.size(), total);
   // The reference: J^T J over the free columns, inverted densely.
   ceres::Problem::EvaluateOptions eo;

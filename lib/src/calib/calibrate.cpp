@@ -106,20 +106,21 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   ceres::Problem jacobian_problem;
   calib::add_residuals(o, options, true, &jacobian_problem);
   std::vector<double*> blocks = {p->intrinsics.data()};
-  for (auto& pose : p->poses) blocks.push_back(pose.data());
-  if (spec.warp) blocks.push_back(p->warp.data());
+  std::vector<int> block_size = {n};
+  for (auto& pose : p->poses) blocks.push_back(pose.data()), block_size.push_back(6);
+  if (spec.warp) blocks.push_back(p->warp.data()), block_size.push_back(2);
   const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
   std::vector<bool> held(total, false);
   for (int i : fixed) held[i] = true;
   std::vector<bool> eliminate(blocks.size(), true);  // the poses
   eliminate.front() = false;                          // the intrinsics
   if (spec.warp) eliminate.back() = false;            // the warp
-  CompactCovariance full = calib::inverse_jtj(&jacobian_problem, blocks, eliminate, held);
+  CompactCovariance full = calib::inverse_jtj(&jacobian_problem, blocks, block_size, eliminate, &held);
   if (full.empty()) return out;
   // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
-  // residuals, also under a robust loss).
-  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(p->poses.size()) +
-                          (spec.warp ? 2 : 0);
+  // residuals, also under a robust loss). The free parameters: the columns not held (nor
+  // left out for want of a residual).
+  const int free_params = static_cast<int>(std::count(held.begin(), held.end(), false));
   const int dof = residual_count - free_params;
   if (dof <= 0) return out;
   const double variance = calib::inlier_sum_sq(o, calib::evaluate_residuals(o)) / dof;

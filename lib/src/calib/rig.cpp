@@ -396,11 +396,9 @@ CompactCovariance rig_covariance(const calib::Observations& obs, const RigOption
                                  double* sigma_px) {
   ceres::Problem jacobian_problem;
   calib::add_residuals(obs, options.solve, true, &jacobian_problem);
-  // A block every point of which was rejected has no residual: a zero column (no covariance).
-  for (size_t b = 0; b < columns.blocks.size(); ++b)
-    if (!jacobian_problem.HasParameterBlock(columns.blocks[b]))
-      jacobian_problem.AddParameterBlock(columns.blocks[b], columns.block_size[b]);
-  CompactCovariance inv = calib::inverse_jtj(&jacobian_problem, columns.blocks, columns.eliminate, columns.held);
+  std::vector<bool> held = columns.held;
+  CompactCovariance inv = calib::inverse_jtj(&jacobian_problem, columns.blocks, columns.block_size, columns.eliminate,
+                                             &held);
   const int dof = residual_count - columns.free_params;
   if (inv.empty() || dof <= 0) return {};
   const double variance = calib::inlier_sum_sq(obs, calib::evaluate_residuals(obs)) / dof;

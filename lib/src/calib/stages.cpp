@@ -210,7 +210,18 @@ bool invert_spd(const Eigen::MatrixXd& a, Eigen::MatrixXd* inverse) {
 }  // namespace
 
 CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                              const std::vector<bool>& eliminate, const std::vector<bool>& held) {
+                              const std::vector<int>& block_size, const std::vector<bool>& eliminate,
+                              std::vector<bool>* held_columns) {
+  std::vector<bool>& held = *held_columns;
+  // A block every point of which was rejected has no residual: held (else a zero column, and
+  // Ceres aborts on a block it does not know).
+  std::vector<bool> no_residual(blocks.size(), false);
+  for (size_t b = 0, col = 0; b < blocks.size(); col += block_size[b], ++b)
+    if (!problem->HasParameterBlock(blocks[b])) {
+      problem->AddParameterBlock(blocks[b], block_size[b]);
+      std::fill(held.begin() + col, held.begin() + col + block_size[b], true);
+      no_residual[b] = true;
+    }
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = blocks;
   eo.num_threads = 1;
@@ -223,13 +234,14 @@ CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*
   std::vector<int> kept_cols;
   std::vector<int> elim_start, elim_size;  // per eliminated block: first column, size
   for (int b = 0, col = 0; b < static_cast<int>(blocks.size()); ++b) {
-    const int size = problem->ParameterBlockSize(blocks[b]);
-    if (eliminate[b]) {
+    const int size = block_size[b];
+    const bool elim = eliminate[b] && !no_residual[b];
+    if (elim) {
       elim_start.push_back(col);
       elim_size.push_back(size);
     }
     for (int k = 0; k < size; ++k, ++col) {
-      if (eliminate[b]) {
+      if (elim) {
         block_of[col] = static_cast<int>(elim_start.size()) - 1;
         offset_in_block[col] = k;
       } else if (!held[col]) {

@@ -90,8 +90,11 @@ enum class Precision { start, full };
 // Solver settings: tolerances by precision and model (calibrate.cpp's note), dense Schur.
 ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision);
 
-// inverse(J^T J) over `blocks` (in that column order) of `problem`, J its Jacobian; columns
-// with held[c] are left out (zero rows and columns). The blocks with eliminate[b] (poses:
+// inverse(J^T J) over `blocks` (in that column order, block_size[b] columns each) of
+// `problem`, J its Jacobian; columns with (*held)[c] are left out (zero rows and columns). A
+// block no residual of `problem` holds (every point on it rejected) would be a zero column:
+// it is added to `problem` and its columns set in *held (left out, not eliminated), so that
+// the caller's dof count can leave them out too. The blocks with eliminate[b] (poses:
 // no residual holds two of them) are eliminated by their Schur complement, so the cost is
 // that of the few shared parameters, not of every column; the result is in compact form
 // (calibrate.hpp), of size linear in the columns: shared = S^-1, map rows the Jacobi scale
@@ -100,7 +103,8 @@ ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bi
 // complement below 1e-14, as ceres's DENSE_SVD). Dense, so that the result does not depend
 // on heap addresses as ceres::Covariance's elimination order does.
 CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                              const std::vector<bool>& eliminate, const std::vector<bool>& held);
+                              const std::vector<int>& block_size, const std::vector<bool>& eliminate,
+                              std::vector<bool>* held);
 
 // Multiplies a covariance by `factor` (the residual variance).
 void scale_covariance(CompactCovariance* covariance, double factor);
