@@ -302,6 +302,35 @@ TEST(Rig, DesynchronisedViewIsRejected) {
   expect_extrinsics_within(r, rig, 4.0);
 }
 
+// An instant only camera 1 saw, its view garbage (every point 20 px off, alternately left
+// and right): the screening drops all its points, so its board pose has no residual left.
+// The covariance leaves that pose out and stands; the instant is reported unused.
+TEST(Rig, ScreenedSoleViewKeepsTheCovariance) {
+  const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 41);
+  auto inputs = observe(rig, 0.05, 42);
+  ASSERT_FALSE(inputs[1].views[3].points_px.empty());
+  inputs[0].views[3] = {};
+  for (size_t i = 0; i < inputs[1].views[3].points_px.size(); ++i)
+    inputs[1].views[3].points_px[i].x() += i % 2 == 0 ? 20.0 : -20.0;
+  RigOptions o = bias_options();
+  o.solve.outlier_k_sigma = 4.0;
+  o.solve.max_outlier_rounds = 5;
+  const RigResult r = calibrate_rig(inputs, rig_grid(), o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  int rejected_at_3 = 0;
+  for (const PointIndex& p : r.cameras[1].calibration.outliers) rejected_at_3 += p.view == 3 ? 1 : 0;
+  ASSERT_EQ(rejected_at_3, rig_grid().num_points());  // the case under test: the whole view dropped
+  EXPECT_EQ(r.message.find("covariance unavailable"), std::string::npos) << r.message;
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_TRUE(std::isfinite(r.cameras[1].cam_from_ref_stddev[k]));
+    EXPECT_GT(r.cameras[1].cam_from_ref_stddev[k], 0.0);
+  }
+  EXPECT_FALSE(r.instant_used[3]);
+  EXPECT_FALSE(r.cameras[1].calibration.view_used[3]);
+  EXPECT_NE(r.message.find("9 of 10 instants"), std::string::npos) << r.message;
+  expect_extrinsics_within(r, rig, 4.0);
+}
+
 // The board's flex (calobject_warp) is one pair of parameters shared by every camera.
 TEST(Rig, BoardWarpIsRecovered) {
   const Rig rig = make_rig({rgb(), thermal()}, {Pose{}, mounted({0.08, 0.0, 0.0}, -2.0)}, 10, 61);

@@ -119,7 +119,6 @@ struct Columns {
   std::vector<bool> held;
   std::vector<int> intrinsics_col, ref_col, board_col;
   int warp_col = 0;
-  int free_params = 0;
   int total = 0;
 };
 
@@ -353,7 +352,6 @@ Columns parameter_columns(std::vector<Camera>* cams, Instants* instants, const R
     add(instants->warp.data(), 2, false);
     k.held.insert(k.held.end(), 2, false);
   }
-  for (bool h : k.held) k.free_params += h ? 0 : 1;
   k.total = static_cast<int>(k.held.size());
   return k;
 }
@@ -399,7 +397,7 @@ CompactCovariance rig_covariance(const calib::Observations& obs, const RigOption
   std::vector<bool> held = columns.held;
   CompactCovariance inv = calib::inverse_jtj(&jacobian_problem, columns.blocks, columns.block_size, columns.eliminate,
                                              &held);
-  const int dof = residual_count - columns.free_params;
+  const int dof = residual_count - static_cast<int>(std::count(held.begin(), held.end(), false));
   if (inv.empty() || dof <= 0) return {};
   const double variance = calib::inlier_sum_sq(obs, calib::evaluate_residuals(obs)) / dof;
   *sigma_px = std::sqrt(variance);
@@ -461,6 +459,21 @@ Solution solve_joint(const RigOptions& options, std::vector<Camera>* cams, const
   out.rejected = std::move(rejected);
   out.residuals = calib::evaluate_residuals(obs);
   return out;
+}
+
+// Whether group g has a residual left (not every point screened or rejected).
+bool has_inlier(const Joint& joint, size_t g) {
+  const std::vector<bool>& in = joint.obs.inlier[g];
+  return std::find(in.begin(), in.end(), true) != in.end();
+}
+
+// After the last rejection: an instant no camera's view of which has an inlier left is not
+// used (its board pose has no residual; the covariance holds it, inverse_jtj).
+void drop_unobserved_instants(const Joint& joint, Instants* instants) {
+  std::vector<bool> observed(instants->used.size(), false);
+  for (size_t g = 0; g < joint.obs.groups.size(); ++g)
+    if (has_inlier(joint, g)) observed[joint.group_of[g].second] = true;
+  for (size_t i = 0; i < observed.size(); ++i) instants->used[i] = instants->used[i] && observed[i];
 }
 
 // Camera c's covariance over [intrinsics, cam_from_board per used instant, warp]:
@@ -541,7 +554,7 @@ RigCameraResult camera_result(size_t c, const RigCameraInput& input, const Camer
   std::vector<std::vector<Eigen::Vector2d>> res;
   std::vector<std::vector<bool>> inlier;
   for (size_t g = 0; g < obs.groups.size(); ++g) {
-    if (joint.group_of[g].first != static_cast<int>(c)) continue;
+    if (joint.group_of[g].first != static_cast<int>(c) || !has_inlier(joint, g)) continue;  // a view dropped whole: unused
     const int i = joint.group_of[g].second;
     used.push_back(i);
     calib::Pose6 p = instants.ref_from_board[i];
@@ -631,6 +644,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   const Columns columns = parameter_columns(&cams, &instants, options);
   std::vector<PointIndex> rejected = screen_start(options, cams.size(), &joint);
   const Solution solution = solve_joint(options, &cams, columns, &joint, std::move(rejected));
+  drop_unobserved_instants(joint, &instants);
 
   fill_results(rig, grid, options, cams, joint, instants, columns, solution, &result);
   for (size_t c = 0; c < rig.size(); ++c) {
