@@ -78,14 +78,12 @@ calib::Observations observations_of(const calib::CostSpec& spec, Problem* p,
 
 struct SolveOutput {
   ceres::Solver::Summary summary;
-  std::vector<double> stddev;
-  std::vector<double> covariance;  // n x n row-major, scaled by the residual variance; empty: none
-  CompactCovariance full;               // [intrinsics, poses, warp], same scaling (CalibrationResult)
-  double observation_sigma_px = 0.0;    // sqrt(sum r^2 / dof)
+  CompactCovariance full;             // [intrinsics, poses, warp], scaled by the residual variance (CalibrationResult)
+  double observation_sigma_px = 0.0;  // sqrt(sum r^2 / dof)
 };
 
 // One Ceres solve over the inliers with the given parameters held constant; with
-// `covariance`, the parameters' standard deviations at the solution.
+// `covariance`, the covariance at the solution.
 SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>& fixed,
                   const CalibrationOptions& options, bool covariance, calib::Precision precision = calib::Precision::full) {
   const calib::CostSpec& spec = *o.groups.front().spec;
@@ -97,43 +95,22 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   ceres::Solve(calib::solver_options(options, spec.bias_model, precision), &problem, &out.summary);
   if (!covariance) return out;
 
-  // The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance),
-  // from a copy of the problem without manifolds (every column there; held ones are then
-  // left out). With the bias model, the plain residuals' Jacobian at the same parameters:
-  // the bias changes it by ~1e-4 of itself (its derivatives are the bias's, a fraction of a
-  // pixel, against the projection's), which leaves sigma the same to ~1e-4, for a third of
-  // the cost.
-  ceres::Problem jacobian_problem;
-  calib::add_residuals(o, options, true, &jacobian_problem);
-  std::vector<double*> blocks = {p->intrinsics.data()};
-  std::vector<int> block_size = {n};
-  for (auto& pose : p->poses) blocks.push_back(pose.data()), block_size.push_back(6);
-  if (spec.warp) blocks.push_back(p->warp.data()), block_size.push_back(2);
+  // The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance).
+  calib::CovarianceColumns columns;
+  columns.blocks = {p->intrinsics.data()};
+  columns.block_size = {n};
+  for (auto& pose : p->poses) columns.blocks.push_back(pose.data()), columns.block_size.push_back(6);
+  if (spec.warp) columns.blocks.push_back(p->warp.data()), columns.block_size.push_back(2);
   const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
-  std::vector<bool> held(total, false);
-  for (int i : fixed) held[i] = true;
-  std::vector<bool> eliminate(blocks.size(), true);  // the poses
-  eliminate.front() = false;                          // the intrinsics
-  if (spec.warp) eliminate.back() = false;            // the warp
-  CompactCovariance full = calib::inverse_jtj(&jacobian_problem, blocks, block_size, eliminate, &held);
-  if (full.empty()) return out;
-  // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
-  // residuals, also under a robust loss). The free parameters: the columns not held (nor
-  // left out for want of a residual).
-  const int free_params = static_cast<int>(std::count(held.begin(), held.end(), false));
-  const int dof = residual_count - free_params;
-  if (dof <= 0) return out;
-  const double variance = calib::inlier_sum_sq(o, calib::evaluate_residuals(o)) / dof;
-  out.observation_sigma_px = std::sqrt(variance);
-  if (spec.aspect > 0.0) calib::tie_aspect(&full, 0, spec.aspect);
-  calib::scale_covariance(&full, variance);
-  out.full = std::move(full);
-  const Eigen::MatrixXd intrinsics = covariance_block(out.full, 0, n);
-  out.covariance.resize(static_cast<size_t>(n) * n);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < n; ++k) out.covariance[i * n + k] = intrinsics(i, k);
-  out.stddev.resize(n);
-  for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, out.covariance[i * n + i]));
+  columns.held.assign(total, false);
+  for (int i : fixed) columns.held[i] = true;
+  columns.eliminate.assign(columns.blocks.size(), true);  // the poses
+  columns.eliminate.front() = false;                        // the intrinsics
+  if (spec.warp) columns.eliminate.back() = false;          // the warp
+  std::vector<std::pair<int, double>> aspect_ties;
+  if (spec.aspect > 0.0) aspect_ties.emplace_back(0, spec.aspect);
+  out.full = calib::scaled_inverse_jtj(o, options, columns, aspect_ties, residual_count, calib::evaluate_residuals(o),
+                                       &out.observation_sigma_px);
   return out;
 }
 
@@ -359,19 +336,9 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   const int n = num_params(options.model);
   if (spec.aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * spec.aspect;
   result.intrinsics.params = p.intrinsics;
-  result.param_stddev = out.stddev;
-  result.param_covariance = out.covariance;
-  result.compact_covariance = out.full;
-  result.full_covariance = calib::full_covariance_of(out.full);
+  calib::fill_covariance_results(std::move(out.full), n, options.board_warp, &result);
   result.observation_sigma_px = out.observation_sigma_px;
-  if (options.board_warp) {
-    result.calobject_warp_m = {p.warp[0], p.warp[1]};
-    const int total = result.compact_covariance.size();
-    if (total == n + 6 * static_cast<int>(pv.used.size()) + 2) {
-      const Eigen::MatrixXd warp = covariance_block(result.compact_covariance, total - 2, 2);
-      for (int k = 0; k < 2; ++k) result.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, warp(k, k))));
-    }
-  }
+  if (options.board_warp) result.calobject_warp_m = {p.warp[0], p.warp[1]};
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
   std::vector<Pose> poses;
@@ -383,7 +350,7 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   result.converged = result.status == CalibrationStatus::converged;
   msg << "; " << pv.used.size() << " of " << views.size() << " views, RMS " << result.rms_reprojection_error_px
       << " px, " << result.outliers.size() << " outliers";
-  if (options.compute_covariance && out.covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
+  if (options.compute_covariance && result.compact_covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
   result.message = msg.str();
   return result;
 }

@@ -113,10 +113,7 @@ struct Joint {
 // The parameter columns of the covariance: intrinsics per camera, cam_from_ref (c > 0),
 // ref_from_board per used instant, the warp.
 struct Columns {
-  std::vector<double*> blocks;
-  std::vector<int> block_size;
-  std::vector<bool> eliminate;  // the board poses: Schur-eliminated in the covariance
-  std::vector<bool> held;
+  calib::CovarianceColumns cov;  // the board poses Schur-eliminated
   std::vector<int> intrinsics_col, ref_col, board_col;
   int warp_col = 0;
   int total = 0;
@@ -325,34 +322,35 @@ Columns parameter_columns(std::vector<Camera>* cams, Instants* instants, const R
   k.intrinsics_col.assign(n_cams, 0);
   k.ref_col.assign(n_cams, -1);
   k.board_col.assign(instants->used.size(), -1);
+  std::vector<bool>& held = k.cov.held;
   auto add = [&](double* block, int size, bool eliminate) {
-    k.blocks.push_back(block);
-    k.block_size.push_back(size);
-    k.eliminate.push_back(eliminate);
+    k.cov.blocks.push_back(block);
+    k.cov.block_size.push_back(size);
+    k.cov.eliminate.push_back(eliminate);
   };
   for (size_t c = 0; c < n_cams; ++c) {
     Camera& cam = (*cams)[c];
-    k.intrinsics_col[c] = static_cast<int>(k.held.size());
+    k.intrinsics_col[c] = static_cast<int>(held.size());
     add(cam.intrinsics.data(), static_cast<int>(cam.intrinsics.size()), false);
-    for (int p = 0; p < static_cast<int>(cam.intrinsics.size()); ++p) k.held.push_back(cam.fixed.count(p) > 0);
+    for (int p = 0; p < static_cast<int>(cam.intrinsics.size()); ++p) held.push_back(cam.fixed.count(p) > 0);
   }
   for (size_t c = 1; c < n_cams; ++c) {
-    k.ref_col[c] = static_cast<int>(k.held.size());
+    k.ref_col[c] = static_cast<int>(held.size());
     add((*cams)[c].cam_from_ref.data(), 6, false);
-    k.held.insert(k.held.end(), 6, false);
+    held.insert(held.end(), 6, false);
   }
   for (size_t i = 0; i < instants->used.size(); ++i) {
     if (!instants->used[i]) continue;
-    k.board_col[i] = static_cast<int>(k.held.size());
+    k.board_col[i] = static_cast<int>(held.size());
     add(instants->ref_from_board[i].data(), 6, true);
-    k.held.insert(k.held.end(), 6, false);
+    held.insert(held.end(), 6, false);
   }
-  k.warp_col = static_cast<int>(k.held.size());
+  k.warp_col = static_cast<int>(held.size());
   if (options.solve.board_warp) {
     add(instants->warp.data(), 2, false);
-    k.held.insert(k.held.end(), 2, false);
+    held.insert(held.end(), 2, false);
   }
-  k.total = static_cast<int>(k.held.size());
+  k.total = static_cast<int>(held.size());
   return k;
 }
 
@@ -387,24 +385,16 @@ std::vector<PointIndex> screen_start(const RigOptions& options, size_t n_cams, J
   return rejected;
 }
 
-// As calibrate(): the inverse of the plain residuals' J^T J, scaled by the residual
-// variance (its square root in *sigma_px); empty when rank-deficient or without dof.
+// As calibrate(): the covariance (calib::scaled_inverse_jtj), fy tied to fx per camera with
+// fix_aspect_ratio; empty when rank-deficient or without dof.
 CompactCovariance rig_covariance(const calib::Observations& obs, const RigOptions& options,
                                  const std::vector<Camera>& cams, const Columns& columns, int residual_count,
                                  double* sigma_px) {
-  ceres::Problem jacobian_problem;
-  calib::add_residuals(obs, options.solve, true, &jacobian_problem);
-  std::vector<bool> held = columns.held;
-  CompactCovariance inv = calib::inverse_jtj(&jacobian_problem, columns.blocks, columns.block_size, columns.eliminate,
-                                             &held);
-  const int dof = residual_count - static_cast<int>(std::count(held.begin(), held.end(), false));
-  if (inv.empty() || dof <= 0) return {};
-  const double variance = calib::inlier_sum_sq(obs, calib::evaluate_residuals(obs)) / dof;
-  *sigma_px = std::sqrt(variance);
+  std::vector<std::pair<int, double>> aspect_ties;
   for (size_t c = 0; c < cams.size(); ++c)
-    if (cams[c].spec.aspect > 0.0) calib::tie_aspect(&inv, columns.intrinsics_col[c], cams[c].spec.aspect);
-  calib::scale_covariance(&inv, variance);
-  return inv;
+    if (cams[c].spec.aspect > 0.0) aspect_ties.emplace_back(columns.intrinsics_col[c], cams[c].spec.aspect);
+  return calib::scaled_inverse_jtj(obs, options.solve, columns.cov, aspect_ties, residual_count,
+                                   calib::evaluate_residuals(obs), sigma_px);
 }
 
 // Each camera's inliers' RMS in the current solution (0 without inliers).
@@ -506,22 +496,10 @@ void camera_covariance(size_t c, const Camera& cam, const std::vector<int>& used
     for (int i = 0; i < 2; ++i) entries.emplace_back(m - 2 + i, columns.warp_col + i, 1.0);
   Eigen::SparseMatrix<double, Eigen::RowMajor> a(m, columns.total);
   a.setFromTriplets(entries.begin(), entries.end());
-  r.compact_covariance = calib::transformed_covariance(covariance, a);
-  r.full_covariance = calib::full_covariance_of(r.compact_covariance);
-  const Eigen::MatrixXd cov = covariance_block(r.compact_covariance, 0, n);
-  r.param_covariance.resize(static_cast<size_t>(n) * n);
-  r.param_stddev.resize(n);
-  for (int i = 0; i < n; ++i) {
-    for (int k = 0; k < n; ++k) r.param_covariance[static_cast<size_t>(i) * n + k] = cov(i, k);
-    r.param_stddev[i] = std::sqrt(std::max(0.0, cov(i, i)));
-  }
+  calib::fill_covariance_results(calib::transformed_covariance(covariance, a), n, options.solve.board_warp, &r);
   if (c > 0) {
     const Eigen::MatrixXd ref = covariance_block(covariance, columns.ref_col[c], 6);
     for (int k = 0; k < 6; ++k) out->cam_from_ref_stddev[k] = std::sqrt(std::max(0.0, ref(k, k)));
-  }
-  if (options.solve.board_warp) {
-    const Eigen::MatrixXd w = covariance_block(r.compact_covariance, m - 2, 2);
-    for (int k = 0; k < 2; ++k) r.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, w(k, k))));
   }
 }
 

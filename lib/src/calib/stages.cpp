@@ -316,6 +316,48 @@ void scale_covariance(CompactCovariance* covariance, double factor) {
   for (Eigen::MatrixXd& b : covariance->block) b *= factor;
 }
 
+CompactCovariance scaled_inverse_jtj(const Observations& obs, const CalibrationOptions& options,
+                                     const CovarianceColumns& columns,
+                                     const std::vector<std::pair<int, double>>& aspect_ties, int residual_count,
+                                     const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px) {
+  // With the bias model, the plain residuals' Jacobian at the same parameters: the bias
+  // changes it by ~1e-4 of itself (its derivatives are the bias's, a fraction of a pixel,
+  // against the projection's), which leaves sigma the same to ~1e-4, for a third of the cost.
+  ceres::Problem jacobian_problem;
+  add_residuals(obs, options, true, &jacobian_problem);
+  std::vector<bool> held = columns.held;
+  CompactCovariance covariance =
+      inverse_jtj(&jacobian_problem, columns.blocks, columns.block_size, columns.eliminate, &held);
+  // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
+  // residuals, also under a robust loss). The free parameters: the columns not held (nor
+  // left out for want of a residual).
+  const int dof = residual_count - static_cast<int>(std::count(held.begin(), held.end(), false));
+  if (covariance.empty() || dof <= 0) return {};
+  const double variance = inlier_sum_sq(obs, residuals) / dof;
+  *sigma_px = std::sqrt(variance);
+  for (const auto& [offset, aspect] : aspect_ties) tie_aspect(&covariance, offset, aspect);
+  scale_covariance(&covariance, variance);
+  return covariance;
+}
+
+void fill_covariance_results(CompactCovariance covariance, int n, bool warp, CalibrationResult* result) {
+  if (covariance.empty()) return;
+  result->compact_covariance = std::move(covariance);
+  result->full_covariance = full_covariance_of(result->compact_covariance);
+  const Eigen::MatrixXd intrinsics = covariance_block(result->compact_covariance, 0, n);
+  result->param_covariance.resize(static_cast<size_t>(n) * n);
+  result->param_stddev.resize(n);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < n; ++k) result->param_covariance[static_cast<size_t>(i) * n + k] = intrinsics(i, k);
+    result->param_stddev[i] = std::sqrt(std::max(0.0, intrinsics(i, i)));
+  }
+  if (warp) {
+    const int total = result->compact_covariance.size();
+    const Eigen::MatrixXd w = covariance_block(result->compact_covariance, total - 2, 2);
+    for (int k = 0; k < 2; ++k) result->calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, w(k, k))));
+  }
+}
+
 CompactCovariance transformed_covariance(const CompactCovariance& covariance,
                                          const Eigen::SparseMatrix<double, Eigen::RowMajor>& a) {
   CompactCovariance out;

@@ -13,6 +13,7 @@
 #include <Eigen/Sparse>
 #include <array>
 #include <functional>
+#include <utility>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -108,6 +109,32 @@ CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*
 
 // Multiplies a covariance by `factor` (the residual variance).
 void scale_covariance(CompactCovariance* covariance, double factor);
+
+// A covariance's columns for inverse_jtj: the parameter blocks in column order, their
+// sizes, which are eliminated (the board poses), which columns are held.
+struct CovarianceColumns {
+  std::vector<double*> blocks;
+  std::vector<int> block_size;
+  std::vector<bool> eliminate;
+  std::vector<bool> held;
+};
+
+// The covariance of calibrate() and calibrate_rig(): inverse_jtj of the plain residuals'
+// Jacobian (from a problem of obs's inliers without manifolds: every column there, held
+// ones then left out), fy tied to fx (tie_aspect) at each (offset, aspect) of aspect_ties,
+// scaled by the residual variance sum |weight r|^2 / dof over obs's inliers (residuals: at
+// the solution; dof: residual_count minus the columns left free), its square root into
+// *sigma_px. Empty (and *sigma_px untouched) when rank-deficient or without dof.
+CompactCovariance scaled_inverse_jtj(const Observations& obs, const CalibrationOptions& options,
+                                     const CovarianceColumns& columns,
+                                     const std::vector<std::pair<int, double>>& aspect_ties, int residual_count,
+                                     const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px);
+
+// Into *result a camera's covariance over [intrinsics (n), cam_from_board per used view,
+// warp (2, with `warp`)]: compact_covariance, full_covariance, the intrinsics'
+// param_covariance (n x n, row-major) and param_stddev, and with `warp` the
+// calobject_warp_sigma_m. Nothing for an empty covariance.
+void fill_covariance_results(CompactCovariance covariance, int n, bool warp, CalibrationResult* result);
 
 // A Sigma A^T in compact form, A sparse; the rows of A on a block's columns should be few
 // (each block of the result spans them).
