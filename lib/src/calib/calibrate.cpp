@@ -78,24 +78,29 @@ calib::Observations observations_of(const calib::CostSpec& spec, Problem* p,
 
 struct SolveOutput {
   ceres::Solver::Summary summary;
-  CompactCovariance full;             // [intrinsics, poses, warp], scaled by the residual variance (CalibrationResult)
-  double observation_sigma_px = 0.0;  // sqrt(sum r^2 / dof)
+  int residual_count = 0;
 };
 
-// One Ceres solve over the inliers with the given parameters held constant; with
-// `covariance`, the covariance at the solution.
+// One Ceres solve over the inliers with the given parameters held constant.
 SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>& fixed,
-                  const CalibrationOptions& options, bool covariance, calib::Precision precision = calib::Precision::full) {
+                  const CalibrationOptions& options, calib::Precision precision = calib::Precision::full) {
   const calib::CostSpec& spec = *o.groups.front().spec;
   ceres::Problem problem;
   const int n = static_cast<int>(p->intrinsics.size());
-  const int residual_count = calib::add_residuals(o, options, false, &problem);
-  calib::hold_params(p->intrinsics.data(), n, fixed, &problem);
   SolveOutput out;
+  out.residual_count = calib::add_residuals(o, options, false, &problem);
+  calib::hold_params(p->intrinsics.data(), n, fixed, &problem);
   ceres::Solve(calib::solver_options(options, spec.bias_model, precision), &problem, &out.summary);
-  if (!covariance) return out;
+  return out;
+}
 
-  // The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance).
+// The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance) at
+// the solution, `residuals` there; its residual sigma into *sigma_px.
+CompactCovariance covariance(const calib::Observations& o, Problem* p, const std::set<int>& fixed,
+                             const CalibrationOptions& options, int residual_count,
+                             const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px) {
+  const calib::CostSpec& spec = *o.groups.front().spec;
+  const int n = static_cast<int>(p->intrinsics.size());
   calib::CovarianceColumns columns;
   columns.blocks = {p->intrinsics.data()};
   columns.block_size = {n};
@@ -109,9 +114,7 @@ SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>&
   if (spec.warp) columns.eliminate.back() = false;          // the warp
   std::vector<std::pair<int, double>> aspect_ties;
   if (spec.aspect > 0.0) aspect_ties.emplace_back(0, spec.aspect);
-  out.full = calib::scaled_inverse_jtj(o, options, columns, aspect_ties, residual_count, calib::evaluate_residuals(o),
-                                       &out.observation_sigma_px);
-  return out;
+  return calib::scaled_inverse_jtj(o, options, columns, aspect_ties, residual_count, residuals, sigma_px);
 }
 
 // Stage 1, prepare the views: the options, grid and size checked; the usable views (right
@@ -283,7 +286,7 @@ void starting_solves(const PreparedViews& pv, const calib::CostSpec& plain, cons
   if (n > 4) {
     std::set<int> stage1 = fixed;
     for (int i = 4; i < n; ++i) stage1.insert(i);
-    solve(observations_of(plain, p, pv.obs, pv.inlier, pv.object), p, stage1, options, false, calib::Precision::start);
+    solve(observations_of(plain, p, pv.obs, pv.inlier, pv.object), p, stage1, options, calib::Precision::start);
   }
   if (options.bias != BiasCorrection::model) return;
   // Fixed-point start for the bias model: solve the cheap problem with the observations
@@ -299,7 +302,7 @@ void starting_solves(const PreparedViews& pv, const calib::CostSpec& plain, cons
           calib::predicted_bias(current, calib::pose_of(p->poses[v]), pv.object, plain.radius_m);
       for (size_t i = 0; i < pv.object.size(); ++i) shifted[v][i] -= bias[i];
     }
-    solve(observations_of(plain, p, shifted, pv.inlier, pv.object), p, fixed, options, false, calib::Precision::start);
+    solve(observations_of(plain, p, shifted, pv.inlier, pv.object), p, fixed, options, calib::Precision::start);
   }
 }
 
@@ -326,25 +329,27 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   spec.bias_model = options.bias == BiasCorrection::model;
   calib::Observations o = observations_of(spec, &p, pv.obs, pv.inlier, pv.object);
   SolveOutput out;
-  const std::vector<PointIndex> rejected = calib::refine_with_outlier_rounds(options, &o, [&](bool covariance) {
-    out = solve(o, &p, fixed, options, covariance);
+  const std::vector<PointIndex> rejected = calib::refine_with_outlier_rounds(options, &o, [&] {
+    out = solve(o, &p, fixed, options);
     return out.summary;
   });
   for (const PointIndex& r : rejected) result.outliers.push_back({pv.used[r.view], r.point});
 
-  // Stage 5, the result.
+  // Stage 5, the result: the residuals and the covariance at the last solve's parameters.
   const int n = num_params(options.model);
+  const std::vector<std::vector<Eigen::Vector2d>> residuals = calib::evaluate_residuals(o);
+  if (options.compute_covariance)
+    calib::fill_covariance_results(
+        covariance(o, &p, fixed, options, out.residual_count, residuals, &result.observation_sigma_px), n,
+        options.board_warp, &result);
   if (spec.aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * spec.aspect;
   result.intrinsics.params = p.intrinsics;
-  calib::fill_covariance_results(std::move(out.full), n, options.board_warp, &result);
-  result.observation_sigma_px = out.observation_sigma_px;
   if (options.board_warp) result.calobject_warp_m = {p.warp[0], p.warp[1]};
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
   std::vector<Pose> poses;
   for (const calib::Pose6& x : p.poses) poses.push_back(calib::pose_of(x));
-  calib::fill_view_results(views, pv.used, poses, calib::evaluate_residuals(o), o.inlier, pv.object, grid.radius_m,
-                           &result);
+  calib::fill_view_results(views, pv.used, poses, residuals, o.inlier, pv.object, grid.radius_m, &result);
   std::ostringstream msg;
   result.status = calib::status_of(out.summary, options.max_iterations, &msg);
   result.converged = result.status == CalibrationStatus::converged;

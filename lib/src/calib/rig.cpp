@@ -389,12 +389,11 @@ std::vector<PointIndex> screen_start(const RigOptions& options, size_t n_cams, J
 // fix_aspect_ratio; empty when rank-deficient or without dof.
 CompactCovariance rig_covariance(const calib::Observations& obs, const RigOptions& options,
                                  const std::vector<Camera>& cams, const Columns& columns, int residual_count,
-                                 double* sigma_px) {
+                                 const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px) {
   std::vector<std::pair<int, double>> aspect_ties;
   for (size_t c = 0; c < cams.size(); ++c)
     if (cams[c].spec.aspect > 0.0) aspect_ties.emplace_back(columns.intrinsics_col[c], cams[c].spec.aspect);
-  return calib::scaled_inverse_jtj(obs, options.solve, columns.cov, aspect_ties, residual_count,
-                                   calib::evaluate_residuals(obs), sigma_px);
+  return calib::scaled_inverse_jtj(obs, options.solve, columns.cov, aspect_ties, residual_count, residuals, sigma_px);
 }
 
 // Each camera's inliers' RMS in the current solution (0 without inliers).
@@ -419,15 +418,13 @@ Solution solve_joint(const RigOptions& options, std::vector<Camera>* cams, const
   Solution out;
   calib::Observations& obs = joint->obs;
   const bool bias_model = options.solve.bias == BiasCorrection::model;
-  auto solve = [&](bool with_covariance) {
+  int residual_count = 0;
+  auto solve = [&] {
     ceres::Problem problem;
-    const int residual_count = calib::add_residuals(obs, options.solve, false, &problem);
+    residual_count = calib::add_residuals(obs, options.solve, false, &problem);
     for (Camera& cam : *cams)
       calib::hold_params(cam.intrinsics.data(), static_cast<int>(cam.intrinsics.size()), cam.fixed, &problem);
     ceres::Solve(calib::solver_options(options.solve, bias_model, calib::Precision::full), &problem, &out.summary);
-    out.covariance = {};
-    if (with_covariance)
-      out.covariance = rig_covariance(obs, options, *cams, columns, residual_count, &out.observation_sigma_px);
     return out.summary;
   };
   std::vector<double> camera_rms(cams->size(), 0.0);
@@ -441,13 +438,16 @@ Solution solve_joint(const RigOptions& options, std::vector<Camera>* cams, const
   };
   set_weights();
   const std::vector<PointIndex> rounds =
-      calib::refine_with_outlier_rounds(options.solve, &obs, [&](bool) { return solve(false); });
+      calib::refine_with_outlier_rounds(options.solve, &obs, solve);
   rejected.insert(rejected.end(), rounds.begin(), rounds.end());
   camera_rms = joint_camera_rms(*joint, cams->size());
   set_weights();
-  solve(options.solve.compute_covariance);
+  solve();
   out.rejected = std::move(rejected);
   out.residuals = calib::evaluate_residuals(obs);
+  if (options.solve.compute_covariance)
+    out.covariance =
+        rig_covariance(obs, options, *cams, columns, residual_count, out.residuals, &out.observation_sigma_px);
   return out;
 }
 

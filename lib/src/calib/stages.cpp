@@ -387,12 +387,12 @@ std::vector<double> full_covariance_of(const CompactCovariance& covariance) {
 }
 
 std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
-                                                   const std::function<ceres::Solver::Summary(bool covariance)>& solve) {
+                                                   const std::function<ceres::Solver::Summary()>& solve) {
   std::vector<PointIndex> outliers;
   int rounds = 0;
   for (;;) {
     const bool last = options.outlier_k_sigma <= 0.0 || rounds >= options.max_outlier_rounds;
-    solve(last && options.compute_covariance);
+    solve();
     if (last) break;
     // k-sigma rejection per coordinate, sigma from the inliers' RMS.
     const auto r = evaluate_residuals(*obs);
@@ -413,7 +413,7 @@ std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& opt
         }
     ++rounds;
     if (rejected == 0) {
-      if (options.compute_covariance) solve(true);
+      if (options.compute_covariance) solve();
       break;
     }
   }

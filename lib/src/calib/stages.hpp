@@ -145,13 +145,13 @@ CompactCovariance transformed_covariance(const CompactCovariance& covariance,
 // full_covariance_max_size (CalibrationResult::full_covariance); empty otherwise.
 std::vector<double> full_covariance_of(const CompactCovariance& covariance);
 
-// The k-sigma outlier rounds: solve(false) then, while options ask for it, reject every
-// inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again
-// (weighted groups: the weighted residual against k * the weighted RMS);
-// the last solve is solve(compute_covariance). Returns the rejected (group, point) pairs and
-// the last solve's summary in *summary.
+// The k-sigma outlier rounds: solve() then, while options ask for it, reject every inlier
+// whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again (weighted
+// groups: the weighted residual against k * the weighted RMS). With compute_covariance, a
+// round that rejects nothing is followed by one more solve (the covariance's; the callers
+// compute it after the last solve). Returns the rejected (group, point) pairs.
 std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
-                                                   const std::function<ceres::Solver::Summary(bool covariance)>& solve);
+                                                   const std::function<ceres::Solver::Summary()>& solve);
 
 // Per point: predicted measured centre minus projected centre (zero where either fails).
 std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, const Pose& cam_from_board,
