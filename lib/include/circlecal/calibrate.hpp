@@ -54,6 +54,10 @@ struct CalibrationOptions {
   bool IsValid(std::string* error) const;
 };
 
+// `shared` with a lens's own keys from `lens`: model, fixed_params, fix_principal_point,
+// fix_aspect_ratio, fix_k3 (a rig camera's options: the rig's solve settings, its lens's).
+CalibrationOptions with_lens(const CalibrationOptions& shared, const CalibrationOptions& lens);
+
 // One view of the grid: image points in canonical order (grid.hpp), pixels. A partial view
 // (GridStatus::partial) marks the points it did not observe in `present`; their values are
 // ignored (detect_grid sets them to NaN).

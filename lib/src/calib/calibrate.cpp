@@ -51,6 +51,16 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   return true;
 }
 
+CalibrationOptions with_lens(const CalibrationOptions& shared, const CalibrationOptions& lens) {
+  CalibrationOptions o = shared;
+  o.model = lens.model;
+  o.fixed_params = lens.fixed_params;
+  o.fix_principal_point = lens.fix_principal_point;
+  o.fix_aspect_ratio = lens.fix_aspect_ratio;
+  o.fix_k3 = lens.fix_k3;
+  return o;
+}
+
 namespace {
 
 constexpr double kMinCollinearity = 1e-3;  // minor/major spread of points below which they form a line

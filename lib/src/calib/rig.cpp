@@ -26,17 +26,6 @@ namespace circlecal {
 
 namespace {
 
-// The solve settings with this camera's model and held parameters.
-CalibrationOptions camera_options(const RigOptions& rig, const RigCameraInput& camera) {
-  CalibrationOptions o = rig.solve;
-  o.model = camera.options.model;
-  o.fixed_params = camera.options.fixed_params;
-  o.fix_principal_point = camera.options.fix_principal_point;
-  o.fix_aspect_ratio = camera.options.fix_aspect_ratio;
-  o.fix_k3 = camera.options.fix_k3;
-  return o;
-}
-
 // The robust middle of relative-pose candidates: the rotation with the smallest summed
 // angle to the others (a medoid, immune to a minority of bad views), the translation's
 // component-wise median.
@@ -149,7 +138,7 @@ Check check_inputs(const std::vector<RigCameraInput>& inputs, const GridSpec& gr
                                                            std::to_string(instants));
     if (in.width <= 0 || in.height <= 0)
       return failure(CalibrationStatus::invalid_input, who + ": image size must be positive");
-    if (!camera_options(options, in).IsValid(&error))
+    if (!with_lens(options.solve, in.options).IsValid(&error))
       return failure(CalibrationStatus::invalid_input, who + ": invalid options: " + error);
     if (!in.start_params.empty()) {
       const CameraIntrinsics start{in.options.model, in.width, in.height, in.start_params};
@@ -181,7 +170,7 @@ Check start_cameras(const std::vector<RigCameraInput>& inputs, const GridSpec& g
   for (size_t c = 0; c < inputs.size(); ++c) {
     Camera& cam = (*cams)[c];
     const RigCameraInput& in = inputs[c];
-    cam.options = camera_options(options, in);
+    cam.options = with_lens(options.solve, in.options);
     cam.fixed = calib::held_params(cam.options);
     cam.spec = calib::plain_cost_spec(cam.options, grid, object);
     cam.spec.bias_model = cam.options.bias == BiasCorrection::model;
@@ -587,11 +576,9 @@ void fill_results(const std::vector<RigCameraInput>& inputs, const GridSpec& gri
 }  // namespace
 
 bool RigOptions::IsValid(std::string* error) const {
-  CalibrationOptions o = solve;  // the model and fix_* are per camera
-  o.model = CameraModel::opencv8;
-  o.fixed_params.clear();
-  o.fix_k3 = false;
-  return o.IsValid(error);
+  CalibrationOptions lens;  // the model and fix_* are per camera: checked there
+  lens.model = CameraModel::opencv8;
+  return with_lens(solve, lens).IsValid(error);
 }
 
 RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpec& grid, const RigOptions& options) {

@@ -338,12 +338,7 @@ class Parser {
       rc.polarity = e["polarity"] && !e["polarity"].IsNull() ? get_polarity(e["polarity"], key + ".polarity") : c.polarity;
       CalibrationOptions lens;
       parse_camera(e["camera"], key + ".camera", &lens, true);
-      rc.calibration = c.calibration;
-      rc.calibration.model = lens.model;
-      rc.calibration.fixed_params = lens.fixed_params;
-      rc.calibration.fix_principal_point = lens.fix_principal_point;
-      rc.calibration.fix_aspect_ratio = lens.fix_aspect_ratio;
-      rc.calibration.fix_k3 = lens.fix_k3;
+      rc.calibration = with_lens(c.calibration, lens);
       std::string why;
       if (!rc.calibration.IsValid(&why)) fail(e["camera"], key + ".camera", "invalid calibration options: " + why);
       c.cameras.push_back(std::move(rc));
