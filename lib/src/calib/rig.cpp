@@ -245,8 +245,11 @@ Check link_cameras(const std::vector<RigCameraInput>& inputs, std::vector<Camera
   for (size_t step = 1; step < inputs.size(); ++step) {
     size_t best_a = 0, best_b = 0, best_n = 0;
     for (size_t a = 0; a < inputs.size(); ++a)
-      for (size_t b = 0; b < inputs.size(); ++b)
-        if (linked[a] && !linked[b] && shared(a, b).size() > best_n) best_a = a, best_b = b, best_n = shared(a, b).size();
+      for (size_t b = 0; b < inputs.size(); ++b) {
+        if (!linked[a] || linked[b]) continue;
+        const size_t n = shared(a, b).size();
+        if (n > best_n) best_a = a, best_b = b, best_n = n;
+      }
     if (best_n == 0) {
       std::string unlinked;
       for (size_t b = 0; b < inputs.size(); ++b)
