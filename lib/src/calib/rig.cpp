@@ -361,8 +361,7 @@ std::vector<PointIndex> screen_start(const RigOptions& options, size_t n_cams, J
   for (size_t g = 0; g < obs.groups.size(); ++g) {
     double sq = 0.0;
     int cnt = 0;
-    for (size_t i = 0; i < points; ++i)
-      if (obs.inlier[g][i]) sq += start_residuals[g][i].squaredNorm(), ++cnt;
+    calib::add_group_sum_sq(obs, g, start_residuals, &sq, &cnt);
     view_rms[g] = cnt > 0 && std::isfinite(sq) ? std::sqrt(sq / cnt) : std::numeric_limits<double>::infinity();
     camera_rms[joint->group_of[g].first].push_back(view_rms[g]);
   }
@@ -394,8 +393,7 @@ std::vector<double> joint_camera_rms(const Joint& joint, size_t n_cams) {
   std::vector<double> sq(n_cams, 0.0);
   std::vector<int> count(n_cams, 0);
   for (size_t g = 0; g < joint.obs.groups.size(); ++g)
-    for (size_t i = 0; i < joint.obs.object->size(); ++i)
-      if (joint.obs.inlier[g][i]) sq[joint.group_of[g].first] += r[g][i].squaredNorm(), ++count[joint.group_of[g].first];
+    calib::add_group_sum_sq(joint.obs, g, r, &sq[joint.group_of[g].first], &count[joint.group_of[g].first]);
   std::vector<double> rms(n_cams, 0.0);
   for (size_t c = 0; c < n_cams; ++c) rms[c] = count[c] > 0 ? std::sqrt(sq[c] / count[c]) : 0.0;
   return rms;
@@ -496,11 +494,10 @@ void camera_covariance(size_t c, const Camera& cam, const std::vector<int>& used
 }
 
 // The results: the rig's status and figures, and per camera its calibration over the
-// instants it used; into *total_sq, *total_n its inliers' squared residuals and count.
+// instants it used.
 RigCameraResult camera_result(size_t c, const RigCameraInput& input, const Camera& cam, const Joint& joint,
                               const Instants& instants, const Columns& columns, const Solution& solution,
-                              const GridSpec& grid, const RigOptions& options, const RigResult& rig,
-                              double* total_sq, int* total_n) {
+                              const GridSpec& grid, const RigOptions& options, const RigResult& rig) {
   const calib::Observations& obs = joint.obs;
   const std::vector<Eigen::Vector3d>& object = *obs.object;
   RigCameraResult out;
@@ -539,9 +536,6 @@ RigCameraResult camera_result(size_t c, const RigCameraInput& input, const Camer
     camera_covariance(c, cam, used, instants, columns, solution.covariance, options, &out);
   if (options.solve.board_warp) r.calobject_warp_m = {instants.warp[0], instants.warp[1]};
   calib::fill_view_results(input.views, used, poses, res, inlier, object, grid.radius_m, &r);
-  for (size_t k = 0; k < res.size(); ++k)
-    for (size_t i = 0; i < object.size(); ++i)
-      if (inlier[k][i]) *total_sq += res[k][i].squaredNorm(), ++*total_n;
   std::ostringstream cm;
   cm << "rig solve: " << used.size() << " of " << instants.used.size() << " instants, RMS "
      << r.rms_reprojection_error_px << " px, " << r.outliers.size() << " outliers";
@@ -562,11 +556,13 @@ void fill_results(const std::vector<RigCameraInput>& inputs, const GridSpec& gri
   for (size_t i = 0; i < instants.used.size(); ++i)
     if (instants.used[i]) result->ref_from_board.push_back(calib::pose_of(instants.ref_from_board[i]));
     else result->ref_from_board.push_back(Pose{});
+  for (size_t c = 0; c < inputs.size(); ++c)
+    result->cameras.push_back(
+        camera_result(c, inputs[c], cams[c], joint, instants, columns, solution, grid, options, *result));
+  // Over every camera's inliers: the groups are camera-first.
   double total_sq = 0.0;
   int total_n = 0;
-  for (size_t c = 0; c < inputs.size(); ++c)
-    result->cameras.push_back(camera_result(c, inputs[c], cams[c], joint, instants, columns, solution, grid, options,
-                                            *result, &total_sq, &total_n));
+  for (size_t g = 0; g < joint.obs.groups.size(); ++g) calib::add_group_sum_sq(joint.obs, g, solution.residuals, &total_sq, &total_n);
   result->rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
   int used_instants = 0;
   for (bool u : instants.used) used_instants += u ? 1 : 0;

@@ -172,6 +172,12 @@ double inlier_sum_sq(const Observations& obs, const std::vector<std::vector<Eige
   return sum_sq;
 }
 
+void add_group_sum_sq(const Observations& obs, size_t g, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                      double* sum_sq, int* count) {
+  for (size_t i = 0; i < residuals[g].size(); ++i)
+    if (obs.inlier[g][i]) *sum_sq += residuals[g][i].squaredNorm(), ++*count;
+}
+
 ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision) {
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -396,11 +402,9 @@ std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& opt
     if (last) break;
     // k-sigma rejection per coordinate, sigma from the inliers' RMS.
     const auto r = evaluate_residuals(*obs);
-    double sum_sq = 0.0;
+    const double sum_sq = inlier_sum_sq(*obs, r);
     int count = 0;
-    for (size_t g = 0; g < r.size(); ++g)
-      for (size_t i = 0; i < r[g].size(); ++i)
-        if (obs->inlier[g][i]) sum_sq += (obs->groups[g].weight * r[g][i]).squaredNorm(), count += 2;
+    for (const std::vector<bool>& in : obs->inlier) count += 2 * static_cast<int>(std::count(in.begin(), in.end(), true));
     const double sigma = std::sqrt(sum_sq / std::max(count, 1));
     int rejected = 0;
     for (size_t g = 0; g < r.size(); ++g)

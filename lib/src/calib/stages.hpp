@@ -86,6 +86,11 @@ std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations&
 // Sum of |weight r|^2 over the inliers of obs, residuals per group.
 double inlier_sum_sq(const Observations& obs, const std::vector<std::vector<Eigen::Vector2d>>& residuals);
 
+// Adds |r|^2 (unweighted) of each inlier of group g, in point order, to *sum_sq and counts
+// it in *count.
+void add_group_sum_sq(const Observations& obs, size_t g, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                      double* sum_sq, int* count);
+
 enum class Precision { start, full };
 
 // Solver settings: tolerances by precision and model (calibrate.cpp's note), dense Schur.
