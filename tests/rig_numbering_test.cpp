@@ -99,11 +99,11 @@ TEST(RigNumbering, ChoosesBySymmetryAgainstTheConsensus) {
   const auto obj = grid_object_points(grid);
   for (std::size_t k = 0; k < obj.size(); ++k)
     EXPECT_LT((syms.turn[1] * obj[k] - obj[static_cast<std::size_t>(syms.perm[1][k])]).norm(), 1e-12);
-  const Eigen::Isometry3d right_from_left = calib::isometry_of({{0.0, 0.05, 0.0}, {-0.06, 0.0, 0.0}});
+  const Eigen::Isometry3d right_from_left = isometry_of({{0.0, 0.05, 0.0}, {-0.06, 0.0, 0.0}});
   std::vector<std::optional<Eigen::Isometry3d>> left(6), right(6);
   for (int i = 0; i < 6; ++i) {
     if (i == 5) continue;  // neither sees instant 5
-    left[i] = calib::isometry_of({{0.1 * i, 0.2, 0.05}, {0.01 * i, 0.0, 0.5}});
+    left[i] = isometry_of({{0.1 * i, 0.2, 0.05}, {0.01 * i, 0.0, 0.5}});
     right[i] = right_from_left * *left[i];
   }
   right[2] = *right[2] * syms.turn[1];  // numbered turned

@@ -4,6 +4,7 @@
 #include <circlecal/camera_models.hpp>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -46,6 +47,11 @@ struct Pose {
 };
 
 Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& angle_axis_rad);
+// The angle-axis vector (rad) of a rotation matrix (Eigen::AngleAxisd's angle * axis).
+Eigen::Vector3d angle_axis_of(const Eigen::Matrix3d& rotation);
+// A pose as an Eigen isometry, and back (its rotation() through angle_axis_of).
+Eigen::Isometry3d isometry_of(const Pose& pose);
+Pose pose_of_isometry(const Eigen::Isometry3d& t);
 Eigen::Vector3d transform(const Pose& cam_from_board, const Eigen::Vector3d& p_board);
 // a_from_c = a_from_b * b_from_c: transform(result, x) = transform(a_from_b, transform(b_from_c, x)).
 Pose compose(const Pose& a_from_b, const Pose& b_from_c);

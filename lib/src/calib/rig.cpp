@@ -206,7 +206,7 @@ int align_numbering(const GridSpec& grid, std::vector<RigCameraInput>* rig, std:
   auto start_poses = [&](const Camera& cam) {
     std::vector<std::optional<Eigen::Isometry3d>> poses(instants);
     for (size_t i = 0; i < instants; ++i)
-      if (cam.used[i]) poses[i] = calib::isometry_of(cam.start_pose[i]);
+      if (cam.used[i]) poses[i] = isometry_of(cam.start_pose[i]);
     return poses;
   };
   const auto cam0_from_board = start_poses((*cams)[0]);
@@ -219,7 +219,7 @@ int align_numbering(const GridSpec& grid, std::vector<RigCameraInput>* rig, std:
       if (s == 0) continue;
       ViewObservation& v = (*rig)[c].views[i];
       v = calib::renumbered(v, symmetries.perm[static_cast<size_t>(s)]);
-      cam.start_pose[i] = calib::pose_of_isometry(calib::isometry_of(cam.start_pose[i]) * symmetries.turn[static_cast<size_t>(s)].inverse());
+      cam.start_pose[i] = pose_of_isometry(isometry_of(cam.start_pose[i]) * symmetries.turn[static_cast<size_t>(s)].inverse());
       ++renumbered;
     }
   }
@@ -260,11 +260,11 @@ Check link_cameras(const std::vector<RigCameraInput>& inputs, std::vector<Camera
     }
     std::vector<Eigen::Isometry3d> candidates;
     for (int i : shared(best_a, best_b))
-      candidates.push_back(calib::isometry_of((*cams)[best_b].start_pose[i]) * calib::isometry_of((*cams)[best_a].start_pose[i]).inverse());
+      candidates.push_back(isometry_of((*cams)[best_b].start_pose[i]) * isometry_of((*cams)[best_a].start_pose[i]).inverse());
     (*cam_from_ref)[best_b] = median_pose(candidates) * (*cam_from_ref)[best_a];
     linked[best_b] = true;
   }
-  for (size_t c = 1; c < inputs.size(); ++c) (*cams)[c].cam_from_ref = calib::pose6_of(calib::pose_of_isometry((*cam_from_ref)[c]));
+  for (size_t c = 1; c < inputs.size(); ++c) (*cams)[c].cam_from_ref = calib::pose6_of(pose_of_isometry((*cam_from_ref)[c]));
   return {};
 }
 
@@ -278,7 +278,7 @@ Instants start_instants(const std::vector<Camera>& cams, const std::vector<Eigen
   for (size_t i = 0; i < instants; ++i)
     for (size_t c = 0; c < cams.size() && !out.used[i]; ++c)
       if (cams[c].used[i]) {
-        out.ref_from_board[i] = calib::pose6_of(calib::pose_of_isometry(cam_from_ref[c].inverse() * calib::isometry_of(cams[c].start_pose[i])));
+        out.ref_from_board[i] = calib::pose6_of(pose_of_isometry(cam_from_ref[c].inverse() * isometry_of(cams[c].start_pose[i])));
         out.used[i] = true;
       }
   if (options.solve.board_warp && cams[0].start.calobject_warp_m.size() == 2)

@@ -6,18 +6,6 @@
 
 namespace circlecal::calib {
 
-Eigen::Isometry3d isometry_of(const Pose& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = rotation_matrix(p.rotation_rad);
-  t.translation() = p.translation_m;
-  return t;
-}
-
-Pose pose_of_isometry(const Eigen::Isometry3d& t) {
-  const Eigen::AngleAxisd aa(t.rotation());
-  return {aa.angle() * aa.axis(), t.translation()};
-}
-
 BoardSymmetries board_symmetries(const GridSpec& grid) {
   BoardSymmetries out;
   out.perm = grid_symmetries(grid);

@@ -16,9 +16,6 @@
 
 namespace circlecal::calib {
 
-Eigen::Isometry3d isometry_of(const Pose& p);
-Pose pose_of_isometry(const Eigen::Isometry3d& t);
-
 // The board's symmetries (grid_symmetries()) as permutations and as board-frame turns:
 // turn[s] maps object point k to object point perm[s][k]. perm[0] is the identity.
 struct BoardSymmetries {

@@ -67,6 +67,20 @@ Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& angle_axis_rad) {
   return Eigen::AngleAxisd(angle, angle_axis_rad / angle).toRotationMatrix();
 }
 
+Eigen::Vector3d angle_axis_of(const Eigen::Matrix3d& rotation) {
+  const Eigen::AngleAxisd aa(rotation);
+  return aa.angle() * aa.axis();
+}
+
+Eigen::Isometry3d isometry_of(const Pose& pose) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = rotation_matrix(pose.rotation_rad);
+  t.translation() = pose.translation_m;
+  return t;
+}
+
+Pose pose_of_isometry(const Eigen::Isometry3d& t) { return {angle_axis_of(t.rotation()), t.translation()}; }
+
 Eigen::Vector3d transform(const Pose& cam_from_board, const Eigen::Vector3d& p_board) {
   return rotation_matrix(cam_from_board.rotation_rad) * p_board + cam_from_board.translation_m;
 }

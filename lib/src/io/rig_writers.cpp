@@ -21,11 +21,6 @@ namespace {
 
 using nlohmann::json;
 
-Eigen::Vector3d angle_axis_of(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 json pose_json(const Pose& p) {
   return {{"rotation_rad", {p.rotation_rad.x(), p.rotation_rad.y(), p.rotation_rad.z()}},
           {"translation_m", {p.translation_m.x(), p.translation_m.y(), p.translation_m.z()}}};
