@@ -13,25 +13,68 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <type_traits>
+#include <utility>
 
 namespace circlecal::calib {
 
 namespace {
 
 template <typename Cost, int... Blocks>
-ceres::CostFunction* autodiff(Cost* cost) {
+ceres::CostFunction* autodiff(Cost* cost, std::integer_sequence<int, Blocks...>) {
   return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, Blocks...>(cost);
 }
 
-// The cost with its pose blocks: one (cam_from_board) or two (cam_from_ref, ref_from_board),
-// then Warp... (2: the warp block; none).
-template <int... Warp, typename Inner>
-ceres::CostFunction* with_pose_blocks(Inner* inner, bool composed) {
-  if (composed) return autodiff<ComposedPoseCost<Inner>, 6, 6, Warp...>(new ComposedPoseCost<Inner>(inner));
-  return autodiff<Inner, 6, Warp...>(inner);
+// Calls f(cost, sizes) with the cost of one point, heap-allocated (f owns it), and the sizes
+// of its parameter blocks after the intrinsics (a std::integer_sequence): one pose block
+// (cam_from_board) or two (cam_from_ref, ref_from_board), then Warp... (2: the warp block;
+// none).
+template <int... Warp, typename Inner, typename F>
+auto with_pose_blocks(Inner* inner, bool composed, F& f) {
+  if (composed) return f(new ComposedPoseCost<Inner>(inner), std::integer_sequence<int, 6, 6, Warp...>{});
+  return f(inner, std::integer_sequence<int, 6, Warp...>{});
+}
+
+template <typename F>
+auto with_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object, bool composed,
+               F&& f) {
+  return with_model(spec.model, [&](auto m) {
+    using Model = decltype(m);
+    using Plain = ReprojectionCost<Model>;
+    using Bias = CircleCentreCost<Model>;
+    if (spec.warp) {
+      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
+      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
+      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
+      if (spec.bias_model)
+        return with_pose_blocks<2>(
+            new WarpedCost<Bias>(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v),
+            composed, f);
+      return with_pose_blocks<2>(new WarpedCost<Plain>(new Plain(observed, object, spec.aspect), u, v), composed, f);
+    }
+    if (spec.bias_model)
+      return with_pose_blocks(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), composed, f);
+    return with_pose_blocks(new Plain(observed, object, spec.aspect), composed, f);
+  });
+}
+
+// The residual of a cost at double parameters: the functor itself, as
+// AutoDiffCostFunction::Evaluate calls it without Jacobians.
+template <typename Cost, std::size_t... I>
+bool call_cost(const Cost& cost, const std::vector<double*>& blocks, double* residual, std::index_sequence<I...>) {
+  return cost(blocks[0], blocks[I + 1]..., residual);
 }
 
 }  // namespace
+
+// The residual of one observed point. composed: the pose is two blocks, cam_from_ref then
+// ref_from_board (x_cam = cam_from_ref(ref_from_board(x_board))).
+ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
+                               bool composed) {
+  return with_cost(spec, observed, object, composed, [](auto* cost, auto sizes) -> ceres::CostFunction* {
+    return autodiff(cost, sizes);
+  });
+}
 
 CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid,
                          const std::vector<Eigen::Vector3d>& object) {
@@ -48,28 +91,6 @@ CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid
     }
   }
   return spec;
-}
-
-ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
-                               bool composed) {
-  return with_model(spec.model, [&](auto m) -> ceres::CostFunction* {
-    using Model = decltype(m);
-    using Plain = ReprojectionCost<Model>;
-    using Bias = CircleCentreCost<Model>;
-    if (spec.warp) {
-      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
-      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
-      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
-      if (spec.bias_model)
-        return with_pose_blocks<2>(
-            new WarpedCost<Bias>(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v),
-            composed);
-      return with_pose_blocks<2>(new WarpedCost<Plain>(new Plain(observed, object, spec.aspect), u, v), composed);
-    }
-    if (spec.bias_model)
-      return with_pose_blocks(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), composed);
-    return with_pose_blocks(new Plain(observed, object, spec.aspect), composed);
-  });
 }
 
 ceres::LossFunction* make_loss(const CalibrationOptions& o) {
@@ -154,10 +175,13 @@ std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations&
     const ObservationGroup& group = obs.groups[g];
     const std::vector<double*> blocks = blocks_of(obs, group);
     for (size_t i = 0; i < object.size(); ++i) {
-      std::unique_ptr<ceres::CostFunction> cost(
-          make_cost(*group.spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr));
       double res[2] = {0.0, 0.0};
-      if (!cost->Evaluate(blocks.data(), res, nullptr)) res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
+      const bool ok = with_cost(*group.spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr,
+                                [&](auto* cost, auto sizes) {
+                                  const std::unique_ptr<std::remove_pointer_t<decltype(cost)>> owned(cost);
+                                  return call_cost(*cost, blocks, res, std::make_index_sequence<sizes.size()>{});
+                                });
+      if (!ok) res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
       out[g].emplace_back(res[0], res[1]);
     }
   }
