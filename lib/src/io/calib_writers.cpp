@@ -24,6 +24,17 @@ std::string format_g17(double v) {
   return buf;
 }
 
+std::string g17_list(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + format_g17(v[i]);
+  return s + "]";
+}
+
+nlohmann::json pose_json(const Pose& p) {
+  return {{"rotation_rad", {p.rotation_rad.x(), p.rotation_rad.y(), p.rotation_rad.z()}},
+          {"translation_m", {p.translation_m.x(), p.translation_m.y(), p.translation_m.z()}}};
+}
+
 void check_intrinsics(const std::string& path, const CalibrationResult& r) {
   const CameraIntrinsics& c = r.intrinsics;
   if (static_cast<int>(c.params.size()) != num_params(c.model)) {
@@ -174,8 +185,7 @@ void write_report_json(const std::string& path, const CalibrationResult& r, cons
     const Pose& pose = r.cam_from_board[v];
     json jv;
     jv["used"] = v < r.view_used.size() ? json(static_cast<bool>(r.view_used[v])) : json(nullptr);
-    jv["rotation_rad"] = {pose.rotation_rad.x(), pose.rotation_rad.y(), pose.rotation_rad.z()};
-    jv["translation_m"] = {pose.translation_m.x(), pose.translation_m.y(), pose.translation_m.z()};
+    jv.update(io_detail::pose_json(pose));
     // Per point: the residual (predicted - observed) and the bias model's estimate of the
     // bias (predicted measured centre - projected centre), px, [x, y].
     auto points = [](const std::vector<std::vector<Eigen::Vector2d>>& all, std::size_t view) {
@@ -223,14 +233,9 @@ void write_ros_camera_info(const std::string& path, const CalibrationResult& r, 
   const std::string model = lens_model_info(c.model).ros_model;
   std::vector<double> dist(p.begin() + 4, p.end());
   if (model == "plumb_bob") dist.resize(5, 0.0);  // k1 k2 p1 p2 k3: missing ones 0, the same lens
-  auto list = [](const std::vector<double>& v) {
-    std::string s = "[";
-    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + format_g17(v[i]);
-    return s + "]";
-  };
   auto matrix = [&](const char* name, int rows, int cols, const std::vector<double>& v) {
     return std::string(name) + ":\n  rows: " + std::to_string(rows) + "\n  cols: " + std::to_string(cols) +
-           "\n  data: " + list(v) + "\n";
+           "\n  data: " + io_detail::g17_list(v) + "\n";
   };
   std::string name = camera_name;  // a plain YAML scalar: keep it to safe characters
   for (char& ch : name)

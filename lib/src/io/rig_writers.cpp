@@ -21,11 +21,6 @@ namespace {
 
 using nlohmann::json;
 
-json pose_json(const Pose& p) {
-  return {{"rotation_rad", {p.rotation_rad.x(), p.rotation_rad.y(), p.rotation_rad.z()}},
-          {"translation_m", {p.translation_m.x(), p.translation_m.y(), p.translation_m.z()}}};
-}
-
 cv::Mat to_cv(const Eigen::MatrixXd& m) {
   cv::Mat out;
   cv::eigen2cv(m, out);
@@ -81,11 +76,6 @@ bool kalibr_camchain_supported(const RigResult& rig, std::string* why) {
 void write_kalibr_camchain(const std::string& path, const RigResult& rig) {
   std::string why;
   if (!kalibr_camchain_supported(rig, &why)) throw Error("cannot write '" + path + "': " + why);
-  auto list = [](const std::vector<double>& v) {
-    std::string s = "[";
-    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + io_detail::format_g17(v[i]);
-    return s + "]";
-  };
   std::string text;
   for (std::size_t n = 0; n < rig.cameras.size(); ++n) {
     const CalibrationResult& r = rig.cameras[n].calibration;
@@ -100,14 +90,14 @@ void write_kalibr_camchain(const std::string& path, const RigResult& rig) {
       const Eigen::Matrix3d R = rotation_matrix(rel.rotation_rad);
       text += "  T_cn_cnm1:\n";
       for (int i = 0; i < 3; ++i)
-        text += "  - " + list({R(i, 0), R(i, 1), R(i, 2), rel.translation_m[i]}) + "\n";
+        text += "  - " + io_detail::g17_list({R(i, 0), R(i, 1), R(i, 2), rel.translation_m[i]}) + "\n";
       text += "  - [0.0, 0.0, 0.0, 1.0]\n";
       text += "  cam_overlaps: [" + std::to_string(n - 1) + "]\n";
     }
     text += "  camera_model: pinhole\n";
-    text += "  distortion_coeffs: " + list(coeffs) + "\n";
+    text += "  distortion_coeffs: " + io_detail::g17_list(coeffs) + "\n";
     text += "  distortion_model: " + model + "\n";
-    text += "  intrinsics: " + list({c.params[0], c.params[1], c.params[2], c.params[3]}) + "\n";
+    text += "  intrinsics: " + io_detail::g17_list({c.params[0], c.params[1], c.params[2], c.params[3]}) + "\n";
     text += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
     text += "  rostopic: /" + rig.cameras[n].name + "/image_raw\n";
   }
@@ -181,7 +171,7 @@ void write_rig_report_json(const std::string& path, const RigResult& rig, const 
     json jc = io_detail::camera_json(r);
     jc["name"] = cam.name;
     jc["rms_reprojection_error_px"] = r.rms_reprojection_error_px;
-    jc["cam_from_ref"] = pose_json(cam.cam_from_ref);
+    jc["cam_from_ref"] = io_detail::pose_json(cam.cam_from_ref);
     jc["cam_from_ref"]["sigma"] = cam.cam_from_ref_stddev;
     jc["baseline_m"] = rig_baseline_m(cam.cam_from_ref);
     int used = 0;
@@ -196,7 +186,7 @@ void write_rig_report_json(const std::string& path, const RigResult& rig, const 
     json ji;
     ji["key"] = i < extras.instants.size() ? json(extras.instants[i]) : json(nullptr);
     ji["used"] = i < rig.instant_used.size() && rig.instant_used[i];
-    ji["ref_from_board"] = pose_json(rig.ref_from_board[i]);
+    ji["ref_from_board"] = io_detail::pose_json(rig.ref_from_board[i]);
     json images = json::object();
     json seen_by = json::array();
     for (std::size_t c = 0; c < rig.cameras.size(); ++c) {

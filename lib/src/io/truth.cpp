@@ -3,6 +3,8 @@
 
 #include <circlecal/atomic_file.hpp>
 
+#include "io/writer_detail.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -16,9 +18,8 @@ using nlohmann::json;
 namespace {
 
 json vec(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
-json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-json pose_json(const Pose& p) { return {{"rotation_rad", vec(p.rotation_rad)}, {"translation_m", vec(p.translation_m)}}; }
+using io_detail::pose_json;
 
 // The body of a truth file (everything but "format").
 json truth_json(const RenderTruth& truth) {

@@ -6,11 +6,18 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace circlecal::io_detail {
 
 // %.17g: a double's round-trip text.
 std::string format_g17(double v);
+
+// "[a, b, ...]", each value format_g17's text.
+std::string g17_list(const std::vector<double>& v);
+
+// {rotation_rad: [x, y, z], translation_m: [x, y, z]}.
+nlohmann::json pose_json(const Pose& pose);
 
 // [{name, value, sigma}] per parameter (parameter_names order); sigma null when not computed.
 nlohmann::json parameters_json(const CalibrationResult& r);
