@@ -8,6 +8,7 @@
 #include "calib/reprojection_cost.hpp"
 #include "calib/rig_numbering.hpp"
 #include "calib/stages.hpp"
+#include "util/stats.hpp"
 
 #include <ceres/jet.h>
 
@@ -43,10 +44,7 @@ Eigen::Isometry3d median_pose(const std::vector<Eigen::Isometry3d>& candidates) 
   for (int k = 0; k < 3; ++k) {
     std::vector<double> t;
     for (const auto& c : candidates) t.push_back(c.translation()[k]);
-    std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
-    double m = t[t.size() / 2];
-    if (t.size() % 2 == 0) m = 0.5 * (m + *std::max_element(t.begin(), t.begin() + t.size() / 2));
-    out.translation()[k] = m;
+    out.translation()[k] = util::median(&t);
   }
   return out;
 }

@@ -1,21 +1,14 @@
 // model_fit's start (see model_fit.cpp for the method).
 #include "locate/model_fit_start.hpp"
 
+#include "util/stats.hpp"
+
 namespace circlecal::model_fit_detail {
 
 // ---------------------------------------------------------------------------------------
 // Start: threshold, connected component, moments, edge width.
 
-double median(std::vector<double>* v) {
-  if (v->empty()) return 0.0;
-  const std::size_t mid = v->size() / 2;
-  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(mid), v->end());
-  double m = (*v)[mid];
-  if (v->size() % 2 == 0) {
-    m = 0.5 * (m + *std::max_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(mid)));
-  }
-  return m;
-}
+double median(std::vector<double>* v) { return util::median(v); }
 
 // The q-quantile (0..1) of *v (reorders it).
 double quantile(std::vector<double>* v, double q) {
