@@ -347,10 +347,7 @@ class Parser {
       c.pair_by = get_choice(p, "pair_by", {"order", "stem"}) == "stem" ? RigPairing::stem : RigPairing::order;
   }
 
-  std::string where(const YAML::Mark& mark) const {
-    if (mark.is_null()) return file_;
-    return file_ + ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
-  }
+  std::string where(const YAML::Mark& mark) const { return io_detail::location(file_, mark); }
 
   // A positive finite number, metres.
 

@@ -12,12 +12,16 @@
 
 namespace circlecal::io_detail {
 
+// "file:line:col" (1-based) of a YAML node's mark; the file alone for a null mark.
+inline std::string location(const std::string& file, const YAML::Mark& mark) {
+  if (mark.is_null()) return file;
+  return file + ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
+}
+
 [[noreturn]] inline void throw_at(const std::string& file, const YAML::Mark& mark, const std::string& key,
                                   const std::string& what) {
   std::ostringstream s;
-  s << file;
-  if (!mark.is_null()) s << ':' << mark.line + 1 << ':' << mark.column + 1;
-  s << ": ";
+  s << location(file, mark) << ": ";
   if (!key.empty()) s << key << ": ";
   s << what;
   throw Error(s.str());
