@@ -65,8 +65,6 @@ bool call_cost(const Cost& cost, const std::vector<double*>& blocks, double* res
   return cost(blocks[0], blocks[I + 1]..., residual);
 }
 
-}  // namespace
-
 // The residual of one observed point. composed: the pose is two blocks, cam_from_ref then
 // ref_from_board (x_cam = cam_from_ref(ref_from_board(x_board))).
 ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
@@ -75,6 +73,17 @@ ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& obse
     return autodiff(cost, sizes);
   });
 }
+
+ceres::LossFunction* make_loss(const CalibrationOptions& o) {
+  switch (o.loss) {
+    case RobustLoss::none: return nullptr;
+    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
+    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
+  }
+  return nullptr;
+}
+
+}  // namespace
 
 CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid,
                          const std::vector<Eigen::Vector3d>& object) {
@@ -91,15 +100,6 @@ CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid
     }
   }
   return spec;
-}
-
-ceres::LossFunction* make_loss(const CalibrationOptions& o) {
-  switch (o.loss) {
-    case RobustLoss::none: return nullptr;
-    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
-    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
-  }
-  return nullptr;
 }
 
 Pose pose_of(const Pose6& x) {

@@ -36,12 +36,6 @@ struct CostSpec {
 CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid,
                          const std::vector<Eigen::Vector3d>& object);
 
-// The residual of one observed point. composed: the pose is two blocks, cam_from_ref then
-// ref_from_board (x_cam = cam_from_ref(ref_from_board(x_board))).
-ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
-                               bool composed);
-ceres::LossFunction* make_loss(const CalibrationOptions& options);
-
 using Pose6 = std::array<double, 6>;  // angle-axis (rad), translation (m)
 Pose pose_of(const Pose6& x);
 Pose6 pose6_of(const Pose& pose);
