@@ -253,15 +253,14 @@ TEST(Calibrate, RejectsGrossOutliers) {
 // rounds reject leaves its pose block without a residual: the covariance leaves it out
 // (held) instead of aborting in Ceres, and the other views' covariance stands.
 TEST(Calibrate, FullyRejectedViewKeepsTheCovariance) {
-  const GridSpec grid = test_grid();
+  CalibrationOptions options;  // compute_covariance: on by default
+  options.outlier_k_sigma = 3.0;
+  options.bias = BiasCorrection::none;  // projected centres: the plain model
   const CameraIntrinsics truth = test_camera(CameraModel::opencv5);
+  const GridSpec grid = test_grid();
   auto views = synth_views(truth, grid, 12, kNoisePx, 9);
   for (size_t i = 0; i < views[4].points_px.size(); ++i)  // no pose explains it: every point 20 px off
     views[4].points_px[i].x() += i % 2 == 0 ? 20.0 : -20.0;
-  CalibrationOptions options;
-  options.bias = BiasCorrection::none;  // projected centres: the plain model
-  options.outlier_k_sigma = 3.0;
-  options.compute_covariance = true;
   const CalibrationResult r = calibrate(views, grid, kWidth, kHeight, options);
   ASSERT_EQ(r.status, CalibrationStatus::converged) << r.message;
   int rejected_at_4 = 0;

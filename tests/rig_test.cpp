@@ -283,6 +283,20 @@ TEST(Rig, CameraWithPoorStartConverges) {
   expect_intrinsics_within(r, rig, 4.0);
 }
 
+// The rig solved with outlier rounds on (k = 4, 5 rounds), and the number of camera c's
+// outliers at instant i.
+RigResult with_outlier_rounds(const std::vector<RigCameraInput>& inputs) {
+  RigOptions o = bias_options();
+  o.solve.outlier_k_sigma = 4.0;
+  o.solve.max_outlier_rounds = 5;
+  return calibrate_rig(inputs, rig_grid(), o);
+}
+int outliers_at(const RigResult& r, size_t c, int i) {
+  int n = 0;
+  for (const PointIndex& p : r.cameras[c].calibration.outliers) n += p.view == i ? 1 : 0;
+  return n;
+}
+
 // A view of camera 1 taken at another moment (a synchronisation slip): the median start
 // ignores it and the outlier rounds drop its points.
 TEST(Rig, DesynchronisedViewIsRejected) {
@@ -291,13 +305,9 @@ TEST(Rig, DesynchronisedViewIsRejected) {
   ASSERT_FALSE(inputs[1].views[3].points_px.empty());
   ASSERT_FALSE(inputs[1].views[4].points_px.empty());
   inputs[1].views[3] = inputs[1].views[4];
-  RigOptions o = bias_options();
-  o.solve.outlier_k_sigma = 4.0;
-  o.solve.max_outlier_rounds = 5;
-  const RigResult r = calibrate_rig(inputs, rig_grid(), o);
+  const RigResult r = with_outlier_rounds(inputs);
   ASSERT_TRUE(r.ok()) << r.message;
-  int rejected_at_3 = 0;
-  for (const PointIndex& p : r.cameras[1].calibration.outliers) rejected_at_3 += p.view == 3 ? 1 : 0;
+  const int rejected_at_3 = outliers_at(r, 1, 3);
   EXPECT_GT(rejected_at_3, rig_grid().num_points() / 2);
   expect_extrinsics_within(r, rig, 4.0);
 }
@@ -312,14 +322,9 @@ TEST(Rig, ScreenedSoleViewKeepsTheCovariance) {
   inputs[0].views[3] = {};
   for (size_t i = 0; i < inputs[1].views[3].points_px.size(); ++i)
     inputs[1].views[3].points_px[i].x() += i % 2 == 0 ? 20.0 : -20.0;
-  RigOptions o = bias_options();
-  o.solve.outlier_k_sigma = 4.0;
-  o.solve.max_outlier_rounds = 5;
-  const RigResult r = calibrate_rig(inputs, rig_grid(), o);
+  const RigResult r = with_outlier_rounds(inputs);
   ASSERT_TRUE(r.ok()) << r.message;
-  int rejected_at_3 = 0;
-  for (const PointIndex& p : r.cameras[1].calibration.outliers) rejected_at_3 += p.view == 3 ? 1 : 0;
-  ASSERT_EQ(rejected_at_3, rig_grid().num_points());  // the case under test: the whole view dropped
+  ASSERT_EQ(outliers_at(r, 1, 3), rig_grid().num_points());  // the case under test: the whole view dropped
   EXPECT_EQ(r.message.find("covariance unavailable"), std::string::npos) << r.message;
   for (int k = 0; k < 6; ++k) {
     EXPECT_TRUE(std::isfinite(r.cameras[1].cam_from_ref_stddev[k]));
