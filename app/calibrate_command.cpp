@@ -32,6 +32,23 @@ struct CalibrateArgs {
   bool crossval = false;              // also the interleaved cross-validation (crossval.hpp)
 };
 
+// Each intrinsic parameter with its sigma (0 when not computed), `indent` spaces in.
+void print_parameters(const CalibrationResult& result, int indent) {
+  const std::vector<std::string> names = parameter_names(result.intrinsics.model);
+  for (std::size_t i = 0; i < result.intrinsics.params.size(); ++i) {
+    const double sd = i < result.param_stddev.size() ? result.param_stddev[i] : 0.0;
+    std::printf("%*s%-3s = %14.6f +- %.6f\n", indent, "", i < names.size() ? names[i].c_str() : "?",
+                result.intrinsics.params[i], sd);
+  }
+}
+
+// "  wrote DIR/{a,b,...}" over the files' names.
+void print_written(const std::vector<std::string>& files, const std::string& out_dir) {
+  std::string list;
+  for (const std::string& f : files) list += (list.empty() ? "" : ",") + std::filesystem::path(f).filename().string();
+  std::printf("  wrote %s/{%s}\n", out_dir.c_str(), list.c_str());
+}
+
 void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
                    const std::string& out_dir) {
   const CalibrationResult& result = run.result;
@@ -40,11 +57,7 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
               to_string(result.intrinsics.model), det.views.size(), det.detections.size(), cfg.source.c_str(),
               det.locator.c_str(), bias_name(run.options.bias), det.detect_s, run.solve_s);
   for (const RejectedImage& r : det.rejected) std::printf("  rejected %s: %s\n", r.path.c_str(), r.reason.c_str());
-  const std::vector<std::string> names = parameter_names(result.intrinsics.model);
-  for (std::size_t i = 0; i < result.intrinsics.params.size(); ++i) {
-    const double sd = i < result.param_stddev.size() ? result.param_stddev[i] : 0.0;
-    std::printf("  %-3s = %14.6f +- %.6f\n", i < names.size() ? names[i].c_str() : "?", result.intrinsics.params[i], sd);
-  }
+  print_parameters(result, 2);
   std::printf("  RMS reprojection error %.4f px, %zu outlier points rejected\n", result.rms_reprojection_error_px,
               result.outliers.size());
   if (!result.outliers.empty()) {
@@ -100,6 +113,7 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
     const TruthFigures& t = run.truth;
     std::printf("  against the renderer's truth (%s):\n", t.truth_path.c_str());
     if (!t.param_error.empty()) {
+      const std::vector<std::string> names = parameter_names(result.intrinsics.model);
       for (std::size_t i = 0; i < t.param_error.size() && i < names.size(); ++i)
         std::printf("    %-3s error %+.6f\n", names[i].c_str(), t.param_error[i]);
     } else {
@@ -112,9 +126,7 @@ void print_summary(const CalibrationRun& run, const RunConfig& cfg, const std::v
                   "3-D centres (%d dots)\n",
                   t.centre_rms_vs_region_px, t.centre_rms_vs_projected_px, t.centre_points);
   }
-  std::string list;
-  for (const std::string& f : files) list += (list.empty() ? "" : ",") + std::filesystem::path(f).filename().string();
-  std::printf("  wrote %s/{%s}\n", out_dir.c_str(), list.c_str());
+  print_written(files, out_dir);
 }
 
 void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vector<std::string>& files,
@@ -133,11 +145,7 @@ void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vecto
                 res.intrinsics.width, res.intrinsics.height, used, res.rms_reprojection_error_px);
     for (const RejectedImage& x : run.cameras[c].detection.rejected)
       std::printf("    rejected %s: %s\n", x.path.c_str(), x.reason.c_str());
-    const std::vector<std::string> names = parameter_names(res.intrinsics.model);
-    for (std::size_t i = 0; i < res.intrinsics.params.size(); ++i) {
-      const double sd = i < res.param_stddev.size() ? res.param_stddev[i] : 0.0;
-      std::printf("    %-3s = %14.6f +- %.6f\n", i < names.size() ? names[i].c_str() : "?", res.intrinsics.params[i], sd);
-    }
+    print_parameters(res, 4);
     const Pose& p = cam.cam_from_ref;
     const auto& s = cam.cam_from_ref_stddev;
     std::printf("    cam_from_%s: rotation_rad [%.6f %.6f %.6f] +- [%.6f %.6f %.6f], translation_m [%.6f %.6f %.6f] +- "
@@ -161,9 +169,7 @@ void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vecto
   if (run.renumbered > 0)
     std::printf("  %d views renumbered to %s's numbering of the symmetric board\n", run.renumbered,
                 r.cameras[0].name.c_str());
-  std::string list;
-  for (const std::string& f : files) list += (list.empty() ? "" : ",") + std::filesystem::path(f).filename().string();
-  std::printf("  wrote %s/{%s}\n", out_dir.c_str(), list.c_str());
+  print_written(files, out_dir);
 }
 
 int run_calibrate(const CalibrateArgs& args) {

@@ -24,10 +24,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 std::string grid_text(const GridSpec& g) {
   return std::string(to_string(g.kind)) + ":" + std::to_string(g.cols) + "x" + std::to_string(g.rows);
 }

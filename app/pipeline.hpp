@@ -11,12 +11,18 @@
 #include <circlecal/projection_diff.hpp>
 #include <circlecal/truth.hpp>
 
+#include <chrono>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace circlecal::app {
+
+// Wall-clock seconds since t0 (the runs' timings).
+inline double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 // Detection with one locator over every image the config lists.
 struct DetectionRun {

@@ -17,10 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 // The detection of one camera's images, one view per instant.
 DetectionRun detect_camera(const RunConfig& cfg, std::size_t c, const std::vector<std::string>& paths) {
   const RigCameraConfig& cam = cfg.cameras[c];
