@@ -149,14 +149,17 @@ struct PreparedViews {
   bool complete(size_t k) const { return observed_image(k).size() == object.size(); }
 };
 
+// false, with result's status and message set: a stage's failure.
+bool failed(CalibrationStatus status, const std::string& message, CalibrationResult* result) {
+  result->status = status;
+  result->message = message;
+  return false;
+}
+
 // false with result's status and message set.
 bool prepare_views(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
                    const CalibrationOptions& options, PreparedViews* pv, CalibrationResult* result) {
-  auto fail = [&](CalibrationStatus s, const std::string& m) {
-    result->status = s;
-    result->message = m;
-    return false;
-  };
+  auto fail = [&](CalibrationStatus s, const std::string& m) { return failed(s, m, result); };
   std::string error;
   if (!options.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid options: " + error);
   if (!grid.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid grid: " + error);
@@ -213,11 +216,7 @@ bool prepare_views(const std::vector<ViewObservation>& views, const GridSpec& gr
 // equidistant focal length (calib::fisheye_start, calib/init.cpp).
 bool start_values(const PreparedViews& pv, int width, int height, const CalibrationOptions& options, Problem* p,
                   CalibrationResult* result) {
-  auto fail = [&](CalibrationStatus s, const std::string& m) {
-    result->status = s;
-    result->message = m;
-    return false;
-  };
+  auto fail = [&](CalibrationStatus s, const std::string& m) { return failed(s, m, result); };
   const std::vector<int>& used = pv.used;
   const double cx0 = 0.5 * (width - 1), cy0 = 0.5 * (height - 1);
   std::vector<Eigen::Matrix3d> homographies;
