@@ -51,6 +51,16 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   return true;
 }
 
+CalibrationOptions with_lens(const CalibrationOptions& shared, const CalibrationOptions& lens) {
+  CalibrationOptions o = shared;
+  o.model = lens.model;
+  o.fixed_params = lens.fixed_params;
+  o.fix_principal_point = lens.fix_principal_point;
+  o.fix_aspect_ratio = lens.fix_aspect_ratio;
+  o.fix_k3 = lens.fix_k3;
+  return o;
+}
+
 namespace {
 
 constexpr double kMinCollinearity = 1e-3;  // minor/major spread of points below which they form a line
@@ -78,62 +88,43 @@ calib::Observations observations_of(const calib::CostSpec& spec, Problem* p,
 
 struct SolveOutput {
   ceres::Solver::Summary summary;
-  std::vector<double> stddev;
-  std::vector<double> covariance;  // n x n row-major, scaled by the residual variance; empty: none
-  CompactCovariance full;               // [intrinsics, poses, warp], same scaling (CalibrationResult)
-  double observation_sigma_px = 0.0;    // sqrt(sum r^2 / dof)
+  int residual_count = 0;
 };
 
-// One Ceres solve over the inliers with the given parameters held constant; with
-// `covariance`, the parameters' standard deviations at the solution.
+// One Ceres solve over the inliers with the given parameters held constant.
 SolveOutput solve(const calib::Observations& o, Problem* p, const std::set<int>& fixed,
-                  const CalibrationOptions& options, bool covariance, calib::Precision precision = calib::Precision::full) {
+                  const CalibrationOptions& options, calib::Precision precision = calib::Precision::full) {
   const calib::CostSpec& spec = *o.groups.front().spec;
   ceres::Problem problem;
   const int n = static_cast<int>(p->intrinsics.size());
-  const int residual_count = calib::add_residuals(o, options, false, &problem);
-  calib::hold_params(p->intrinsics.data(), n, fixed, &problem);
   SolveOutput out;
+  out.residual_count = calib::add_residuals(o, options, false, &problem);
+  calib::hold_params(p->intrinsics.data(), n, fixed, &problem);
   ceres::Solve(calib::solver_options(options, spec.bias_model, precision), &problem, &out.summary);
-  if (!covariance) return out;
-
-  // The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance),
-  // from a copy of the problem without manifolds (every column there; held ones are then
-  // left out). With the bias model, the plain residuals' Jacobian at the same parameters:
-  // the bias changes it by ~1e-4 of itself (its derivatives are the bias's, a fraction of a
-  // pixel, against the projection's), which leaves sigma the same to ~1e-4, for a third of
-  // the cost.
-  ceres::Problem jacobian_problem;
-  calib::add_residuals(o, options, true, &jacobian_problem);
-  std::vector<double*> blocks = {p->intrinsics.data()};
-  for (auto& pose : p->poses) blocks.push_back(pose.data());
-  if (spec.warp) blocks.push_back(p->warp.data());
-  const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
-  std::vector<bool> held(total, false);
-  for (int i : fixed) held[i] = true;
-  std::vector<bool> eliminate(blocks.size(), true);  // the poses
-  eliminate.front() = false;                          // the intrinsics
-  if (spec.warp) eliminate.back() = false;            // the warp
-  CompactCovariance full = calib::inverse_jtj(&jacobian_problem, blocks, eliminate, held);
-  if (full.empty()) return out;
-  // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
-  // residuals, also under a robust loss).
-  const int free_params = (n - static_cast<int>(std::min<size_t>(fixed.size(), n))) + 6 * static_cast<int>(p->poses.size()) +
-                          (spec.warp ? 2 : 0);
-  const int dof = residual_count - free_params;
-  if (dof <= 0) return out;
-  const double variance = calib::inlier_sum_sq(o, calib::evaluate_residuals(o)) / dof;
-  out.observation_sigma_px = std::sqrt(variance);
-  if (spec.aspect > 0.0) calib::tie_aspect(&full, 0, spec.aspect);
-  calib::scale_covariance(&full, variance);
-  out.full = std::move(full);
-  const Eigen::MatrixXd intrinsics = covariance_block(out.full, 0, n);
-  out.covariance.resize(static_cast<size_t>(n) * n);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < n; ++k) out.covariance[i * n + k] = intrinsics(i, k);
-  out.stddev.resize(n);
-  for (int i = 0; i < n; ++i) out.stddev[i] = std::sqrt(std::max(0.0, out.covariance[i * n + i]));
   return out;
+}
+
+// The covariance over [intrinsics, poses, warp] (CalibrationResult::compact_covariance) at
+// the solution, `residuals` there; its residual sigma into *sigma_px.
+CompactCovariance covariance(const calib::Observations& o, Problem* p, const std::set<int>& fixed,
+                             const CalibrationOptions& options, int residual_count,
+                             const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px) {
+  const calib::CostSpec& spec = *o.groups.front().spec;
+  const int n = static_cast<int>(p->intrinsics.size());
+  calib::CovarianceColumns columns;
+  columns.blocks = {p->intrinsics.data()};
+  columns.block_size = {n};
+  for (auto& pose : p->poses) columns.blocks.push_back(pose.data()), columns.block_size.push_back(6);
+  if (spec.warp) columns.blocks.push_back(p->warp.data()), columns.block_size.push_back(2);
+  const int total = n + 6 * static_cast<int>(p->poses.size()) + (spec.warp ? 2 : 0);
+  columns.held.assign(total, false);
+  for (int i : fixed) columns.held[i] = true;
+  columns.eliminate.assign(columns.blocks.size(), true);  // the poses
+  columns.eliminate.front() = false;                        // the intrinsics
+  if (spec.warp) columns.eliminate.back() = false;          // the warp
+  std::vector<std::pair<int, double>> aspect_ties;
+  if (spec.aspect > 0.0) aspect_ties.emplace_back(0, spec.aspect);
+  return calib::scaled_inverse_jtj(o, options, columns, aspect_ties, residual_count, residuals, sigma_px);
 }
 
 // Stage 1, prepare the views: the options, grid and size checked; the usable views (right
@@ -158,14 +149,17 @@ struct PreparedViews {
   bool complete(size_t k) const { return observed_image(k).size() == object.size(); }
 };
 
+// false, with result's status and message set: a stage's failure.
+bool failed(CalibrationStatus status, const std::string& message, CalibrationResult* result) {
+  result->status = status;
+  result->message = message;
+  return false;
+}
+
 // false with result's status and message set.
 bool prepare_views(const std::vector<ViewObservation>& views, const GridSpec& grid, int width, int height,
                    const CalibrationOptions& options, PreparedViews* pv, CalibrationResult* result) {
-  auto fail = [&](CalibrationStatus s, const std::string& m) {
-    result->status = s;
-    result->message = m;
-    return false;
-  };
+  auto fail = [&](CalibrationStatus s, const std::string& m) { return failed(s, m, result); };
   std::string error;
   if (!options.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid options: " + error);
   if (!grid.IsValid(&error)) return fail(CalibrationStatus::invalid_input, "invalid grid: " + error);
@@ -222,11 +216,7 @@ bool prepare_views(const std::vector<ViewObservation>& views, const GridSpec& gr
 // equidistant focal length (calib::fisheye_start, calib/init.cpp).
 bool start_values(const PreparedViews& pv, int width, int height, const CalibrationOptions& options, Problem* p,
                   CalibrationResult* result) {
-  auto fail = [&](CalibrationStatus s, const std::string& m) {
-    result->status = s;
-    result->message = m;
-    return false;
-  };
+  auto fail = [&](CalibrationStatus s, const std::string& m) { return failed(s, m, result); };
   const std::vector<int>& used = pv.used;
   const double cx0 = 0.5 * (width - 1), cy0 = 0.5 * (height - 1);
   std::vector<Eigen::Matrix3d> homographies;
@@ -305,7 +295,7 @@ void starting_solves(const PreparedViews& pv, const calib::CostSpec& plain, cons
   if (n > 4) {
     std::set<int> stage1 = fixed;
     for (int i = 4; i < n; ++i) stage1.insert(i);
-    solve(observations_of(plain, p, pv.obs, pv.inlier, pv.object), p, stage1, options, false, calib::Precision::start);
+    solve(observations_of(plain, p, pv.obs, pv.inlier, pv.object), p, stage1, options, calib::Precision::start);
   }
   if (options.bias != BiasCorrection::model) return;
   // Fixed-point start for the bias model: solve the cheap problem with the observations
@@ -321,7 +311,7 @@ void starting_solves(const PreparedViews& pv, const calib::CostSpec& plain, cons
           calib::predicted_bias(current, calib::pose_of(p->poses[v]), pv.object, plain.radius_m);
       for (size_t i = 0; i < pv.object.size(); ++i) shifted[v][i] -= bias[i];
     }
-    solve(observations_of(plain, p, shifted, pv.inlier, pv.object), p, fixed, options, false, calib::Precision::start);
+    solve(observations_of(plain, p, shifted, pv.inlier, pv.object), p, fixed, options, calib::Precision::start);
   }
 }
 
@@ -348,41 +338,33 @@ CalibrationResult calibrate(const std::vector<ViewObservation>& views, const Gri
   spec.bias_model = options.bias == BiasCorrection::model;
   calib::Observations o = observations_of(spec, &p, pv.obs, pv.inlier, pv.object);
   SolveOutput out;
-  const std::vector<PointIndex> rejected = calib::refine_with_outlier_rounds(options, &o, [&](bool covariance) {
-    out = solve(o, &p, fixed, options, covariance);
+  const std::vector<PointIndex> rejected = calib::refine_with_outlier_rounds(options, &o, [&] {
+    out = solve(o, &p, fixed, options);
     return out.summary;
   });
   for (const PointIndex& r : rejected) result.outliers.push_back({pv.used[r.view], r.point});
 
-  // Stage 5, the result.
+  // Stage 5, the result: the residuals and the covariance at the last solve's parameters.
   const int n = num_params(options.model);
+  const std::vector<std::vector<Eigen::Vector2d>> residuals = calib::evaluate_residuals(o);
+  if (options.compute_covariance)
+    calib::fill_covariance_results(
+        covariance(o, &p, fixed, options, out.residual_count, residuals, &result.observation_sigma_px), n,
+        options.board_warp, &result);
   if (spec.aspect > 0.0) p.intrinsics[1] = p.intrinsics[0] * spec.aspect;
   result.intrinsics.params = p.intrinsics;
-  result.param_stddev = out.stddev;
-  result.param_covariance = out.covariance;
-  result.compact_covariance = out.full;
-  result.full_covariance = calib::full_covariance_of(out.full);
-  result.observation_sigma_px = out.observation_sigma_px;
-  if (options.board_warp) {
-    result.calobject_warp_m = {p.warp[0], p.warp[1]};
-    const int total = result.compact_covariance.size();
-    if (total == n + 6 * static_cast<int>(pv.used.size()) + 2) {
-      const Eigen::MatrixXd warp = covariance_block(result.compact_covariance, total - 2, 2);
-      for (int k = 0; k < 2; ++k) result.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, warp(k, k))));
-    }
-  }
+  if (options.board_warp) result.calobject_warp_m = {p.warp[0], p.warp[1]};
   result.solver_summary = out.summary.BriefReport();
   result.iterations = static_cast<int>(out.summary.iterations.size());
   std::vector<Pose> poses;
   for (const calib::Pose6& x : p.poses) poses.push_back(calib::pose_of(x));
-  calib::fill_view_results(views, pv.used, poses, calib::evaluate_residuals(o), o.inlier, pv.object, grid.radius_m,
-                           &result);
+  calib::fill_view_results(views, pv.used, poses, residuals, o.inlier, pv.object, grid.radius_m, &result);
   std::ostringstream msg;
   result.status = calib::status_of(out.summary, options.max_iterations, &msg);
   result.converged = result.status == CalibrationStatus::converged;
   msg << "; " << pv.used.size() << " of " << views.size() << " views, RMS " << result.rms_reprojection_error_px
       << " px, " << result.outliers.size() << " outliers";
-  if (options.compute_covariance && out.covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
+  if (options.compute_covariance && result.compact_covariance.empty()) msg << "; covariance unavailable (rank-deficient)";
   result.message = msg.str();
   return result;
 }

@@ -8,6 +8,7 @@
 #include "calib/reprojection_cost.hpp"
 #include "calib/rig_numbering.hpp"
 #include "calib/stages.hpp"
+#include "util/stats.hpp"
 
 #include <ceres/jet.h>
 
@@ -26,17 +27,6 @@ namespace circlecal {
 
 namespace {
 
-// The solve settings with this camera's model and held parameters.
-CalibrationOptions camera_options(const RigOptions& rig, const RigCameraInput& camera) {
-  CalibrationOptions o = rig.solve;
-  o.model = camera.options.model;
-  o.fixed_params = camera.options.fixed_params;
-  o.fix_principal_point = camera.options.fix_principal_point;
-  o.fix_aspect_ratio = camera.options.fix_aspect_ratio;
-  o.fix_k3 = camera.options.fix_k3;
-  return o;
-}
-
 // The robust middle of relative-pose candidates: the rotation with the smallest summed
 // angle to the others (a medoid, immune to a minority of bad views), the translation's
 // component-wise median.
@@ -54,10 +44,7 @@ Eigen::Isometry3d median_pose(const std::vector<Eigen::Isometry3d>& candidates) 
   for (int k = 0; k < 3; ++k) {
     std::vector<double> t;
     for (const auto& c : candidates) t.push_back(c.translation()[k]);
-    std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
-    double m = t[t.size() / 2];
-    if (t.size() % 2 == 0) m = 0.5 * (m + *std::max_element(t.begin(), t.begin() + t.size() / 2));
-    out.translation()[k] = m;
+    out.translation()[k] = util::median(&t);
   }
   return out;
 }
@@ -113,13 +100,9 @@ struct Joint {
 // The parameter columns of the covariance: intrinsics per camera, cam_from_ref (c > 0),
 // ref_from_board per used instant, the warp.
 struct Columns {
-  std::vector<double*> blocks;
-  std::vector<int> block_size;
-  std::vector<bool> eliminate;  // the board poses: Schur-eliminated in the covariance
-  std::vector<bool> held;
+  calib::CovarianceColumns cov;  // the board poses Schur-eliminated
   std::vector<int> intrinsics_col, ref_col, board_col;
   int warp_col = 0;
-  int free_params = 0;
   int total = 0;
 };
 
@@ -153,7 +136,7 @@ Check check_inputs(const std::vector<RigCameraInput>& inputs, const GridSpec& gr
                                                            std::to_string(instants));
     if (in.width <= 0 || in.height <= 0)
       return failure(CalibrationStatus::invalid_input, who + ": image size must be positive");
-    if (!camera_options(options, in).IsValid(&error))
+    if (!with_lens(options.solve, in.options).IsValid(&error))
       return failure(CalibrationStatus::invalid_input, who + ": invalid options: " + error);
     if (!in.start_params.empty()) {
       const CameraIntrinsics start{in.options.model, in.width, in.height, in.start_params};
@@ -185,7 +168,7 @@ Check start_cameras(const std::vector<RigCameraInput>& inputs, const GridSpec& g
   for (size_t c = 0; c < inputs.size(); ++c) {
     Camera& cam = (*cams)[c];
     const RigCameraInput& in = inputs[c];
-    cam.options = camera_options(options, in);
+    cam.options = with_lens(options.solve, in.options);
     cam.fixed = calib::held_params(cam.options);
     cam.spec = calib::plain_cost_spec(cam.options, grid, object);
     cam.spec.bias_model = cam.options.bias == BiasCorrection::model;
@@ -221,7 +204,7 @@ int align_numbering(const GridSpec& grid, std::vector<RigCameraInput>* rig, std:
   auto start_poses = [&](const Camera& cam) {
     std::vector<std::optional<Eigen::Isometry3d>> poses(instants);
     for (size_t i = 0; i < instants; ++i)
-      if (cam.used[i]) poses[i] = calib::isometry_of(cam.start_pose[i]);
+      if (cam.used[i]) poses[i] = isometry_of(cam.start_pose[i]);
     return poses;
   };
   const auto cam0_from_board = start_poses((*cams)[0]);
@@ -234,7 +217,7 @@ int align_numbering(const GridSpec& grid, std::vector<RigCameraInput>* rig, std:
       if (s == 0) continue;
       ViewObservation& v = (*rig)[c].views[i];
       v = calib::renumbered(v, symmetries.perm[static_cast<size_t>(s)]);
-      cam.start_pose[i] = calib::pose_of_isometry(calib::isometry_of(cam.start_pose[i]) * symmetries.turn[static_cast<size_t>(s)].inverse());
+      cam.start_pose[i] = pose_of_isometry(isometry_of(cam.start_pose[i]) * symmetries.turn[static_cast<size_t>(s)].inverse());
       ++renumbered;
     }
   }
@@ -260,8 +243,11 @@ Check link_cameras(const std::vector<RigCameraInput>& inputs, std::vector<Camera
   for (size_t step = 1; step < inputs.size(); ++step) {
     size_t best_a = 0, best_b = 0, best_n = 0;
     for (size_t a = 0; a < inputs.size(); ++a)
-      for (size_t b = 0; b < inputs.size(); ++b)
-        if (linked[a] && !linked[b] && shared(a, b).size() > best_n) best_a = a, best_b = b, best_n = shared(a, b).size();
+      for (size_t b = 0; b < inputs.size(); ++b) {
+        if (!linked[a] || linked[b]) continue;
+        const size_t n = shared(a, b).size();
+        if (n > best_n) best_a = a, best_b = b, best_n = n;
+      }
     if (best_n == 0) {
       std::string unlinked;
       for (size_t b = 0; b < inputs.size(); ++b)
@@ -272,11 +258,11 @@ Check link_cameras(const std::vector<RigCameraInput>& inputs, std::vector<Camera
     }
     std::vector<Eigen::Isometry3d> candidates;
     for (int i : shared(best_a, best_b))
-      candidates.push_back(calib::isometry_of((*cams)[best_b].start_pose[i]) * calib::isometry_of((*cams)[best_a].start_pose[i]).inverse());
+      candidates.push_back(isometry_of((*cams)[best_b].start_pose[i]) * isometry_of((*cams)[best_a].start_pose[i]).inverse());
     (*cam_from_ref)[best_b] = median_pose(candidates) * (*cam_from_ref)[best_a];
     linked[best_b] = true;
   }
-  for (size_t c = 1; c < inputs.size(); ++c) (*cams)[c].cam_from_ref = calib::pose6_of(calib::pose_of_isometry((*cam_from_ref)[c]));
+  for (size_t c = 1; c < inputs.size(); ++c) (*cams)[c].cam_from_ref = calib::pose6_of(pose_of_isometry((*cam_from_ref)[c]));
   return {};
 }
 
@@ -290,7 +276,7 @@ Instants start_instants(const std::vector<Camera>& cams, const std::vector<Eigen
   for (size_t i = 0; i < instants; ++i)
     for (size_t c = 0; c < cams.size() && !out.used[i]; ++c)
       if (cams[c].used[i]) {
-        out.ref_from_board[i] = calib::pose6_of(calib::pose_of_isometry(cam_from_ref[c].inverse() * calib::isometry_of(cams[c].start_pose[i])));
+        out.ref_from_board[i] = calib::pose6_of(pose_of_isometry(cam_from_ref[c].inverse() * isometry_of(cams[c].start_pose[i])));
         out.used[i] = true;
       }
   if (options.solve.board_warp && cams[0].start.calobject_warp_m.size() == 2)
@@ -326,35 +312,35 @@ Columns parameter_columns(std::vector<Camera>* cams, Instants* instants, const R
   k.intrinsics_col.assign(n_cams, 0);
   k.ref_col.assign(n_cams, -1);
   k.board_col.assign(instants->used.size(), -1);
+  std::vector<bool>& held = k.cov.held;
   auto add = [&](double* block, int size, bool eliminate) {
-    k.blocks.push_back(block);
-    k.block_size.push_back(size);
-    k.eliminate.push_back(eliminate);
+    k.cov.blocks.push_back(block);
+    k.cov.block_size.push_back(size);
+    k.cov.eliminate.push_back(eliminate);
   };
   for (size_t c = 0; c < n_cams; ++c) {
     Camera& cam = (*cams)[c];
-    k.intrinsics_col[c] = static_cast<int>(k.held.size());
+    k.intrinsics_col[c] = static_cast<int>(held.size());
     add(cam.intrinsics.data(), static_cast<int>(cam.intrinsics.size()), false);
-    for (int p = 0; p < static_cast<int>(cam.intrinsics.size()); ++p) k.held.push_back(cam.fixed.count(p) > 0);
+    for (int p = 0; p < static_cast<int>(cam.intrinsics.size()); ++p) held.push_back(cam.fixed.count(p) > 0);
   }
   for (size_t c = 1; c < n_cams; ++c) {
-    k.ref_col[c] = static_cast<int>(k.held.size());
+    k.ref_col[c] = static_cast<int>(held.size());
     add((*cams)[c].cam_from_ref.data(), 6, false);
-    k.held.insert(k.held.end(), 6, false);
+    held.insert(held.end(), 6, false);
   }
   for (size_t i = 0; i < instants->used.size(); ++i) {
     if (!instants->used[i]) continue;
-    k.board_col[i] = static_cast<int>(k.held.size());
+    k.board_col[i] = static_cast<int>(held.size());
     add(instants->ref_from_board[i].data(), 6, true);
-    k.held.insert(k.held.end(), 6, false);
+    held.insert(held.end(), 6, false);
   }
-  k.warp_col = static_cast<int>(k.held.size());
+  k.warp_col = static_cast<int>(held.size());
   if (options.solve.board_warp) {
     add(instants->warp.data(), 2, false);
-    k.held.insert(k.held.end(), 2, false);
+    held.insert(held.end(), 2, false);
   }
-  for (bool h : k.held) k.free_params += h ? 0 : 1;
-  k.total = static_cast<int>(k.held.size());
+  k.total = static_cast<int>(held.size());
   return k;
 }
 
@@ -373,8 +359,7 @@ std::vector<PointIndex> screen_start(const RigOptions& options, size_t n_cams, J
   for (size_t g = 0; g < obs.groups.size(); ++g) {
     double sq = 0.0;
     int cnt = 0;
-    for (size_t i = 0; i < points; ++i)
-      if (obs.inlier[g][i]) sq += start_residuals[g][i].squaredNorm(), ++cnt;
+    calib::add_group_sum_sq(obs, g, start_residuals, &sq, &cnt);
     view_rms[g] = cnt > 0 && std::isfinite(sq) ? std::sqrt(sq / cnt) : std::numeric_limits<double>::infinity();
     camera_rms[joint->group_of[g].first].push_back(view_rms[g]);
   }
@@ -389,26 +374,15 @@ std::vector<PointIndex> screen_start(const RigOptions& options, size_t n_cams, J
   return rejected;
 }
 
-// As calibrate(): the inverse of the plain residuals' J^T J, scaled by the residual
-// variance (its square root in *sigma_px); empty when rank-deficient or without dof.
+// As calibrate(): the covariance (calib::scaled_inverse_jtj), fy tied to fx per camera with
+// fix_aspect_ratio; empty when rank-deficient or without dof.
 CompactCovariance rig_covariance(const calib::Observations& obs, const RigOptions& options,
                                  const std::vector<Camera>& cams, const Columns& columns, int residual_count,
-                                 double* sigma_px) {
-  ceres::Problem jacobian_problem;
-  calib::add_residuals(obs, options.solve, true, &jacobian_problem);
-  // A block every point of which was rejected has no residual: a zero column (no covariance).
-  for (size_t b = 0; b < columns.blocks.size(); ++b)
-    if (!jacobian_problem.HasParameterBlock(columns.blocks[b]))
-      jacobian_problem.AddParameterBlock(columns.blocks[b], columns.block_size[b]);
-  CompactCovariance inv = calib::inverse_jtj(&jacobian_problem, columns.blocks, columns.eliminate, columns.held);
-  const int dof = residual_count - columns.free_params;
-  if (inv.empty() || dof <= 0) return {};
-  const double variance = calib::inlier_sum_sq(obs, calib::evaluate_residuals(obs)) / dof;
-  *sigma_px = std::sqrt(variance);
+                                 const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px) {
+  std::vector<std::pair<int, double>> aspect_ties;
   for (size_t c = 0; c < cams.size(); ++c)
-    if (cams[c].spec.aspect > 0.0) calib::tie_aspect(&inv, columns.intrinsics_col[c], cams[c].spec.aspect);
-  calib::scale_covariance(&inv, variance);
-  return inv;
+    if (cams[c].spec.aspect > 0.0) aspect_ties.emplace_back(columns.intrinsics_col[c], cams[c].spec.aspect);
+  return calib::scaled_inverse_jtj(obs, options.solve, columns.cov, aspect_ties, residual_count, residuals, sigma_px);
 }
 
 // Each camera's inliers' RMS in the current solution (0 without inliers).
@@ -417,8 +391,7 @@ std::vector<double> joint_camera_rms(const Joint& joint, size_t n_cams) {
   std::vector<double> sq(n_cams, 0.0);
   std::vector<int> count(n_cams, 0);
   for (size_t g = 0; g < joint.obs.groups.size(); ++g)
-    for (size_t i = 0; i < joint.obs.object->size(); ++i)
-      if (joint.obs.inlier[g][i]) sq[joint.group_of[g].first] += r[g][i].squaredNorm(), ++count[joint.group_of[g].first];
+    calib::add_group_sum_sq(joint.obs, g, r, &sq[joint.group_of[g].first], &count[joint.group_of[g].first]);
   std::vector<double> rms(n_cams, 0.0);
   for (size_t c = 0; c < n_cams; ++c) rms[c] = count[c] > 0 ? std::sqrt(sq[c] / count[c]) : 0.0;
   return rms;
@@ -433,15 +406,13 @@ Solution solve_joint(const RigOptions& options, std::vector<Camera>* cams, const
   Solution out;
   calib::Observations& obs = joint->obs;
   const bool bias_model = options.solve.bias == BiasCorrection::model;
-  auto solve = [&](bool with_covariance) {
+  int residual_count = 0;
+  auto solve = [&] {
     ceres::Problem problem;
-    const int residual_count = calib::add_residuals(obs, options.solve, false, &problem);
+    residual_count = calib::add_residuals(obs, options.solve, false, &problem);
     for (Camera& cam : *cams)
       calib::hold_params(cam.intrinsics.data(), static_cast<int>(cam.intrinsics.size()), cam.fixed, &problem);
     ceres::Solve(calib::solver_options(options.solve, bias_model, calib::Precision::full), &problem, &out.summary);
-    out.covariance = {};
-    if (with_covariance)
-      out.covariance = rig_covariance(obs, options, *cams, columns, residual_count, &out.observation_sigma_px);
     return out.summary;
   };
   std::vector<double> camera_rms(cams->size(), 0.0);
@@ -455,14 +426,32 @@ Solution solve_joint(const RigOptions& options, std::vector<Camera>* cams, const
   };
   set_weights();
   const std::vector<PointIndex> rounds =
-      calib::refine_with_outlier_rounds(options.solve, &obs, [&](bool) { return solve(false); });
+      calib::refine_with_outlier_rounds(options.solve, &obs, solve);
   rejected.insert(rejected.end(), rounds.begin(), rounds.end());
   camera_rms = joint_camera_rms(*joint, cams->size());
   set_weights();
-  solve(options.solve.compute_covariance);
+  solve();
   out.rejected = std::move(rejected);
   out.residuals = calib::evaluate_residuals(obs);
+  if (options.solve.compute_covariance)
+    out.covariance =
+        rig_covariance(obs, options, *cams, columns, residual_count, out.residuals, &out.observation_sigma_px);
   return out;
+}
+
+// Whether group g has a residual left (not every point screened or rejected).
+bool has_inlier(const Joint& joint, size_t g) {
+  const std::vector<bool>& in = joint.obs.inlier[g];
+  return std::find(in.begin(), in.end(), true) != in.end();
+}
+
+// After the last rejection: an instant no camera's view of which has an inlier left is not
+// used (its board pose has no residual; the covariance holds it, inverse_jtj).
+void drop_unobserved_instants(const Joint& joint, Instants* instants) {
+  std::vector<bool> observed(instants->used.size(), false);
+  for (size_t g = 0; g < joint.obs.groups.size(); ++g)
+    if (has_inlier(joint, g)) observed[joint.group_of[g].second] = true;
+  for (size_t i = 0; i < observed.size(); ++i) instants->used[i] = instants->used[i] && observed[i];
 }
 
 // Camera c's covariance over [intrinsics, cam_from_board per used instant, warp]:
@@ -495,31 +484,18 @@ void camera_covariance(size_t c, const Camera& cam, const std::vector<int>& used
     for (int i = 0; i < 2; ++i) entries.emplace_back(m - 2 + i, columns.warp_col + i, 1.0);
   Eigen::SparseMatrix<double, Eigen::RowMajor> a(m, columns.total);
   a.setFromTriplets(entries.begin(), entries.end());
-  r.compact_covariance = calib::transformed_covariance(covariance, a);
-  r.full_covariance = calib::full_covariance_of(r.compact_covariance);
-  const Eigen::MatrixXd cov = covariance_block(r.compact_covariance, 0, n);
-  r.param_covariance.resize(static_cast<size_t>(n) * n);
-  r.param_stddev.resize(n);
-  for (int i = 0; i < n; ++i) {
-    for (int k = 0; k < n; ++k) r.param_covariance[static_cast<size_t>(i) * n + k] = cov(i, k);
-    r.param_stddev[i] = std::sqrt(std::max(0.0, cov(i, i)));
-  }
+  calib::fill_covariance_results(calib::transformed_covariance(covariance, a), n, options.solve.board_warp, &r);
   if (c > 0) {
     const Eigen::MatrixXd ref = covariance_block(covariance, columns.ref_col[c], 6);
     for (int k = 0; k < 6; ++k) out->cam_from_ref_stddev[k] = std::sqrt(std::max(0.0, ref(k, k)));
   }
-  if (options.solve.board_warp) {
-    const Eigen::MatrixXd w = covariance_block(r.compact_covariance, m - 2, 2);
-    for (int k = 0; k < 2; ++k) r.calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, w(k, k))));
-  }
 }
 
 // The results: the rig's status and figures, and per camera its calibration over the
-// instants it used; into *total_sq, *total_n its inliers' squared residuals and count.
+// instants it used.
 RigCameraResult camera_result(size_t c, const RigCameraInput& input, const Camera& cam, const Joint& joint,
                               const Instants& instants, const Columns& columns, const Solution& solution,
-                              const GridSpec& grid, const RigOptions& options, const RigResult& rig,
-                              double* total_sq, int* total_n) {
+                              const GridSpec& grid, const RigOptions& options, const RigResult& rig) {
   const calib::Observations& obs = joint.obs;
   const std::vector<Eigen::Vector3d>& object = *obs.object;
   RigCameraResult out;
@@ -543,7 +519,7 @@ RigCameraResult camera_result(size_t c, const RigCameraInput& input, const Camer
   std::vector<std::vector<Eigen::Vector2d>> res;
   std::vector<std::vector<bool>> inlier;
   for (size_t g = 0; g < obs.groups.size(); ++g) {
-    if (joint.group_of[g].first != static_cast<int>(c)) continue;
+    if (joint.group_of[g].first != static_cast<int>(c) || !has_inlier(joint, g)) continue;  // a view dropped whole: unused
     const int i = joint.group_of[g].second;
     used.push_back(i);
     calib::Pose6 p = instants.ref_from_board[i];
@@ -558,9 +534,6 @@ RigCameraResult camera_result(size_t c, const RigCameraInput& input, const Camer
     camera_covariance(c, cam, used, instants, columns, solution.covariance, options, &out);
   if (options.solve.board_warp) r.calobject_warp_m = {instants.warp[0], instants.warp[1]};
   calib::fill_view_results(input.views, used, poses, res, inlier, object, grid.radius_m, &r);
-  for (size_t k = 0; k < res.size(); ++k)
-    for (size_t i = 0; i < object.size(); ++i)
-      if (inlier[k][i]) *total_sq += res[k][i].squaredNorm(), ++*total_n;
   std::ostringstream cm;
   cm << "rig solve: " << used.size() << " of " << instants.used.size() << " instants, RMS "
      << r.rms_reprojection_error_px << " px, " << r.outliers.size() << " outliers";
@@ -581,11 +554,13 @@ void fill_results(const std::vector<RigCameraInput>& inputs, const GridSpec& gri
   for (size_t i = 0; i < instants.used.size(); ++i)
     if (instants.used[i]) result->ref_from_board.push_back(calib::pose_of(instants.ref_from_board[i]));
     else result->ref_from_board.push_back(Pose{});
+  for (size_t c = 0; c < inputs.size(); ++c)
+    result->cameras.push_back(
+        camera_result(c, inputs[c], cams[c], joint, instants, columns, solution, grid, options, *result));
+  // Over every camera's inliers: the groups are camera-first.
   double total_sq = 0.0;
   int total_n = 0;
-  for (size_t c = 0; c < inputs.size(); ++c)
-    result->cameras.push_back(camera_result(c, inputs[c], cams[c], joint, instants, columns, solution, grid, options,
-                                            *result, &total_sq, &total_n));
+  for (size_t g = 0; g < joint.obs.groups.size(); ++g) calib::add_group_sum_sq(joint.obs, g, solution.residuals, &total_sq, &total_n);
   result->rms_reprojection_error_px = total_n > 0 ? std::sqrt(total_sq / total_n) : 0.0;
   int used_instants = 0;
   for (bool u : instants.used) used_instants += u ? 1 : 0;
@@ -598,11 +573,9 @@ void fill_results(const std::vector<RigCameraInput>& inputs, const GridSpec& gri
 }  // namespace
 
 bool RigOptions::IsValid(std::string* error) const {
-  CalibrationOptions o = solve;  // the model and fix_* are per camera
-  o.model = CameraModel::opencv8;
-  o.fixed_params.clear();
-  o.fix_k3 = false;
-  return o.IsValid(error);
+  CalibrationOptions lens;  // the model and fix_* are per camera: checked there
+  lens.model = CameraModel::opencv8;
+  return with_lens(solve, lens).IsValid(error);
 }
 
 RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpec& grid, const RigOptions& options) {
@@ -633,6 +606,7 @@ RigResult calibrate_rig(const std::vector<RigCameraInput>& inputs, const GridSpe
   const Columns columns = parameter_columns(&cams, &instants, options);
   std::vector<PointIndex> rejected = screen_start(options, cams.size(), &joint);
   const Solution solution = solve_joint(options, &cams, columns, &joint, std::move(rejected));
+  drop_unobserved_instants(joint, &instants);
 
   fill_results(rig, grid, options, cams, joint, instants, columns, solution, &result);
   for (size_t c = 0; c < rig.size(); ++c) {

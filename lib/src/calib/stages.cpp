@@ -13,22 +13,74 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <type_traits>
+#include <utility>
 
 namespace circlecal::calib {
 
 namespace {
 
 template <typename Cost, int... Blocks>
-ceres::CostFunction* autodiff(Cost* cost) {
+ceres::CostFunction* autodiff(Cost* cost, std::integer_sequence<int, Blocks...>) {
   return new ceres::AutoDiffCostFunction<Cost, 2, Cost::kNumParams, Blocks...>(cost);
 }
 
-// The cost with its pose blocks: one (cam_from_board) or two (cam_from_ref, ref_from_board),
-// then Warp... (2: the warp block; none).
-template <int... Warp, typename Inner>
-ceres::CostFunction* with_pose_blocks(Inner* inner, bool composed) {
-  if (composed) return autodiff<ComposedPoseCost<Inner>, 6, 6, Warp...>(new ComposedPoseCost<Inner>(inner));
-  return autodiff<Inner, 6, Warp...>(inner);
+// Calls f(cost, sizes) with the cost of one point, heap-allocated (f owns it), and the sizes
+// of its parameter blocks after the intrinsics (a std::integer_sequence): one pose block
+// (cam_from_board) or two (cam_from_ref, ref_from_board), then Warp... (2: the warp block;
+// none).
+template <int... Warp, typename Inner, typename F>
+auto with_pose_blocks(Inner* inner, bool composed, F& f) {
+  if (composed) return f(new ComposedPoseCost<Inner>(inner), std::integer_sequence<int, 6, 6, Warp...>{});
+  return f(inner, std::integer_sequence<int, 6, Warp...>{});
+}
+
+template <typename F>
+auto with_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object, bool composed,
+               F&& f) {
+  return with_model(spec.model, [&](auto m) {
+    using Model = decltype(m);
+    using Plain = ReprojectionCost<Model>;
+    using Bias = CircleCentreCost<Model>;
+    if (spec.warp) {
+      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
+      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
+      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
+      if (spec.bias_model)
+        return with_pose_blocks<2>(
+            new WarpedCost<Bias>(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v),
+            composed, f);
+      return with_pose_blocks<2>(new WarpedCost<Plain>(new Plain(observed, object, spec.aspect), u, v), composed, f);
+    }
+    if (spec.bias_model)
+      return with_pose_blocks(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), composed, f);
+    return with_pose_blocks(new Plain(observed, object, spec.aspect), composed, f);
+  });
+}
+
+// The residual of a cost at double parameters: the functor itself, as
+// AutoDiffCostFunction::Evaluate calls it without Jacobians.
+template <typename Cost, std::size_t... I>
+bool call_cost(const Cost& cost, const std::vector<double*>& blocks, double* residual, std::index_sequence<I...>) {
+  return cost(blocks[0], blocks[I + 1]..., residual);
+}
+
+// The residual of one observed point. composed: the pose is two blocks, cam_from_ref then
+// ref_from_board (x_cam = cam_from_ref(ref_from_board(x_board))).
+ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
+                               bool composed) {
+  return with_cost(spec, observed, object, composed, [](auto* cost, auto sizes) -> ceres::CostFunction* {
+    return autodiff(cost, sizes);
+  });
+}
+
+ceres::LossFunction* make_loss(const CalibrationOptions& o) {
+  switch (o.loss) {
+    case RobustLoss::none: return nullptr;
+    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
+    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
+  }
+  return nullptr;
 }
 
 }  // namespace
@@ -48,37 +100,6 @@ CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid
     }
   }
   return spec;
-}
-
-ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
-                               bool composed) {
-  return with_model(spec.model, [&](auto m) -> ceres::CostFunction* {
-    using Model = decltype(m);
-    using Plain = ReprojectionCost<Model>;
-    using Bias = CircleCentreCost<Model>;
-    if (spec.warp) {
-      const Eigen::Vector2d span = (spec.board_hi - spec.board_lo).cwiseMax(1e-12);
-      const double u = 2.0 * (object.x() - spec.board_lo.x()) / span.x() - 1.0;
-      const double v = 2.0 * (object.y() - spec.board_lo.y()) / span.y() - 1.0;
-      if (spec.bias_model)
-        return with_pose_blocks<2>(
-            new WarpedCost<Bias>(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), u, v),
-            composed);
-      return with_pose_blocks<2>(new WarpedCost<Plain>(new Plain(observed, object, spec.aspect), u, v), composed);
-    }
-    if (spec.bias_model)
-      return with_pose_blocks(new Bias(observed, object, spec.radius_m, spec.aspect, kBiasModelSamples), composed);
-    return with_pose_blocks(new Plain(observed, object, spec.aspect), composed);
-  });
-}
-
-ceres::LossFunction* make_loss(const CalibrationOptions& o) {
-  switch (o.loss) {
-    case RobustLoss::none: return nullptr;
-    case RobustLoss::huber: return new ceres::HuberLoss(o.loss_scale_px);
-    case RobustLoss::cauchy: return new ceres::CauchyLoss(o.loss_scale_px);
-  }
-  return nullptr;
 }
 
 Pose pose_of(const Pose6& x) {
@@ -154,10 +175,13 @@ std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations&
     const ObservationGroup& group = obs.groups[g];
     const std::vector<double*> blocks = blocks_of(obs, group);
     for (size_t i = 0; i < object.size(); ++i) {
-      std::unique_ptr<ceres::CostFunction> cost(
-          make_cost(*group.spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr));
       double res[2] = {0.0, 0.0};
-      if (!cost->Evaluate(blocks.data(), res, nullptr)) res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
+      const bool ok = with_cost(*group.spec, (*group.observed)[i], object[i], group.cam_from_ref != nullptr,
+                                [&](auto* cost, auto sizes) {
+                                  const std::unique_ptr<std::remove_pointer_t<decltype(cost)>> owned(cost);
+                                  return call_cost(*cost, blocks, res, std::make_index_sequence<sizes.size()>{});
+                                });
+      if (!ok) res[0] = res[1] = std::numeric_limits<double>::quiet_NaN();
       out[g].emplace_back(res[0], res[1]);
     }
   }
@@ -170,6 +194,12 @@ double inlier_sum_sq(const Observations& obs, const std::vector<std::vector<Eige
     for (size_t i = 0; i < residuals[g].size(); ++i)
       if (obs.inlier[g][i]) sum_sq += (obs.groups[g].weight * residuals[g][i]).squaredNorm();
   return sum_sq;
+}
+
+void add_group_sum_sq(const Observations& obs, size_t g, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                      double* sum_sq, int* count) {
+  for (size_t i = 0; i < residuals[g].size(); ++i)
+    if (obs.inlier[g][i]) *sum_sq += residuals[g][i].squaredNorm(), ++*count;
 }
 
 ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision) {
@@ -210,7 +240,18 @@ bool invert_spd(const Eigen::MatrixXd& a, Eigen::MatrixXd* inverse) {
 }  // namespace
 
 CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                              const std::vector<bool>& eliminate, const std::vector<bool>& held) {
+                              const std::vector<int>& block_size, const std::vector<bool>& eliminate,
+                              std::vector<bool>* held_columns) {
+  std::vector<bool>& held = *held_columns;
+  // A block every point of which was rejected has no residual: held (else a zero column, and
+  // Ceres aborts on a block it does not know).
+  std::vector<bool> no_residual(blocks.size(), false);
+  for (size_t b = 0, col = 0; b < blocks.size(); col += block_size[b], ++b)
+    if (!problem->HasParameterBlock(blocks[b])) {
+      problem->AddParameterBlock(blocks[b], block_size[b]);
+      std::fill(held.begin() + col, held.begin() + col + block_size[b], true);
+      no_residual[b] = true;
+    }
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = blocks;
   eo.num_threads = 1;
@@ -223,13 +264,14 @@ CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*
   std::vector<int> kept_cols;
   std::vector<int> elim_start, elim_size;  // per eliminated block: first column, size
   for (int b = 0, col = 0; b < static_cast<int>(blocks.size()); ++b) {
-    const int size = problem->ParameterBlockSize(blocks[b]);
-    if (eliminate[b]) {
+    const int size = block_size[b];
+    const bool elim = eliminate[b] && !no_residual[b];
+    if (elim) {
       elim_start.push_back(col);
       elim_size.push_back(size);
     }
     for (int k = 0; k < size; ++k, ++col) {
-      if (eliminate[b]) {
+      if (elim) {
         block_of[col] = static_cast<int>(elim_start.size()) - 1;
         offset_in_block[col] = k;
       } else if (!held[col]) {
@@ -304,6 +346,48 @@ void scale_covariance(CompactCovariance* covariance, double factor) {
   for (Eigen::MatrixXd& b : covariance->block) b *= factor;
 }
 
+CompactCovariance scaled_inverse_jtj(const Observations& obs, const CalibrationOptions& options,
+                                     const CovarianceColumns& columns,
+                                     const std::vector<std::pair<int, double>>& aspect_ties, int residual_count,
+                                     const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px) {
+  // With the bias model, the plain residuals' Jacobian at the same parameters: the bias
+  // changes it by ~1e-4 of itself (its derivatives are the bias's, a fraction of a pixel,
+  // against the projection's), which leaves sigma the same to ~1e-4, for a third of the cost.
+  ceres::Problem jacobian_problem;
+  add_residuals(obs, options, true, &jacobian_problem);
+  std::vector<bool> held = columns.held;
+  CompactCovariance covariance =
+      inverse_jtj(&jacobian_problem, columns.blocks, columns.block_size, columns.eliminate, &held);
+  // Ceres' covariance assumes unit residual variance; scale by the estimated one (raw
+  // residuals, also under a robust loss). The free parameters: the columns not held (nor
+  // left out for want of a residual).
+  const int dof = residual_count - static_cast<int>(std::count(held.begin(), held.end(), false));
+  if (covariance.empty() || dof <= 0) return {};
+  const double variance = inlier_sum_sq(obs, residuals) / dof;
+  *sigma_px = std::sqrt(variance);
+  for (const auto& [offset, aspect] : aspect_ties) tie_aspect(&covariance, offset, aspect);
+  scale_covariance(&covariance, variance);
+  return covariance;
+}
+
+void fill_covariance_results(CompactCovariance covariance, int n, bool warp, CalibrationResult* result) {
+  if (covariance.empty()) return;
+  result->compact_covariance = std::move(covariance);
+  result->full_covariance = full_covariance_of(result->compact_covariance);
+  const Eigen::MatrixXd intrinsics = covariance_block(result->compact_covariance, 0, n);
+  result->param_covariance.resize(static_cast<size_t>(n) * n);
+  result->param_stddev.resize(n);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < n; ++k) result->param_covariance[static_cast<size_t>(i) * n + k] = intrinsics(i, k);
+    result->param_stddev[i] = std::sqrt(std::max(0.0, intrinsics(i, i)));
+  }
+  if (warp) {
+    const int total = result->compact_covariance.size();
+    const Eigen::MatrixXd w = covariance_block(result->compact_covariance, total - 2, 2);
+    for (int k = 0; k < 2; ++k) result->calobject_warp_sigma_m.push_back(std::sqrt(std::max(0.0, w(k, k))));
+  }
+}
+
 CompactCovariance transformed_covariance(const CompactCovariance& covariance,
                                          const Eigen::SparseMatrix<double, Eigen::RowMajor>& a) {
   CompactCovariance out;
@@ -333,20 +417,18 @@ std::vector<double> full_covariance_of(const CompactCovariance& covariance) {
 }
 
 std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
-                                                   const std::function<ceres::Solver::Summary(bool covariance)>& solve) {
+                                                   const std::function<ceres::Solver::Summary()>& solve) {
   std::vector<PointIndex> outliers;
   int rounds = 0;
   for (;;) {
     const bool last = options.outlier_k_sigma <= 0.0 || rounds >= options.max_outlier_rounds;
-    solve(last && options.compute_covariance);
+    solve();
     if (last) break;
     // k-sigma rejection per coordinate, sigma from the inliers' RMS.
     const auto r = evaluate_residuals(*obs);
-    double sum_sq = 0.0;
+    const double sum_sq = inlier_sum_sq(*obs, r);
     int count = 0;
-    for (size_t g = 0; g < r.size(); ++g)
-      for (size_t i = 0; i < r[g].size(); ++i)
-        if (obs->inlier[g][i]) sum_sq += (obs->groups[g].weight * r[g][i]).squaredNorm(), count += 2;
+    for (const std::vector<bool>& in : obs->inlier) count += 2 * static_cast<int>(std::count(in.begin(), in.end(), true));
     const double sigma = std::sqrt(sum_sq / std::max(count, 1));
     int rejected = 0;
     for (size_t g = 0; g < r.size(); ++g)
@@ -359,7 +441,7 @@ std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& opt
         }
     ++rounds;
     if (rejected == 0) {
-      if (options.compute_covariance) solve(true);
+      if (options.compute_covariance) solve();
       break;
     }
   }

@@ -13,6 +13,7 @@
 #include <Eigen/Sparse>
 #include <array>
 #include <functional>
+#include <utility>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -34,12 +35,6 @@ struct CostSpec {
 // The plain spec for a camera: model, fix_aspect_ratio's tie and the warp's board extent.
 CostSpec plain_cost_spec(const CalibrationOptions& options, const GridSpec& grid,
                          const std::vector<Eigen::Vector3d>& object);
-
-// The residual of one observed point. composed: the pose is two blocks, cam_from_ref then
-// ref_from_board (x_cam = cam_from_ref(ref_from_board(x_board))).
-ceres::CostFunction* make_cost(const CostSpec& spec, const Eigen::Vector2d& observed, const Eigen::Vector3d& object,
-                               bool composed);
-ceres::LossFunction* make_loss(const CalibrationOptions& options);
 
 using Pose6 = std::array<double, 6>;  // angle-axis (rad), translation (m)
 Pose pose_of(const Pose6& x);
@@ -85,13 +80,21 @@ std::vector<std::vector<Eigen::Vector2d>> evaluate_residuals(const Observations&
 // Sum of |weight r|^2 over the inliers of obs, residuals per group.
 double inlier_sum_sq(const Observations& obs, const std::vector<std::vector<Eigen::Vector2d>>& residuals);
 
+// Adds |r|^2 (unweighted) of each inlier of group g, in point order, to *sum_sq and counts
+// it in *count.
+void add_group_sum_sq(const Observations& obs, size_t g, const std::vector<std::vector<Eigen::Vector2d>>& residuals,
+                      double* sum_sq, int* count);
+
 enum class Precision { start, full };
 
 // Solver settings: tolerances by precision and model (calibrate.cpp's note), dense Schur.
 ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bias_model, Precision precision);
 
-// inverse(J^T J) over `blocks` (in that column order) of `problem`, J its Jacobian; columns
-// with held[c] are left out (zero rows and columns). The blocks with eliminate[b] (poses:
+// inverse(J^T J) over `blocks` (in that column order, block_size[b] columns each) of
+// `problem`, J its Jacobian; columns with (*held)[c] are left out (zero rows and columns). A
+// block no residual of `problem` holds (every point on it rejected) would be a zero column:
+// it is added to `problem` and its columns set in *held (left out, not eliminated), so that
+// the caller's dof count can leave them out too. The blocks with eliminate[b] (poses:
 // no residual holds two of them) are eliminated by their Schur complement, so the cost is
 // that of the few shared parameters, not of every column; the result is in compact form
 // (calibrate.hpp), of size linear in the columns: shared = S^-1, map rows the Jacobi scale
@@ -100,10 +103,37 @@ ceres::Solver::Options solver_options(const CalibrationOptions& options, bool bi
 // complement below 1e-14, as ceres's DENSE_SVD). Dense, so that the result does not depend
 // on heap addresses as ceres::Covariance's elimination order does.
 CompactCovariance inverse_jtj(ceres::Problem* problem, const std::vector<double*>& blocks,
-                              const std::vector<bool>& eliminate, const std::vector<bool>& held);
+                              const std::vector<int>& block_size, const std::vector<bool>& eliminate,
+                              std::vector<bool>* held);
 
 // Multiplies a covariance by `factor` (the residual variance).
 void scale_covariance(CompactCovariance* covariance, double factor);
+
+// A covariance's columns for inverse_jtj: the parameter blocks in column order, their
+// sizes, which are eliminated (the board poses), which columns are held.
+struct CovarianceColumns {
+  std::vector<double*> blocks;
+  std::vector<int> block_size;
+  std::vector<bool> eliminate;
+  std::vector<bool> held;
+};
+
+// The covariance of calibrate() and calibrate_rig(): inverse_jtj of the plain residuals'
+// Jacobian (from a problem of obs's inliers without manifolds: every column there, held
+// ones then left out), fy tied to fx (tie_aspect) at each (offset, aspect) of aspect_ties,
+// scaled by the residual variance sum |weight r|^2 / dof over obs's inliers (residuals: at
+// the solution; dof: residual_count minus the columns left free), its square root into
+// *sigma_px. Empty (and *sigma_px untouched) when rank-deficient or without dof.
+CompactCovariance scaled_inverse_jtj(const Observations& obs, const CalibrationOptions& options,
+                                     const CovarianceColumns& columns,
+                                     const std::vector<std::pair<int, double>>& aspect_ties, int residual_count,
+                                     const std::vector<std::vector<Eigen::Vector2d>>& residuals, double* sigma_px);
+
+// Into *result a camera's covariance over [intrinsics (n), cam_from_board per used view,
+// warp (2, with `warp`)]: compact_covariance, full_covariance, the intrinsics'
+// param_covariance (n x n, row-major) and param_stddev, and with `warp` the
+// calobject_warp_sigma_m. Nothing for an empty covariance.
+void fill_covariance_results(CompactCovariance covariance, int n, bool warp, CalibrationResult* result);
 
 // A Sigma A^T in compact form, A sparse; the rows of A on a block's columns should be few
 // (each block of the result spans them).
@@ -114,13 +144,13 @@ CompactCovariance transformed_covariance(const CompactCovariance& covariance,
 // full_covariance_max_size (CalibrationResult::full_covariance); empty otherwise.
 std::vector<double> full_covariance_of(const CompactCovariance& covariance);
 
-// The k-sigma outlier rounds: solve(false) then, while options ask for it, reject every
-// inlier whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again
-// (weighted groups: the weighted residual against k * the weighted RMS);
-// the last solve is solve(compute_covariance). Returns the rejected (group, point) pairs and
-// the last solve's summary in *summary.
+// The k-sigma outlier rounds: solve() then, while options ask for it, reject every inlier
+// whose residual coordinate exceeds max(k * RMS, outlier_min_px), and solve again (weighted
+// groups: the weighted residual against k * the weighted RMS). With compute_covariance, a
+// round that rejects nothing is followed by one more solve (the covariance's; the callers
+// compute it after the last solve). Returns the rejected (group, point) pairs.
 std::vector<PointIndex> refine_with_outlier_rounds(const CalibrationOptions& options, Observations* obs,
-                                                   const std::function<ceres::Solver::Summary(bool covariance)>& solve);
+                                                   const std::function<ceres::Solver::Summary()>& solve);
 
 // Per point: predicted measured centre minus projected centre (zero where either fails).
 std::vector<Eigen::Vector2d> predicted_bias(const CameraIntrinsics& camera, const Pose& cam_from_board,

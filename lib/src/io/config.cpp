@@ -338,12 +338,7 @@ class Parser {
       rc.polarity = e["polarity"] && !e["polarity"].IsNull() ? get_polarity(e["polarity"], key + ".polarity") : c.polarity;
       CalibrationOptions lens;
       parse_camera(e["camera"], key + ".camera", &lens, true);
-      rc.calibration = c.calibration;
-      rc.calibration.model = lens.model;
-      rc.calibration.fixed_params = lens.fixed_params;
-      rc.calibration.fix_principal_point = lens.fix_principal_point;
-      rc.calibration.fix_aspect_ratio = lens.fix_aspect_ratio;
-      rc.calibration.fix_k3 = lens.fix_k3;
+      rc.calibration = with_lens(c.calibration, lens);
       std::string why;
       if (!rc.calibration.IsValid(&why)) fail(e["camera"], key + ".camera", "invalid calibration options: " + why);
       c.cameras.push_back(std::move(rc));
@@ -352,10 +347,7 @@ class Parser {
       c.pair_by = get_choice(p, "pair_by", {"order", "stem"}) == "stem" ? RigPairing::stem : RigPairing::order;
   }
 
-  std::string where(const YAML::Mark& mark) const {
-    if (mark.is_null()) return file_;
-    return file_ + ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
-  }
+  std::string where(const YAML::Mark& mark) const { return io_detail::location(file_, mark); }
 
   // A positive finite number, metres.
 
