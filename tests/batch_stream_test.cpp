@@ -63,7 +63,9 @@ TEST(BatchStream, WhatOnResultLeavesIsWhatIsReturned) {
   const auto r = detect_grids_in_files(demo_images(), kDemoGrid, {}, b);
   for (const ImageDetection& d : r) {
     EXPECT_TRUE(d.observation.located.empty());
-    if (d.observation.found()) EXPECT_EQ(d.observation.points_px.size(), 80u);
+    if (d.observation.found()) {
+      EXPECT_EQ(d.observation.points_px.size(), 80u);
+    }
   }
 }
 
