@@ -166,8 +166,8 @@ void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vecto
   for (bool u : r.instant_used) used += u ? 1 : 0;
   std::printf("  %d of %zu instants used; RMS reprojection error %.4f px over every camera\n", used,
               run.images.instants.size(), r.rms_reprojection_error_px);
-  if (run.renumbered > 0)
-    std::printf("  %d views renumbered to %s's numbering of the symmetric board\n", run.renumbered,
+  if (run.result.renumbered > 0)
+    std::printf("  %d views renumbered to %s's numbering of the symmetric board\n", run.result.renumbered,
                 r.cameras[0].name.c_str());
   print_written(files, out_dir);
 }
@@ -177,9 +177,7 @@ int run_calibrate(const CalibrateArgs& args) {
   RunConfig cfg = load_config(args.config);
   if (args.allow_truncated) cfg.allow_truncated = true;
   if (!args.bias.empty()) {
-    const BiasCorrection bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
-    cfg.calibration.bias = bias;
-    for (RigCameraConfig& cam : cfg.cameras) cam.calibration.bias = bias;
+    cfg.calibration.bias = args.bias == "model" ? BiasCorrection::model : BiasCorrection::none;
   }
   const std::string out_dir = args.out.empty() ? cfg.output_dir : args.out;
   if (args.uncertainty_range_m >= 0.0) cfg.uncertainty_range_m = args.uncertainty_range_m;

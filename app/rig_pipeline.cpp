@@ -70,7 +70,9 @@ RigRun run_rig_calibration(const RunConfig& cfg) {
   for (std::size_t c = 0; c < cfg.cameras.size(); ++c) {
     CalibrationRun cam;
     cam.detection = detect_camera(cfg, c, run.images.paths[c]);
-    cam.options = cfg.cameras[c].calibration;
+    // The lens is the camera's, the rest the top level's (so an override there, e.g.
+    // calibrate --bias, holds for every camera).
+    cam.options = with_lens(cfg.calibration, cfg.cameras[c].calibration);
     cam.uncertainty_range_m = cfg.uncertainty_range_m;
     RigCameraInput in;
     in.name = cfg.cameras[c].name;
@@ -97,7 +99,6 @@ RigRun run_rig_calibration(const RunConfig& cfg) {
   if (run.result.cameras.size() != run.cameras.size())
     throw Error("rig calibration returned " + std::to_string(run.result.cameras.size()) + " cameras for " +
                 std::to_string(run.cameras.size()));
-  run.renumbered = run.result.renumbered;
   for (std::size_t c = 0; c < run.cameras.size(); ++c) {
     CalibrationRun& cam = run.cameras[c];
     // The views as solved: a symmetric board's renumbered to camera 0's numbering.

@@ -24,7 +24,6 @@ struct RigRun {
   std::vector<CalibrationRun> cameras;
   RigResult result;
   double detect_s = 0.0, solve_s = 0.0;
-  int renumbered = 0;  // views renumbered to camera 0's numbering of the board (RigResult::renumbered)
   bool has_truth = false;
   std::string truth_path;
   std::vector<RigCameraTruthFigures> truth;  // per camera

@@ -10,6 +10,8 @@
 #include <circlecal/synth.hpp>
 
 #include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/calib3d.hpp>
 
 #include <Eigen/Core>
 
@@ -38,6 +40,27 @@ inline cv::Mat to_cv(const GrayImage& img) {
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) m.at<uchar>(y, x) = cv::saturate_cast<uchar>(img.at(x, y));
   return m;
+}
+
+// OpenCV's opencv5 result (camera matrix k, 5 distortion coefficients d) as ours.
+inline CameraIntrinsics opencv5_from_cv(const cv::Mat& k, const cv::Mat& d, int width, int height) {
+  CameraIntrinsics c{CameraModel::opencv5, width, height,
+                     {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2)}};
+  for (int i = 0; i < 5; ++i) c.params.push_back(d.at<double>(i));
+  return c;
+}
+
+// findCirclesGrid's blob detector sized for every dot of the benches (the default maxArea
+// misses big dots), with the polarity given, and its grid flag.
+inline cv::Ptr<cv::SimpleBlobDetector> opencv_blob_detector(Polarity polarity) {
+  cv::SimpleBlobDetector::Params bp;
+  bp.minArea = 10;
+  bp.maxArea = 1e6;
+  bp.blobColor = polarity == Polarity::light ? 255 : 0;
+  return cv::SimpleBlobDetector::create(bp);
+}
+inline int opencv_grid_flags(GridKind kind) {
+  return kind == GridKind::asymmetric ? cv::CALIB_CB_ASYMMETRIC_GRID : cv::CALIB_CB_SYMMETRIC_GRID;
 }
 
 inline double now_s() {

@@ -82,12 +82,8 @@ Measured render_and_detect(const Scene& s, int views, std::uint64_t seed, const 
   }
   // OpenCV's blob detector, sized for these dots (its default maxArea of 5000 px^2 would
   // miss the big ones): a fair peer.
-  cv::SimpleBlobDetector::Params bp;
-  bp.minArea = 10;
-  bp.maxArea = 1e6;
-  bp.blobColor = s.polarity == Polarity::light ? 255 : 0;
-  const auto blob = cv::SimpleBlobDetector::create(bp);
-  const int cv_flags = s.grid.kind == GridKind::asymmetric ? cv::CALIB_CB_ASYMMETRIC_GRID : cv::CALIB_CB_SYMMETRIC_GRID;
+  const auto blob = bench::opencv_blob_detector(s.polarity);
+  const int cv_flags = bench::opencv_grid_flags(s.grid.kind);
 
   Measured m;
   double loc_sq = 0.0, bias_sq = 0.0;
@@ -132,10 +128,7 @@ CameraIntrinsics opencv_calibrate(const Measured& m, const Scene& s, double* rms
   std::vector<cv::Mat> rv, tv;
   *rms = cv::calibrateCamera(object, m.opencv, cv::Size(s.camera.width, s.camera.height), k, d, rv, tv, 0,
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-14));
-  CameraIntrinsics c{CameraModel::opencv5, s.camera.width, s.camera.height,
-                     {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2)}};
-  for (int i = 0; i < 5; ++i) c.params.push_back(d.at<double>(i));
-  return c;
+  return bench::opencv5_from_cv(k, d, s.camera.width, s.camera.height);
 }
 
 struct Row {

@@ -140,12 +140,8 @@ struct SceneTimes {
 
 SceneTimes time_scene(const FileScene& s, const GridLocators& def, const GridLocators& cen, int repeat) {
   SceneTimes t;
-  cv::SimpleBlobDetector::Params bp;  // sized for every dot here (the default maxArea misses big dots)
-  bp.minArea = 10;
-  bp.maxArea = 1e6;
-  bp.blobColor = s.polarity == Polarity::light ? 255 : 0;
-  const auto blob = cv::SimpleBlobDetector::create(bp);
-  const int cv_flags = s.grid.kind == GridKind::asymmetric ? cv::CALIB_CB_ASYMMETRIC_GRID : cv::CALIB_CB_SYMMETRIC_GRID;
+  const auto blob = bench::opencv_blob_detector(s.polarity);
+  const int cv_flags = bench::opencv_grid_flags(s.grid.kind);
   auto add = [](GridTimings* sum, const GridTimings& g) {
     sum->read_s += g.read_s;
     sum->candidates_s += g.candidates_s;

@@ -195,12 +195,6 @@ struct OpenCVRig {
   Pose cam1_from_ref;
 };
 
-CameraIntrinsics from_cv(const cv::Mat& k, const cv::Mat& d, int w, int h) {
-  CameraIntrinsics c{CameraModel::opencv5, w, h, {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2)}};
-  for (int i = 0; i < 5; ++i) c.params.push_back(d.at<double>(i));
-  return c;
-}
-
 // calibrateCamera per camera (or the intrinsics `given`), then stereoCalibrate with `flags`
 // (CALIB_FIX_INTRINSIC: the usual pipeline; CALIB_USE_INTRINSIC_GUESS: the joint problem), on
 // the shared instants.
@@ -238,7 +232,7 @@ OpenCVRig opencv_rig(const Scene& s, const Measured& m, int flags, const CameraI
                       r, t, e, f, flags, crit);
   cv::Mat rvec;
   cv::Rodrigues(r, rvec);
-  for (int c = 0; c < 2; ++c) out.camera[c] = from_cv(k[c], d[c], s.camera[c].width, s.camera[c].height);
+  for (int c = 0; c < 2; ++c) out.camera[c] = bench::opencv5_from_cv(k[c], d[c], s.camera[c].width, s.camera[c].height);
   out.cam1_from_ref.rotation_rad = Eigen::Vector3d(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
   out.cam1_from_ref.translation_m = Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2));
   out.ok = true;
@@ -424,7 +418,7 @@ int main(int argc, char** argv) {
   // +-20% over this board), a camera's tone curve, JPEG and defocus. Harsh light:
   // stress_bench's "real light" effect, whose ramp of 20% per dot diameter is folded
   // between the dots (each dot sees the full slope; the slope flips half-way between dots).
-  auto lit = [](Scene s, const char* label, double gradient, bool folded) {
+  auto lit = [](Scene s, const std::string& label, double gradient, bool folded) {
     s.label = label;
     s.photometric.vignetting = 0.25;
     s.photometric.gradient = gradient;
@@ -435,8 +429,8 @@ int main(int argc, char** argv) {
     return s;
   };
   const char* real = "real light: vignetting 25% + gradient 3% per dot diameter + gamma 0.45 + JPEG 95 + defocus 1 px";
-  scenes.push_back(lit(scenes[0], (std::string("large bias, ") + real).c_str(), 0.03, false));
-  scenes.push_back(lit(scenes[2], (std::string("small bias, ") + real).c_str(), 0.03, false));
+  scenes.push_back(lit(scenes[0], std::string("large bias, ") + real, 0.03, false));
+  scenes.push_back(lit(scenes[2], std::string("small bias, ") + real, 0.03, false));
   scenes.push_back(lit(scenes[0], "large bias, harsh light: as real light, gradient 20% per dot diameter folded between dots", 0.2, true));
   scenes.push_back(lit(scenes[2], "small bias, harsh light: the same", 0.2, true));
   std::ostringstream md;

@@ -199,12 +199,8 @@ Row run_opencv(const CameraIntrinsics& camera, const Target& t, const RenderedSe
   row.views = static_cast<int>(set.views.size());
   // The blob detector sized for these dots (its default maxArea of 5000 px^2 would miss the
   // big ones): a fair peer, as in bias_bench.
-  cv::SimpleBlobDetector::Params bp;
-  bp.minArea = 10;
-  bp.maxArea = 1e6;
-  bp.blobColor = t.polarity == Polarity::light ? 255 : 0;
-  const auto blob = cv::SimpleBlobDetector::create(bp);
-  const int flags = t.grid.kind == GridKind::asymmetric ? cv::CALIB_CB_ASYMMETRIC_GRID : cv::CALIB_CB_SYMMETRIC_GRID;
+  const auto blob = bench::opencv_blob_detector(t.polarity);
+  const int flags = bench::opencv_grid_flags(t.grid.kind);
   std::vector<std::vector<cv::Point2f>> image_points;
   std::vector<const RenderedView*> used;
   std::vector<Eigen::Vector2d> region;
@@ -232,9 +228,7 @@ Row run_opencv(const CameraIntrinsics& camera, const Target& t, const RenderedSe
   std::vector<cv::Mat> rv, tv;
   cv::calibrateCamera(object, image_points, cv::Size(camera.width, camera.height), k, d, rv, tv, 0,
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-14));
-  CameraIntrinsics est{CameraModel::opencv5, camera.width, camera.height,
-                       {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2)}};
-  for (int i = 0; i < 5; ++i) est.params.push_back(d.at<double>(i));
+  const CameraIntrinsics est = bench::opencv5_from_cv(k, d, camera.width, camera.height);
   row.projection_px = truth_error(est, camera, region);
   floor_error(camera, t.grid, used, region, draws, &row);
   return row;

@@ -310,16 +310,13 @@ PyCalibration calibrate_points(const py::object& views_obj, const std::string& g
   return out;
 }
 
-// The config's overrides from the keyword arguments: the locator, the bias (every camera's
-// too, for a rig), the threads.
+// The config's overrides from the keyword arguments: the locator, the bias (a rig's cameras
+// take it from the top level: app/rig_pipeline.cpp), the threads.
 RunConfig load_config_with(const std::string& config_path, const std::optional<std::string>& locator,
                            const std::optional<std::string>& bias, std::optional<int> threads) {
   RunConfig cfg = load_config(config_path);
   if (locator) cfg.locators = {to_method(locator)};
-  if (bias) {
-    cfg.calibration.bias = to_bias(*bias);
-    for (RigCameraConfig& cam : cfg.cameras) cam.calibration.bias = cfg.calibration.bias;
-  }
+  if (bias) cfg.calibration.bias = to_bias(*bias);
   if (threads) {
     if (*threads < 0 || *threads > 256) throw py::value_error("threads: expected 0 (all cores) to 256");
     cfg.threads = *threads;

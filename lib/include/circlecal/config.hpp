@@ -38,7 +38,8 @@ struct RigCameraConfig {
   std::vector<std::string> images;  // absolute glob patterns or files, as RunConfig::images
   Polarity polarity = Polarity::automatic;  // its `polarity`, else the top level's
   // Its lens: model, fixed_params, fix_* from its `camera:`; the rest is the top level's
-  // (RunConfig::calibration).
+  // (RunConfig::calibration) as parsed. The rig pipeline takes only the lens from here,
+  // with_lens(RunConfig::calibration, this), so a later change to the top level holds.
   CalibrationOptions calibration;
   std::string images_at;            // "FILE:LINE:COL" of its images, for messages
 };

@@ -12,14 +12,14 @@ constexpr double kRelitMinSemiAxisPx = 11.0;
 
 namespace {
 
-// The box of cells around the fitted ellipse, each cell's squared radius in the ellipse's
-// unit frame (1 on the boundary), its signed distance in pixels from the boundary (negative
-// inside; to first order, (u - 1) / |grad u|, exact for a circle) and the blurred coverage B = K ⊛ C: the coverage is exact
-// on the boundary cells only (0 or 1 elsewhere), the blur separable with the box's edge
-// replicated. Buffers are per thread (no allocation per dot).
+// The box of cells around the fitted ellipse: each cell's signed distance in pixels from the
+// boundary (negative inside; to first order (u - 1) / |grad u|, u the radius in the ellipse's
+// unit frame: exact for a circle) and the blurred coverage B = K ⊛ C. The coverage is exact
+// on the boundary cells only (0 or 1 elsewhere, told apart by u), the blur separable with
+// the box's edge replicated. Buffers are per thread (no allocation per dot).
 struct CoverageBox {
   int x0 = 0, y0 = 0, w = 0, h = 0;
-  std::vector<double> unit2, edge_px, blurred;
+  std::vector<double> edge_px, blurred;
   std::size_t index(int px, int py) const { return static_cast<std::size_t>(py - y0) * w + (px - x0); }
 };
 
@@ -67,9 +67,9 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
   const Eigen::Matrix2d M = A.inverse();
   const int w = box->w, h = box->h;
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  thread_local std::vector<double> cov, tmp;
+  thread_local std::vector<double> cov, tmp, u2row;
   if (cov.size() < n) cov.resize(n), tmp.resize(n);
-  box->unit2.resize(n);
+  u2row.resize(static_cast<std::size_t>(w));
   box->edge_px.resize(n);
   box->blurred.resize(n);
   const double in2 = cell_u < 1.0 ? (1.0 - cell_u) * (1.0 - cell_u) : -1.0;
@@ -78,7 +78,6 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
     const int y = box->y0 + r;
     // The unit-frame position along the row: q0 + q M e_x.
     const Eigen::Vector2d q0 = M * (Eigen::Vector2d(box->x0, y) - c);
-    double* u2row = box->unit2.data() + static_cast<std::size_t>(r) * w;
     double* edge_row = box->edge_px.data() + static_cast<std::size_t>(r) * w;
     for (int q = 0; q < w; ++q) {
       const double ux = q0.x() + q * M(0, 0), uy = q0.y() + q * M(1, 0);
@@ -104,7 +103,7 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
 // The light, refitted (affine background and contrast, as in the fit) by least squares on
 // the fit pixels off the band (within band_px of the boundary): phi = (1, B, u, v, B u, B v). Per row v
 // is constant, so the normal equations are assembled from per-row sums. *interior counts
-// the pixels inside the band.
+// the pixels inside the dot beyond the band (its interior).
 Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vector<Span>& fit_spans,
                                         const CoverageBox& box, const Light& fitted, double band_px, int* interior) {
   Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
