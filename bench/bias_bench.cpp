@@ -13,7 +13,7 @@
 //   opencv: cv::findCirclesGrid (blob detector sized for the dots) + cv::calibrateCamera,
 //           same lens model, the peer in the same run.
 // It also times calibrate() with the bias model on and off on the same detections.
-// Usage: bias_bench [--out docs/bias_benchmark.md] [--views N] [--locator NAME] [--no-affine-light]
+// Usage: bias_bench [--out docs/bias_benchmark.md] [--views N] [--locator NAME] [--light automatic|even|affine|tied]
 
 #include <circlecal/calibrate.hpp>
 #include <circlecal/grid_detect.hpp>
@@ -207,9 +207,18 @@ int main(int argc, char** argv) {
     if (a == "--out" && i + 1 < argc) out_path = argv[++i];
     else if (a == "--views" && i + 1 < argc) views = std::atoi(argv[++i]);
     else if (a == "--locator" && i + 1 < argc) locator = argv[++i];
-    else if (a == "--no-affine-light") locator_options.affine_light = false;  // LocatorOptions::affine_light
+    else if (a == "--light" && i + 1 < argc) {  // LocatorOptions::light
+      const std::string l = argv[++i];
+      if (l == "even") locator_options.light = LightModel::even;
+      else if (l == "affine") locator_options.light = LightModel::affine;
+      else if (l == "tied") locator_options.light = LightModel::tied;
+      else if (l != "automatic") {
+        std::fprintf(stderr, "error: --light must be automatic, even, affine or tied\n");
+        return 2;
+      }
+    }
     else {
-      std::fprintf(stderr, "usage: bias_bench [--out FILE.md] [--views N] [--locator NAME] [--no-affine-light]\n");
+      std::fprintf(stderr, "usage: bias_bench [--out FILE.md] [--views N] [--locator NAME] [--light automatic|even|affine|tied]\n");
       return 2;
     }
   }

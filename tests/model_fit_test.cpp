@@ -264,13 +264,19 @@ TEST(ModelFit, NoisyCircleReachesCramerRaoBound) {
 }
 
 // Uneven light: background and contrast both affine across the dot (an additive and a
-// multiplicative gradient) is inside the model, so the fit is exact again; with the light
-// held even (affine_light = false, the model of earlier versions) the same image is biased.
+// multiplicative gradient) is inside the affine model, so the fit is exact again; with the
+// light held even (the model of earlier versions) the same image is biased. The tied model
+// (one gain on both, what automatic picks for this dark dot) does not hold the additive
+// part: it lands between the two.
 TEST(ModelFit, AffineLightIsInsideTheModel) {
-  circlecal::LocatorOptions even;
-  even.affine_light = false;
-  const auto affine = locator();
+  circlecal::LocatorOptions even, free, tied;
+  even.light = circlecal::LightModel::even;
+  free.light = circlecal::LightModel::affine;
+  tied.light = circlecal::LightModel::tied;
+  const auto affine = circlecal::make_model_fit_locator(free);
   const auto constant = circlecal::make_model_fit_locator(even);
+  const auto one_gain = circlecal::make_model_fit_locator(tied);
+  double worst_tied = 0.0;
   double worst_affine = 0.0, worst_constant = 0.0;
   for (int t = 0; t < 6; ++t) {
     const Vector2d c(40.0 + 0.17 * t, 41.0 - 0.13 * t);
@@ -288,22 +294,53 @@ TEST(ModelFit, AffineLightIsInsideTheModel) {
     }
     const LocateResult a = affine->locate(img, rough_hint(c, 18.0));
     const LocateResult b = constant->locate(img, rough_hint(c, 18.0));
+    const LocateResult g = one_gain->locate(img, rough_hint(c, 18.0));
     ASSERT_TRUE(a.ok()) << a.message;
     ASSERT_TRUE(b.ok()) << b.message;
+    ASSERT_TRUE(g.ok()) << g.message;
     worst_affine = std::max(worst_affine, (a.center_px - c).norm());
     worst_constant = std::max(worst_constant, (b.center_px - c).norm());
+    worst_tied = std::max(worst_tied, (g.center_px - c).norm());
   }
-  std::printf("[model_fit] 20%%-per-diameter light gradient: worst centre error %.2g px (even-light model %.3g px)\n",
-              worst_affine, worst_constant);
+  std::printf("[model_fit] 20%%-per-diameter light gradient + offset: worst centre error %.2g px (tied %.3g, even-light "
+              "model %.3g px)\n", worst_affine, worst_tied, worst_constant);
   EXPECT_LT(worst_affine, 1e-5);
   EXPECT_GT(worst_constant, 100.0 * worst_affine);
+  EXPECT_LT(worst_tied, 0.5 * worst_constant);
+}
+
+// Illumination alone (one gain on background and dot, a 20%-per-diameter ramp) is inside the
+// tied model, which automatic picks for a dark dot on a bright board, and inside the affine
+// one; light dots (dark background) get the affine model and are exact too.
+TEST(ModelFit, TiedLightIsInsideTheModel) {
+  const auto automatic = locator();
+  double worst = 0.0;
+  for (int t = 0; t < 6; ++t) {
+    const Vector2d c(40.0 + 0.17 * t, 41.0 - 0.13 * t);
+    const Matrix2d A = ellipse_matrix(22.0, 14.0, 0.3 + 0.5 * t);
+    const double angle = 0.9 * t, gx = std::cos(angle), gy = std::sin(angle);
+    const bool dark = t % 2 == 0;
+    GrayImage img(84, 84, 0.0f);
+    for (int y = 0; y < img.height; ++y) {
+      for (int x = 0; x < img.width; ++x) {
+        const double gain = 1.0 + 0.2 * (gx * (x - c.x()) + gy * (y - c.y())) / 44.0;
+        const double board = dark ? 150.0 : 30.0, dot = dark ? 50.0 : 180.0;
+        img.at(x, y) = static_cast<float>(gain * (board + (dot - board) * ellipse_pixel_coverage(c, A, x, y)));
+      }
+    }
+    const LocateResult r = automatic->locate(img, rough_hint(c, 18.0));
+    ASSERT_TRUE(r.ok()) << r.message;
+    worst = std::max(worst, (r.center_px - c).norm());
+  }
+  std::printf("[model_fit] 20%%-per-diameter illumination ramp: worst centre error %.2g px\n", worst);
+  EXPECT_LT(worst, 1e-5);
 }
 
 // The four light slopes cost the centre little precision on evenly lit dots: the RMS error
 // with them free is within 10% of the RMS error with them held at 0, on the same images.
 TEST(ModelFit, AffineLightCostsLittlePrecisionOnEvenLight) {
   circlecal::LocatorOptions even;
-  even.affine_light = false;
+  even.light = circlecal::LightModel::even;
   const auto affine = locator();
   const auto constant = circlecal::make_model_fit_locator(even);
   std::mt19937_64 rng(77);

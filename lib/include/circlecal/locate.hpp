@@ -55,6 +55,8 @@ struct LocateResult {
   bool ok() const { return status == LocateStatus::ok; }
 };
 
+enum class LightModel { automatic, even, affine, tied };
+
 // Options shared by the locators. Each locator reads the fields it needs.
 struct LocatorOptions {
   int mask_size = 7;            // odd moment-mask diameter n (5, 7, 9, ...)
@@ -62,9 +64,15 @@ struct LocatorOptions {
                                 // minimum dot/background difference
   double window_scale = 1.6;    // half-size of the analysis window in dot radii
   int max_iterations = 100;     // iterative fits (most converge in under 10)
-  // Model locators: background and contrast vary affinely across the window (uneven light,
-  // vignetting, shading); false holds both constant, for evenly lit images.
-  bool affine_light = true;
+  // Model locators' light across the window (docs/locators.md, "Light"):
+  //   even:   background and contrast constant (evenly lit images);
+  //   affine: background and contrast each affine, six parameters (any smooth light, an
+  //           additive gradient included);
+  //   tied:   one affine gain on both (illumination: vignetting, a light ramp, shading);
+  //   automatic: tied where the background's grey is at least the dot's contrast (dark dots
+  //           on a bright board: the background then pins the gain), else affine.
+  // Dots under 4 px of minor semi-axis always get even light.
+  LightModel light = LightModel::automatic;
   bool IsValid(std::string* error) const;
 };
 

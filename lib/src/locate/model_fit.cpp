@@ -60,6 +60,7 @@ namespace circlecal {
 namespace {
 
 using namespace model_fit_detail;
+using circlecal::LightModel;
 
 constexpr double kAffineLightMinSemiAxisPx = 4.0;
 using locate_detail::fail;
@@ -265,7 +266,17 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   // ring; a second attempt from the first fit if that came out larger than its disc.
   // The light's slopes need a dot of some size to be told from its geometry: on a dot of a
   // few pixels they trade off against the centre (and a gradient across it is negligible).
-  const bool affine_light = options_.affine_light && b0 >= kAffineLightMinSemiAxisPx;
+  // The light (LocatorOptions::light). Automatic: uneven light is one gain on background and
+  // contrast alike (tied) where the background carries at least the contrast's grey (dark
+  // dots on a bright board): the background ring then pins the gain, and the dot's outline
+  // cannot pull it. A bent dot's outline (a lens bends a circle's image off an ellipse)
+  // otherwise lends free slopes part of its odd harmonics, which moves the centre: on
+  // bias_bench's dark strong-lens scene the projection error is 0.0043 px with free slopes
+  // and 0.0016 tied (docs/bias_model.md). Where the background is dark (light dots) it says
+  // little of the gain, and the contrast's slopes stay free (affine).
+  LightModel light = options_.light;
+  if (light == LightModel::automatic) light = std::abs(h0) >= std::abs(k0) ? LightModel::tied : LightModel::affine;
+  if (b0 < kAffineLightMinSemiAxisPx) light = LightModel::even;
   thread_local Model model;
   Evaluation ev;
   bool converged = false;
@@ -318,7 +329,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     model.bind(&image, win);
     for (int round = 0; round < 3; ++round) {
       converged = levenberg_marquardt(&model, spans, out_of_bounds, std::max(1, options_.max_iterations),
-                                      affine_light, !centroid_, &x, &ev);
+                                      light, !centroid_, &x, &ev);
       if (!converged || out_of_bounds(x)) break;
       build_mask(image, win, x, &new_mask);
       if (new_mask == mask) break;

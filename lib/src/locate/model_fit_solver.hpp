@@ -46,9 +46,60 @@ inline ParamMatrix rescaled_for_blur(const ParamMatrix& H, double t_at, double t
   out.col(kT) *= f;
   return out;
 }
+// The light model of a fit (LocatorOptions::light, resolved per dot by model_fit.cpp):
+//   even:   h and k constant, the four slopes held at 0;
+//   affine: background and contrast each affine over the fit disc (six parameters);
+//   tied:   one affine gain L = 1 + gx u + gy v on both, I = L (h + k B), as illumination
+//           (vignetting, a light ramp, a tone curve of it) makes them: (hx, hy, kx, ky) =
+//           (h gx, h gy, k gx, k gy). Steps are solved in (shape, h, k, gx, gy), Gauss-Newton
+//           through the chain rule (J_q = J_x dx/dq), and mapped back exactly.
+
+// The tied light's gains (gx, gy) of a parameter vector whose slopes are tied (or zero),
+// read from the larger of h and k.
+inline Eigen::Vector2d tied_gains(const Params& p) {
+  const bool by_k = std::abs(p[kK]) >= std::abs(p[kH]);
+  const double d = by_k ? p[kK] : p[kH];
+  if (d == 0.0) return Eigen::Vector2d::Zero();
+  return Eigen::Vector2d(by_k ? p[kKx] : p[kHx], by_k ? p[kKy] : p[kHy]) / d;
+}
+
+// The damped step from p for the tied light: solved in q = (shape, h, k, gx, gy) (gx, gy in
+// the slots of hx, hy; those of kx, ky decoupled), returned in x's terms.
+inline Params tied_light_step(const Params& p, const ParamMatrix& H, const Params& g, double lambda) {
+  const Eigen::Vector2d gain = tied_gains(p);
+  ParamMatrix T = ParamMatrix::Zero();  // dx/dq
+  for (int i = 0; i < kHx; ++i) T(i, i) = 1.0;
+  T(kHx, kH) = gain.x();
+  T(kHx, kHx) = p[kH];
+  T(kHy, kH) = gain.y();
+  T(kHy, kHy) = p[kH];
+  T(kKx, kK) = gain.x();
+  T(kKx, kHx) = p[kK];
+  T(kKy, kK) = gain.y();
+  T(kKy, kHy) = p[kK];
+  ParamMatrix Hq = T.transpose() * H * T;
+  Params gq = T.transpose() * g;
+  for (int i = kKx; i <= kKy; ++i) {
+    Hq.row(i).setZero();
+    Hq.col(i).setZero();
+    Hq(i, i) = 1.0;
+    gq[i] = 0.0;
+  }
+  for (int i = 0; i < kNumParams; ++i) Hq(i, i) += lambda * std::max(Hq(i, i), 1e-12);
+  const Params dq = Hq.ldlt().solve(-gq);
+  const double h = p[kH] + dq[kH], k = p[kK] + dq[kK];
+  const Eigen::Vector2d new_gain = gain + Eigen::Vector2d(dq[kHx], dq[kHy]);
+  Params x = p + dq;
+  x[kHx] = h * new_gain.x();
+  x[kHy] = h * new_gain.y();
+  x[kKx] = k * new_gain.x();
+  x[kKy] = k * new_gain.y();
+  return x - p;
+}
+
 template <typename OutOfBounds>
 inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const OutOfBounds& out_of_bounds,
-                         int max_iterations, bool affine_light, bool predicted_stop, Params* x_io,
+                         int max_iterations, LightModel light, bool predicted_stop, Params* x_io,
                          Evaluation* ev_out) {
   Params x = *x_io;
   std::size_t n_pixels = 0;
@@ -56,7 +107,7 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
   // Even light: the four slopes stay where they are (0), their rows and columns decoupled.
   const auto evaluate = [&](const Params& at, bool full, Evaluation* e) {
     model->evaluate(spans, at, full, e);
-    if (affine_light) return;
+    if (light != LightModel::even) return;
     for (int i = kHx; i <= kKy; ++i) {
       e->g[i] = 0.0;
       if (!e->has_normal) continue;
@@ -87,9 +138,14 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
   double last_scaled = std::numeric_limits<double>::infinity();  // scaled_step of the last step, if accepted
   int since_full = 0;
   for (int it = 0; it < max_iterations && !converged; ++it) {
-    ParamMatrix Hd = H;
-    for (int i = 0; i < kNumParams; ++i) Hd(i, i) += lambda * std::max(H(i, i), 1e-12);
-    const Params delta = Hd.ldlt().solve(-ev.g);
+    Params delta;
+    if (light == LightModel::tied) {
+      delta = tied_light_step(x, H, ev.g, lambda);
+    } else {
+      ParamMatrix Hd = H;
+      for (int i = 0; i < kNumParams; ++i) Hd(i, i) += lambda * std::max(H(i, i), 1e-12);
+      delta = Hd.ldlt().solve(-ev.g);
+    }
     if (!delta.allFinite()) {
       lambda *= 10.0;
       if (lambda > 1e12) break;
