@@ -13,7 +13,7 @@
 //   opencv: cv::findCirclesGrid (blob detector sized for the dots) + cv::calibrateCamera,
 //           same lens model, the peer in the same run.
 // It also times calibrate() with the bias model on and off on the same detections.
-// Usage: bias_bench [--out docs/bias_benchmark.md] [--views N] [--locator NAME] [--light automatic|even|affine|tied]
+// Usage: bias_bench [--out docs/bias_benchmark.md] [--views N] [--locator NAME] [--light affine|even|tied]
 
 #include <circlecal/calibrate.hpp>
 #include <circlecal/grid_detect.hpp>
@@ -210,15 +210,14 @@ int main(int argc, char** argv) {
     else if (a == "--light" && i + 1 < argc) {  // LocatorOptions::light
       const std::string l = argv[++i];
       if (l == "even") locator_options.light = LightModel::even;
-      else if (l == "affine") locator_options.light = LightModel::affine;
       else if (l == "tied") locator_options.light = LightModel::tied;
-      else if (l != "automatic") {
-        std::fprintf(stderr, "error: --light must be automatic, even, affine or tied\n");
+      else if (l != "affine") {
+        std::fprintf(stderr, "error: --light must be affine, even or tied\n");
         return 2;
       }
     }
     else {
-      std::fprintf(stderr, "usage: bias_bench [--out FILE.md] [--views N] [--locator NAME] [--light automatic|even|affine|tied]\n");
+      std::fprintf(stderr, "usage: bias_bench [--out FILE.md] [--views N] [--locator NAME] [--light affine|even|tied]\n");
       return 2;
     }
   }

@@ -266,8 +266,7 @@ TEST(ModelFit, NoisyCircleReachesCramerRaoBound) {
 // Uneven light: background and contrast both affine across the dot (an additive and a
 // multiplicative gradient) is inside the affine model, so the fit is exact again; with the
 // light held even (the model of earlier versions) the same image is biased. The tied model
-// (one gain on both, what automatic picks for this dark dot) does not hold the additive
-// part: it lands between the two.
+// (one gain on both) does not hold the additive part: it lands between the two.
 TEST(ModelFit, AffineLightIsInsideTheModel) {
   circlecal::LocatorOptions even, free, tied;
   even.light = circlecal::LightModel::even;
@@ -310,10 +309,11 @@ TEST(ModelFit, AffineLightIsInsideTheModel) {
 }
 
 // Illumination alone (one gain on background and dot, a 20%-per-diameter ramp) is inside the
-// tied model, which automatic picks for a dark dot on a bright board, and inside the affine
-// one; light dots (dark background) get the affine model and are exact too.
+// tied model, for dark and light dots alike.
 TEST(ModelFit, TiedLightIsInsideTheModel) {
-  const auto automatic = locator();
+  circlecal::LocatorOptions tied;
+  tied.light = circlecal::LightModel::tied;
+  const auto one_gain = circlecal::make_model_fit_locator(tied);
   double worst = 0.0;
   for (int t = 0; t < 6; ++t) {
     const Vector2d c(40.0 + 0.17 * t, 41.0 - 0.13 * t);
@@ -328,7 +328,7 @@ TEST(ModelFit, TiedLightIsInsideTheModel) {
         img.at(x, y) = static_cast<float>(gain * (board + (dot - board) * ellipse_pixel_coverage(c, A, x, y)));
       }
     }
-    const LocateResult r = automatic->locate(img, rough_hint(c, 18.0));
+    const LocateResult r = one_gain->locate(img, rough_hint(c, 18.0));
     ASSERT_TRUE(r.ok()) << r.message;
     worst = std::max(worst, (r.center_px - c).norm());
   }

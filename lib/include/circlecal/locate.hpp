@@ -55,7 +55,7 @@ struct LocateResult {
   bool ok() const { return status == LocateStatus::ok; }
 };
 
-enum class LightModel { automatic, even, affine, tied };
+enum class LightModel { even, affine, tied };
 
 // Options shared by the locators. Each locator reads the fields it needs.
 struct LocatorOptions {
@@ -67,12 +67,10 @@ struct LocatorOptions {
   // Model locators' light across the window (docs/locators.md, "Light"):
   //   even:   background and contrast constant (evenly lit images);
   //   affine: background and contrast each affine, six parameters (any smooth light, an
-  //           additive gradient included);
-  //   tied:   one affine gain on both (illumination: vignetting, a light ramp, shading);
-  //   automatic: tied where the background's grey is at least the dot's contrast (dark dots
-  //           on a bright board: the background then pins the gain), else affine.
+  //           additive gradient included): the default;
+  //   tied:   one affine gain on both (illumination alone: vignetting, a light ramp).
   // Dots under 4 px of minor semi-axis always get even light.
-  LightModel light = LightModel::automatic;
+  LightModel light = LightModel::affine;
   bool IsValid(std::string* error) const;
 };
 

@@ -48,9 +48,8 @@ bool LocatorOptions::IsValid(std::string* error) const {
   if (!(min_contrast >= 0.0) || !std::isfinite(min_contrast)) return bad("min_contrast must be >= 0");
   if (!(window_scale >= 1.1 && window_scale <= 4.0)) return bad("window_scale must be in 1.1..4");
   if (max_iterations < 1 || max_iterations > 1000) return bad("max_iterations must be in 1..1000");
-  if (light != LightModel::automatic && light != LightModel::even && light != LightModel::affine &&
-      light != LightModel::tied) {
-    return bad("light must be automatic, even, affine or tied");
+  if (light != LightModel::even && light != LightModel::affine && light != LightModel::tied) {
+    return bad("light must be even, affine or tied");
   }
   return true;
 }
