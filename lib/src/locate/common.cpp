@@ -1,4 +1,5 @@
 #include "locate/common.hpp"
+#include "util/finite.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -53,10 +54,9 @@ std::optional<LocateResult> check_input(const GrayImage& image, const DotHint& h
     return fail(LocateStatus::touches_border, "the hinted dot is cut by the image border");
   Window w{std::max(0, cx - half), std::max(0, cy - half), std::min(image.width - 1, cx + half),
            std::min(image.height - 1, cy + half)};
-  bool finite = true;  // no early exit: the test vectorises
+  bool finite = true;
   for (int y = w.y0; y <= w.y1; ++y) {
-    const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width;
-    for (int x = w.x0; x <= w.x1; ++x) finite &= std::abs(row[x]) <= std::numeric_limits<float>::max();
+    finite &= util::all_finite(image.pixels.data() + static_cast<std::size_t>(y) * image.width + w.x0, w.x1 - w.x0 + 1);
   }
   if (!finite) return fail(LocateStatus::invalid_input, "non-finite pixel near the dot");
   *window = w;

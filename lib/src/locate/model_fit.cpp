@@ -54,6 +54,7 @@
 #include "locate/model_fit_mask.hpp"
 #include "locate/model_fit_solver.hpp"
 #include "locate/model_fit_start.hpp"
+#include "util/finite.hpp"
 
 namespace circlecal {
 
@@ -120,8 +121,10 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     float lo = std::numeric_limits<float>::infinity(), hi = -lo;
     for (int y = search.y0; y <= search.y1; ++y) {
       const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width;
+      if (!util::all_finite(row + search.x0, search.x1 - search.x0 + 1)) {
+        return fail(LocateStatus::invalid_input, "non-finite pixel in the window");
+      }
       for (int x = search.x0; x <= search.x1; ++x) {
-        if (!std::isfinite(row[x])) return fail(LocateStatus::invalid_input, "non-finite pixel in the window");
         lo = std::min(lo, row[x]);
         hi = std::max(hi, row[x]);
       }
@@ -266,16 +269,12 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   // ring; a second attempt from the first fit if that came out larger than its disc.
   // The light's slopes need a dot of some size to be told from its geometry: on a dot of a
   // few pixels they trade off against the centre (and a gradient across it is negligible).
-  // The light (LocatorOptions::light). Automatic: uneven light is one gain on background and
-  // contrast alike (tied) where the background carries at least the contrast's grey (dark
-  // dots on a bright board): the background ring then pins the gain, and the dot's outline
-  // cannot pull it. A bent dot's outline (a lens bends a circle's image off an ellipse)
-  // otherwise lends free slopes part of its odd harmonics, which moves the centre: on
-  // bias_bench's dark strong-lens scene the projection error is 0.0043 px with free slopes
-  // and 0.0016 tied (docs/bias_model.md). Where the background is dark (light dots) it says
-  // little of the gain, and the contrast's slopes stay free (affine).
+  // The light (LocatorOptions::light). The tied light (one gain on background and contrast)
+  // keeps a bent dot's outline out of the light's slopes where the background ring pins the
+  // gain (dark dots on a bright board: bias_bench's strong-lens scene 0.0043 -> 0.0016 px),
+  // but it left rig_bench's translations worse on all 7 scenes, so affine stays the default
+  // (docs/bias_model.md).
   LightModel light = options_.light;
-  if (light == LightModel::automatic) light = std::abs(h0) >= std::abs(k0) ? LightModel::tied : LightModel::affine;
   if (b0 < kAffineLightMinSemiAxisPx) light = LightModel::even;
   thread_local Model model;
   Evaluation ev;

@@ -4,7 +4,48 @@
 
 #include "geometry/coverage.hpp"
 
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
+
 namespace circlecal::model_fit_detail {
+
+namespace {
+
+// Σ a_i b_i of float rows, in float blocks of 256, each in eight lanes (lane l sums the
+// elements i ≡ l mod 8 in order, the block's tail goes to lane 0, the lanes are added in
+// order), the blocks summed in double: H is only needed to ~1e-5. With SSE the eight lanes
+// are two registers, and the arithmetic is the same, element for element (no fused
+// multiply-add), as the scalar loop's, which GCC does not vectorise.
+double dot_in_blocks(const float* a, const float* b, std::size_t n) {
+  constexpr std::size_t kLanes = 8, kBlock = 256;
+  double sum = 0.0;
+  for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
+    const std::size_t i1 = std::min(n, i0 + kBlock);
+    float lane[kLanes] = {};
+    std::size_t i = i0;
+#if defined(__SSE__)
+    __m128 lo = _mm_setzero_ps(), hi = _mm_setzero_ps();
+    for (; i + kLanes <= i1; i += kLanes) {
+      lo = _mm_add_ps(lo, _mm_mul_ps(_mm_loadu_ps(a + i), _mm_loadu_ps(b + i)));
+      hi = _mm_add_ps(hi, _mm_mul_ps(_mm_loadu_ps(a + i + 4), _mm_loadu_ps(b + i + 4)));
+    }
+    _mm_storeu_ps(lane, lo);
+    _mm_storeu_ps(lane + 4, hi);
+#else
+    for (; i + kLanes <= i1; i += kLanes) {
+      for (std::size_t l = 0; l < kLanes; ++l) lane[l] += a[i + l] * b[i + l];
+    }
+#endif
+    for (; i < i1; ++i) lane[0] += a[i] * b[i];
+    float block = 0.0f;
+    for (std::size_t l = 0; l < kLanes; ++l) block += lane[l];
+    sum += block;
+  }
+  return sum;
+}
+
+}  // namespace
 
 void Model::bind(const GrayImage* image, const Window& window) {
   image_ = image;
@@ -388,31 +429,10 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   ev->g = g;
   ev->has_normal = full;
   if (full) {
-    // J^T J of the output cells: dot products of float rows, in float blocks of 256 (eight
-    // independent lanes, which the compiler vectorises) summed in double (H is only needed
-    // to ~1e-5).
+    // J^T J of the output cells: dot products of float rows (dot_in_blocks).
     ParamMatrix H;
-    const std::size_t n = n_model;
-    constexpr std::size_t kLanes = 8;
     for (int a = 0; a < kNumParams; ++a) {
-      for (int b = a; b < kNumParams; ++b) {
-        const float* ja = J_[a].data();
-        const float* jb = J_[b].data();
-        double sum = 0.0;
-        for (std::size_t i0 = 0; i0 < n; i0 += 256) {
-          const std::size_t i1 = std::min(n, i0 + 256);
-          float lane[kLanes] = {};
-          std::size_t i = i0;
-          for (; i + kLanes <= i1; i += kLanes) {
-            for (std::size_t l = 0; l < kLanes; ++l) lane[l] += ja[i + l] * jb[i + l];
-          }
-          for (; i < i1; ++i) lane[0] += ja[i] * jb[i];
-          float block = 0.0f;
-          for (std::size_t l = 0; l < kLanes; ++l) block += lane[l];
-          sum += block;
-        }
-        H(a, b) = H(b, a) = sum;
-      }
+      for (int b = a; b < kNumParams; ++b) H(a, b) = H(b, a) = dot_in_blocks(J_[a].data(), J_[b].data(), n_model);
     }
     // The constant pixels: light gradients (1, u, v) for h, and for k inside the ellipse.
     const auto moments = [](const std::array<double, 6>& m) {
