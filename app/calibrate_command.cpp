@@ -139,8 +139,7 @@ void print_rig_summary(const RigRun& run, const RunConfig& cfg, const std::vecto
   for (std::size_t c = 0; c < r.cameras.size(); ++c) {
     const RigCameraResult& cam = r.cameras[c];
     const CalibrationResult& res = cam.calibration;
-    int used = 0;
-    for (bool u : res.view_used) used += u ? 1 : 0;
+    const int used = res.views_used();
     std::printf("  camera %s (%s, %dx%d): %d views used, RMS %.4f px\n", cam.name.c_str(), to_string(res.intrinsics.model),
                 res.intrinsics.width, res.intrinsics.height, used, res.rms_reprojection_error_px);
     for (const RejectedImage& x : run.cameras[c].detection.rejected)

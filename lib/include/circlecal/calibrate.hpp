@@ -7,6 +7,7 @@
 // reprojection residuals in pixels). Parameter order: docs/conventions.md; poses are
 // cam_from_board. The library prints nothing; every failure is a status with a message.
 
+#include <algorithm>
 #include <circlecal/camera.hpp>
 #include <circlecal/grid.hpp>
 
@@ -138,6 +139,9 @@ struct CalibrationResult {
   double projection_sigma_max_px = 0.0;
   std::vector<Pose> cam_from_board;          // per input view (zero pose for unusable views)
   std::vector<bool> view_used;
+  // Whether input view v was used (false past view_used's end), and how many were.
+  bool used(std::size_t v) const { return v < view_used.size() && view_used[v]; }
+  int views_used() const { return static_cast<int>(std::count(view_used.begin(), view_used.end(), true)); }
   double rms_reprojection_error_px = 0.0;    // sqrt(mean |r|^2) over inlier points (OpenCV's RMS)
   std::vector<double> view_rms_px;
   std::vector<std::vector<Eigen::Vector2d>> residuals_px;  // projected - observed, per view, per point; NaN where not observed

@@ -64,7 +64,6 @@ void distort_opencv(const T* k, int num_dist, const T& x, const T& y, T* xd, T* 
 template <int NumDist>
 struct OpenCVModel {
   static_assert(NumDist == 0 || NumDist == 4 || NumDist == 5 || NumDist == 8, "OpenCV has 0, 4, 5 or 8 coefficients");
-  static constexpr int kNumDistortion = NumDist;
   static constexpr int kNumParams = 4 + NumDist;
   static constexpr CameraModel kModel = NumDist == 0   ? CameraModel::pinhole
                                         : NumDist == 4 ? CameraModel::opencv4
@@ -99,7 +98,6 @@ using OpenCV8Model = OpenCVModel<8>;
 
 // cv::fisheye: theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8).
 struct Fisheye4Model {
-  static constexpr int kNumDistortion = 4;
   static constexpr int kNumParams = 8;
   static constexpr CameraModel kModel = CameraModel::fisheye4;
   static constexpr const char* kName = "fisheye4";

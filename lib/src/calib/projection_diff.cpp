@@ -212,7 +212,7 @@ std::optional<UncertaintyBasis> uncertainty_basis(const CalibrationResult& calib
   const int n = static_cast<int>(camera.params.size());
   std::vector<const Pose*> poses;
   for (std::size_t v = 0; v < calibration.cam_from_board.size(); ++v)
-    if (v < calibration.view_used.size() && calibration.view_used[v]) poses.push_back(&calibration.cam_from_board[v]);
+    if (calibration.used(v)) poses.push_back(&calibration.cam_from_board[v]);
   // [intrinsics, poses] and, with the board warp, its 2 parameters last (q' does not depend
   // on them: their columns of J are zero).
   const int core = n + 6 * static_cast<int>(poses.size());

@@ -207,7 +207,7 @@ void plot_bias(const std::string& path, const std::vector<ViewObservation>& view
   std::vector<Eigen::Vector2d> points, vectors;
   const bool any = has_bias(result);
   for (std::size_t v = 0; v < views.size(); ++v) {
-    const bool used = v < result.view_used.size() && result.view_used[v];
+    const bool used = result.used(v);
     if (!used) continue;
     const std::vector<Eigen::Vector2d>* bias = v < result.bias_px.size() ? &result.bias_px[v] : nullptr;
     for (std::size_t i = 0; i < views[v].points_px.size(); ++i) {

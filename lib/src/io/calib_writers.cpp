@@ -105,7 +105,7 @@ void write_opencv_yaml(const std::string& path, const CalibrationResult& r) {
           extrinsics.at<double>(v, k) = pose.rotation_rad[k];
           extrinsics.at<double>(v, 3 + k) = pose.translation_m[k];
         }
-        used.at<int>(v) = static_cast<std::size_t>(v) < r.view_used.size() && r.view_used[static_cast<std::size_t>(v)];
+        used.at<int>(v) = r.used(static_cast<std::size_t>(v));
       }
       fs << "extrinsic_parameters" << extrinsics;
       fs << "view_used" << used;

@@ -92,7 +92,7 @@ std::string per_view_residuals(const CalibrationResult& r, const std::vector<Vie
   std::string h = "<p>arrows: residual (projected - observed) &times; " + num(arrow / s, "%.3g") +
                   " (the largest, " + num(most, "%.3g") + " px, is 8% of the frame's width)</p>\n<div>";
   for (std::size_t v = 0; v < views.size() && v < r.residuals_px.size(); ++v) {
-    if (v >= r.view_used.size() || !r.view_used[v]) continue;
+    if (!r.used(v)) continue;
     h += "<svg width=\"320\" height=\"" + num(ht * s, "%.0f") + "\" style=\"border:1px solid #ccc;margin:2px\">"
          "<text x=\"4\" y=\"14\" font-size=\"12\">view " + std::to_string(v) + ", RMS " +
          (v < r.view_rms_px.size() ? num(r.view_rms_px[v], "%.3f") : std::string("")) + " px</text>";
@@ -180,7 +180,7 @@ std::string render_report_html(const HtmlReportInput& in) {
   for (std::size_t v = 0; v < x.image_paths.size(); ++v) {
     int outl = 0;
     for (const PointIndex& o : r.outliers) outl += static_cast<std::size_t>(o.view) == v;
-    const bool used = v < r.view_used.size() && r.view_used[v];
+    const bool used = r.used(v);
     h += "<tr><td>" + std::to_string(v) + "</td><td class=\"l\">" + escape(x.image_paths[v]) + "</td><td>" +
          (used ? "yes" : "<span class=\"bad\">no</span>") + "</td><td>" +
          (v < r.view_rms_px.size() ? num(r.view_rms_px[v], "%.4f") : std::string("")) + "</td><td>" +

@@ -174,9 +174,7 @@ void write_rig_report_json(const std::string& path, const RigResult& rig, const 
     jc["cam_from_ref"] = io_detail::pose_json(cam.cam_from_ref);
     jc["cam_from_ref"]["sigma"] = cam.cam_from_ref_stddev;
     jc["baseline_m"] = rig_baseline_m(cam.cam_from_ref);
-    int used = 0;
-    for (bool u : r.view_used) used += u ? 1 : 0;
-    jc["views_used"] = used;
+    jc["views_used"] = r.views_used();
     jc["files"] = c < extras.files.size() ? json(extras.files[c]) : json::array();
     cams.push_back(jc);
   }
