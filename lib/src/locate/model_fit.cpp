@@ -61,7 +61,6 @@ namespace circlecal {
 namespace {
 
 using namespace model_fit_detail;
-using circlecal::LightModel;
 
 constexpr double kAffineLightMinSemiAxisPx = 4.0;
 using locate_detail::fail;

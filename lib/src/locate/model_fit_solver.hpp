@@ -54,6 +54,12 @@ inline ParamMatrix rescaled_for_blur(const ParamMatrix& H, double t_at, double t
 //           (h gx, h gy, k gx, k gy). Steps are solved in (shape, h, k, gx, gy), Gauss-Newton
 //           through the chain rule (J_q = J_x dx/dq), and mapped back exactly.
 
+// Levenberg-Marquardt's damping: each diagonal element grown by lambda times itself.
+inline ParamMatrix damped(ParamMatrix H, double lambda) {
+  for (int i = 0; i < kNumParams; ++i) H(i, i) += lambda * std::max(H(i, i), 1e-12);
+  return H;
+}
+
 // The tied light's gains (gx, gy) of a parameter vector whose slopes are tied (or zero),
 // read from the larger of h and k.
 inline Eigen::Vector2d tied_gains(const Params& p) {
@@ -85,8 +91,7 @@ inline Params tied_light_step(const Params& p, const ParamMatrix& H, const Param
     Hq(i, i) = 1.0;
     gq[i] = 0.0;
   }
-  for (int i = 0; i < kNumParams; ++i) Hq(i, i) += lambda * std::max(Hq(i, i), 1e-12);
-  const Params dq = Hq.ldlt().solve(-gq);
+  const Params dq = damped(Hq, lambda).ldlt().solve(-gq);
   const double h = p[kH] + dq[kH], k = p[kK] + dq[kK];
   const Eigen::Vector2d new_gain = gain + Eigen::Vector2d(dq[kHx], dq[kHy]);
   Params x = p + dq;
@@ -142,9 +147,7 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     if (light == LightModel::tied) {
       delta = tied_light_step(x, H, ev.g, lambda);
     } else {
-      ParamMatrix Hd = H;
-      for (int i = 0; i < kNumParams; ++i) Hd(i, i) += lambda * std::max(H(i, i), 1e-12);
-      delta = Hd.ldlt().solve(-ev.g);
+      delta = damped(H, lambda).ldlt().solve(-ev.g);
     }
     if (!delta.allFinite()) {
       lambda *= 10.0;
