@@ -3,8 +3,11 @@
 
 #include "geometry/coverage.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace circlecal::model_fit_detail {
 
@@ -17,87 +20,157 @@ namespace {
 // unit frame: exact for a circle) and the blurred coverage B = K ⊛ C. The coverage is exact
 // on the boundary cells only (0 or 1 elsewhere, told apart by u), the blur separable with
 // the box's edge replicated. Buffers are per thread (no allocation per dot).
+//
+// Only the cells near the boundary are computed: per row, the chord [lo, hi) of u <= u_out
+// minus the chord [ia, ib) of u < u_in, with u_out, u_in = 1 +- reach / (minor semi-axis).
+// A cell beyond u_out is at least `reach` px from the boundary (the unit frame stretches
+// pixel distances by at most 1 / minor semi-axis), so its signed distance exceeds the ring
+// and every cell within the kernel's reach is outside: B = 0 there. Inside u_in, likewise,
+// B is the kernel's sum over whole cells (`inner_blurred`, the same sums in the same order
+// as a computed cell's) and the distance is below -band. The chords are rounded outwards
+// by a cell, so the computed cells are a superset of those that need it.
+struct RowCells {
+  int lo = 0, ia = 0, ib = 0, hi = 0;  // box columns, lo <= ia <= ib <= hi
+};
+
 struct CoverageBox {
   int x0 = 0, y0 = 0, w = 0, h = 0;
-  std::vector<double> edge_px, blurred;
+  std::vector<RowCells> rows;
+  double inner_blurred = 0.0;
+  std::vector<double> edge_px, blurred;  // valid on the computed cells only
   std::size_t index(int px, int py) const { return static_cast<std::size_t>(py - y0) * w + (px - x0); }
 };
 
-// The kernel along each row of the w x h src, the edge replicated: the cells at least R from
-// both ends as sums of the shifted row (a loop along the row, which vectorises), the others
-// with the index clamped; each cell's sum over the taps in the same order either way.
-void blur_rows(const double* src, double* dst, int w, int h, const Kernel& K) {
-  const int R = K.radius;
-  for (int r = 0; r < h; ++r) {
-    const double* s = src + static_cast<std::size_t>(r) * w;
-    double* d = dst + static_cast<std::size_t>(r) * w;
-    const auto clamped = [&](int j) {
-      double sum = 0.0;
-      for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, w - 1)];
-      d[j] = sum;
-    };
-    for (int j = 0; j < std::min(R, w); ++j) clamped(j);
-    if (w > 2 * R) {
-      std::fill(d + R, d + w - R, 0.0);
-      for (int m = -R; m <= R; ++m) {
-        const double wm = K.w[m + R];
-        for (int j = R; j < w - R; ++j) d[j] += wm * s[j + m];
-      }
-    }
-    for (int j = std::max(R, w - R); j < w; ++j) clamped(j);
-  }
+// The cells q of a row with |q0 + q m|^2 <= U^2 (strictly below when inner), widened
+// (outer) or narrowed (inner) by one cell, within [0, w).
+std::pair<int, int> chord(const Eigen::Vector2d& q0, const Eigen::Vector2d& m, double U, bool inner, int w) {
+  const double a = m.squaredNorm(), b = q0.dot(m), c = q0.squaredNorm() - U * U;
+  const double disc = b * b - a * c;
+  if (!(U > 0.0) || !(disc > 0.0) || !(a > 0.0)) return {0, 0};
+  const double s = std::sqrt(disc);
+  const double qa = (-b - s) / a, qb = (-b + s) / a;
+  const double fa = inner ? std::ceil(qa) + 1.0 : std::floor(qa) - 1.0;
+  const double fb = inner ? std::floor(qb) : std::ceil(qb) + 2.0;  // exclusive
+  const int ia = static_cast<int>(std::clamp(fa, 0.0, static_cast<double>(w)));
+  const int ib = static_cast<int>(std::clamp(fb, 0.0, static_cast<double>(w)));
+  return ia < ib ? std::pair<int, int>{ia, ib} : std::pair<int, int>{0, 0};
 }
 
-// The kernel along each column, the edge replicated: each output row the sum of the rows
-// r + m (clamped), along the row (vectorises); each cell's sum in the tap order.
-void blur_columns(const double* src, double* dst, int w, int h, const Kernel& K) {
+// The kernel's sum at cell j of row s (w cells), the index clamped to the row, in tap order.
+double blur_at(const double* s, int j, int w, const Kernel& K) {
   const int R = K.radius;
-  for (int r = 0; r < h; ++r) {
-    double* d = dst + static_cast<std::size_t>(r) * w;
-    std::fill(d, d + w, 0.0);
-    for (int m = -R; m <= R; ++m) {
-      const double wm = K.w[m + R];
-      const double* s = src + static_cast<std::size_t>(std::clamp(r + m, 0, h - 1)) * w;
-      for (int q = 0; q < w; ++q) d[q] += wm * s[q];
-    }
-  }
+  double sum = 0.0;
+  for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, w - 1)];
+  return sum;
 }
 
-void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Kernel& K, double cell_u, CoverageBox* box) {
+// The kernel along the row for the cells [ja, jb): away from the row's ends as sums of the
+// shifted row (a loop that vectorises), near them clamped; each cell's sum in tap order.
+void blur_row_range(const double* s, double* d, int w, int ja, int jb, const Kernel& K) {
+  const int R = K.radius;
+  const int ma = std::clamp(R, ja, jb), mb = std::clamp(w - R, ma, jb);
+  for (int j = ja; j < ma; ++j) d[j] = blur_at(s, j, w, K);
+  std::fill(d + ma, d + mb, 0.0);
+  for (int m = -R; m <= R; ++m) {
+    const double wm = K.w[m + R];
+    for (int j = ma; j < mb; ++j) d[j] += wm * s[j + m];
+  }
+  for (int j = mb; j < jb; ++j) d[j] = blur_at(s, j, w, K);
+}
+
+// The cells of row `rc` that are computed, as at most two ranges [a, b) of box columns.
+int computed_ranges(const RowCells& rc, int pad, int w, std::array<std::pair<int, int>, 2>* out) {
+  const int lo = std::max(0, rc.lo - pad), hi = std::min(w, rc.hi + pad);
+  if (lo >= hi) return 0;
+  const int ia = rc.ia + pad, ib = rc.ib - pad;
+  if (rc.ia >= rc.ib || ia >= ib) {
+    (*out)[0] = {lo, hi};
+    return 1;
+  }
+  (*out)[0] = {lo, ia};
+  (*out)[1] = {ib, hi};
+  return 2;
+}
+
+void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Kernel& K, double cell_u, double reach_u,
+                   CoverageBox* box) {
   const Eigen::Matrix2d M = A.inverse();
-  const int w = box->w, h = box->h;
+  const int w = box->w, h = box->h, R = K.radius;
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  thread_local std::vector<double> cov, tmp, u2row;
-  if (cov.size() < n) cov.resize(n), tmp.resize(n);
-  u2row.resize(static_cast<std::size_t>(w));
+  thread_local std::vector<double> cov, tmp;
+  cov.resize(static_cast<std::size_t>(w));
+  if (tmp.size() < n) tmp.resize(n);
   box->edge_px.resize(n);
   box->blurred.resize(n);
+  box->rows.resize(static_cast<std::size_t>(h));
+  // A whole cell's row sum and column sum, in the order blur_row_range and the column
+  // pass take them.
+  double row_sum = 0.0;
+  for (int m = -R; m <= R; ++m) row_sum += K.w[m + R] * 1.0;
+  double inner = 0.0;
+  for (int m = -R; m <= R; ++m) inner += K.w[m + R] * row_sum;
+  box->inner_blurred = inner;
   const double in2 = cell_u < 1.0 ? (1.0 - cell_u) * (1.0 - cell_u) : -1.0;
   const double out2 = (1.0 + cell_u) * (1.0 + cell_u);
+  const Eigen::Vector2d mx = M.col(0);
   for (int r = 0; r < h; ++r) {
     const int y = box->y0 + r;
     // The unit-frame position along the row: q0 + q M e_x.
     const Eigen::Vector2d q0 = M * (Eigen::Vector2d(box->x0, y) - c);
+    RowCells& rc = box->rows[static_cast<std::size_t>(r)];
+    const auto [lo, hi] = chord(q0, mx, 1.0 + reach_u, false, w);
+    const auto [ia0, ib0] = chord(q0, mx, 1.0 - reach_u, true, w);
+    rc.lo = lo;
+    rc.hi = hi;
+    rc.ia = ia0 < ib0 ? std::clamp(ia0, lo, hi) : lo;
+    rc.ib = ia0 < ib0 ? std::clamp(ib0, rc.ia, hi) : lo;
     double* edge_row = box->edge_px.data() + static_cast<std::size_t>(r) * w;
-    for (int q = 0; q < w; ++q) {
-      const double ux = q0.x() + q * M(0, 0), uy = q0.y() + q * M(1, 0);
-      u2row[q] = ux * ux + uy * uy;
-      // grad u = M^T (ux, uy) / u, so (u - 1) / |grad u| = (u - 1) u / |M^T (ux, uy)|.
-      const double u = std::sqrt(u2row[q]);
-      const double gx = M(0, 0) * ux + M(1, 0) * uy, gy = M(0, 1) * ux + M(1, 1) * uy;
-      edge_row[q] = u < 0.5 ? -std::numeric_limits<double>::infinity() : (u - 1.0) * u / std::sqrt(gx * gx + gy * gy);
+    std::fill(cov.begin() + std::max(0, lo - 2 * R), cov.begin() + lo, 0.0);
+    std::fill(cov.begin() + rc.ia, cov.begin() + rc.ib, 1.0);
+    std::fill(cov.begin() + hi, cov.begin() + std::min(w, hi + 2 * R), 0.0);
+    std::array<std::pair<int, int>, 2> cells;
+    const int nc = computed_ranges(rc, 0, w, &cells);
+    for (int k = 0; k < nc; ++k) {
+      for (int q = cells[k].first; q < cells[k].second; ++q) {
+        const double ux = q0.x() + q * M(0, 0), uy = q0.y() + q * M(1, 0);
+        const double u2 = ux * ux + uy * uy;
+        // grad u = M^T (ux, uy) / u, so (u - 1) / |grad u| = (u - 1) u / |M^T (ux, uy)|.
+        const double u = std::sqrt(u2);
+        const double gx = M(0, 0) * ux + M(1, 0) * uy, gy = M(0, 1) * ux + M(1, 1) * uy;
+        edge_row[q] = u < 0.5 ? -std::numeric_limits<double>::infinity() : (u - 1.0) * u / std::sqrt(gx * gx + gy * gy);
+        double v = 0.0;
+        if (u2 < in2) v = 1.0;
+        else if (u2 <= out2) v = coverage::ellipse_pixel_coverage(c, A, box->x0 + q, y);
+        cov[static_cast<std::size_t>(q)] = v;
+      }
     }
-    for (int q = 0; q < w; ++q) {
-      const std::size_t i = static_cast<std::size_t>(r) * w + q;
-      const double u2 = u2row[q];
-      double v = 0.0;
-      if (u2 < in2) v = 1.0;
-      else if (u2 <= out2) v = coverage::ellipse_pixel_coverage(c, A, box->x0 + q, y);
-      cov[i] = v;
+    // The row pass: computed within R of the computed cells, constant elsewhere.
+    double* t = tmp.data() + static_cast<std::size_t>(r) * w;
+    std::array<std::pair<int, int>, 2> sums;
+    const int ns = computed_ranges(rc, R, w, &sums);
+    int done = 0;
+    for (int k = 0; k < ns; ++k) {
+      std::fill(t + done, t + sums[k].first, k == 0 ? 0.0 : row_sum);
+      blur_row_range(cov.data(), t, w, sums[k].first, sums[k].second, K);
+      done = sums[k].second;
+    }
+    std::fill(t + done, t + w, 0.0);
+  }
+  // The column pass on the computed cells, the rows clamped to the box.
+  for (int r = 0; r < h; ++r) {
+    double* d = box->blurred.data() + static_cast<std::size_t>(r) * w;
+    std::array<std::pair<int, int>, 2> cells;
+    const int nc = computed_ranges(box->rows[static_cast<std::size_t>(r)], 0, w, &cells);
+    for (int k = 0; k < nc; ++k) {
+      const int qa = cells[k].first, qb = cells[k].second;
+      std::fill(d + qa, d + qb, 0.0);
+      for (int m = -R; m <= R; ++m) {
+        const double wm = K.w[m + R];
+        const double* s = tmp.data() + static_cast<std::size_t>(std::clamp(r + m, 0, h - 1)) * w;
+        for (int q = qa; q < qb; ++q) d[q] += wm * s[q];
+      }
     }
   }
-  blur_rows(cov.data(), tmp.data(), w, h, K);
-  blur_columns(tmp.data(), box->blurred.data(), w, h, K);
 }
 
 // The light, refitted (affine background and contrast, as in the fit) by least squares on
@@ -130,13 +203,8 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
     };
     const int bx0 = row_in_box ? std::clamp(box.x0, sp.x_begin, sp.x_end) : sp.x_end;
     const int bx1 = row_in_box ? std::clamp(box.x0 + box.w, bx0, sp.x_end) : sp.x_end;
-    outside(sp.x_begin, bx0);
-    for (int px = bx0; px < bx1; ++px) {
-      const std::size_t i = box.index(px, sp.y);
-      const double d = box.edge_px[i];
-      if (std::abs(d) <= band_px) continue;
-      *interior += d < -band_px;
-      const double B = box.blurred[i];
+    // A pixel off the band with blurred coverage B (B = 0 adds nothing to the B sums).
+    const auto add_lit = [&](int px, double B) {
       double du, I;
       add_light(px, &du, &I);
       sb += B;
@@ -147,6 +215,28 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
       sbbuu += B * B * du * du;
       sib += I * B;
       sibu += I * B * du;
+    };
+    outside(sp.x_begin, bx0);
+    if (bx0 < bx1) {
+      const RowCells& rc = box.rows[static_cast<std::size_t>(sp.y - box.y0)];
+      const int lo = box.x0 + rc.lo, ia = box.x0 + rc.ia, ib = box.x0 + rc.ib, hi = box.x0 + rc.hi;
+      const auto computed = [&](int xa, int xb) {
+        for (int px = std::max(xa, bx0); px < std::min(xb, bx1); ++px) {
+          const std::size_t i = box.index(px, sp.y);
+          const double d = box.edge_px[i];
+          if (std::abs(d) <= band_px) continue;
+          *interior += d < -band_px;
+          add_lit(px, box.blurred[i]);
+        }
+      };
+      outside(bx0, std::clamp(lo, bx0, bx1));
+      computed(lo, ia);
+      for (int px = std::max(ia, bx0); px < std::min(ib, bx1); ++px) {
+        ++*interior;
+        add_lit(px, box.inner_blurred);
+      }
+      computed(ib, hi);
+      outside(std::clamp(hi, bx0, bx1), bx1);
     }
     outside(bx1, sp.x_end);
     const double v = (sp.y - fitted.cy) * fitted.inv_s, v2 = v * v;
@@ -195,7 +285,10 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   box.y0 = y0;
   box.w = x1 - x0 + 1;
   box.h = y1 - y0 + 1;
-  blur_coverage(c, A, K, cell_u, &box);
+  // Cells this far (px) from the boundary are beyond the ring or inside the band's inner
+  // edge, and beyond the kernel's reach of a boundary cell.
+  const double reach = std::max({ring, band, std::sqrt(2.0) * K.radius + 0.7072}) + 1.0;
+  blur_coverage(c, A, K, cell_u, reach / e.small, &box);
   // The light, refitted on the fit pixels off the band only: the dot's interior and the
   // background beyond the band. A dot that distortion bends is not an ellipse; part of its
   // bend (the odd harmonics of the boundary) looks like a light gradient to the fit, which
@@ -215,21 +308,25 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   for (int r = 0; r < box.h; ++r) {
     const int py = y0 + r;
     const float* row = image.pixels.data() + static_cast<std::size_t>(py) * image.width;
-    for (int q = 0; q < box.w; ++q) {
-      const int px = x0 + q;
-      const std::size_t i = static_cast<std::size_t>(r) * box.w + q;
-      const double d = box.edge_px[i];
-      if (d < -band || d > ring) continue;
-      const double background = light.background(px, py);
-      if (d > band) {
-        if (!(std::abs(row[px] - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
-        continue;
+    std::array<std::pair<int, int>, 2> cells;
+    const int nc = computed_ranges(box.rows[static_cast<std::size_t>(r)], 0, box.w, &cells);
+    for (int kc = 0; kc < nc; ++kc) {
+      for (int q = cells[kc].first; q < cells[kc].second; ++q) {
+        const int px = x0 + q;
+        const std::size_t i = static_cast<std::size_t>(r) * box.w + q;
+        const double d = box.edge_px[i];
+        if (d < -band || d > ring) continue;
+        const double background = light.background(px, py);
+        if (d > band) {
+          if (!(std::abs(row[px] - background) <= 0.1 * std::abs(k))) return false;  // a neighbour
+          continue;
+        }
+        // In units of the centre's contrast: the residual over the local contrast k(p).
+        const double kp = light.contrast(px, py);
+        const double residual = (row[px] - (background + kp * box.blurred[i])) * (k / kp);
+        if (!std::isfinite(residual) || std::abs(residual) > 0.25 * std::abs(k)) return false;  // clutter
+        moment += Eigen::Vector2d(px - c.x(), py - c.y()) * residual;
       }
-      // In units of the centre's contrast: the residual over the local contrast k(p).
-      const double kp = light.contrast(px, py);
-      const double residual = (row[px] - (background + kp * box.blurred[i])) * (k / kp);
-      if (!std::isfinite(residual) || std::abs(residual) > 0.25 * std::abs(k)) return false;  // clutter
-      moment += Eigen::Vector2d(px - c.x(), py - c.y()) * residual;
     }
   }
   *delta = moment / (k * kPi * e.large * e.small);
