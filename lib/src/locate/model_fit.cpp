@@ -63,6 +63,8 @@ namespace {
 using namespace model_fit_detail;
 
 constexpr double kAffineLightMinSemiAxisPx = 4.0;
+// model_centroid takes the predicted stop on dots blurred at least this much (px), see below.
+constexpr double kCentroidPredictedSigma = 0.3;
 using locate_detail::fail;
 
 class ModelFitLocator final : public Locator {
@@ -316,18 +318,19 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
 
     // Levenberg-Marquardt on the disc minus clutter. The mask depends on the geometry; the
     // fit is repeated while the mask from its result changes (in practice at most once).
-    // model_fit stops on a predicted last step (one evaluation fewer, the centre within
-    // ~2e-5 px of the full fit's); model_centroid fits to the last step: its correction's
-    // pixel sets (band and ring, from the geometry and σ(t), which jumps at t = 0) are
-    // discontinuous in the fit, and such a change moved its centre by 2e-4 px on 2 of the
-    // 192 dots of bench/locator_check.
+    // The fit stops on a predicted last step (one evaluation fewer, the centre within
+    // ~2e-5 px of the full fit's). model_centroid does so only on a blurred dot (σ(t) >=
+    // kCentroidPredictedSigma): its correction's pixel sets (band and ring, from the geometry
+    // and σ(t)) are discontinuous in the fit, and σ(t) = (-1/(2 ln t))^½ is steep near t = 0,
+    // where a sharp dot's t converges; there the stop moved 2 of the 192 dots of
+    // bench/locator_check by 2e-4 px.
     std::vector<std::uint8_t> mask, new_mask;
     build_mask(image, win, x, &mask);
     spans = disc_spans(win, &mask);
     model.bind(&image, win);
     for (int round = 0; round < 3; ++round) {
       converged = levenberg_marquardt(&model, spans, out_of_bounds, std::max(1, options_.max_iterations),
-                                      light, !centroid_, &x, &ev);
+                                      light, centroid_ ? kCentroidPredictedSigma : 0.0, &x, &ev);
       if (!converged || out_of_bounds(x)) break;
       build_mask(image, win, x, &new_mask);
       if (new_mask == mask) break;

@@ -18,7 +18,8 @@ namespace circlecal::model_fit_detail {
 // scale of the edge width (~1 px or 2σ), so such a step changes H by ~1%. The final step,
 // below tolerance, is taken without evaluating it.
 //
-// With predicted_stop, a step is also the last when the next one is predicted to be tiny:
+// With a predicted stop (when the blur σ(t) is at least predicted_stop_sigma; infinity
+// turns it off), a step is also the last when the next one is predicted to be tiny:
 // the fit converges linearly (rate ρ = this step / the last accepted one, in units of the
 // tolerances; ~0.01-0.03 at r = 20), so the next step is ~ρ times this one. It is taken
 // without evaluating it when ρ < 0.1 and the predicted next step is below kPredictedTol of
@@ -104,7 +105,7 @@ inline Params tied_light_step(const Params& p, const ParamMatrix& H, const Param
 
 template <typename OutOfBounds>
 inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const OutOfBounds& out_of_bounds,
-                         int max_iterations, LightModel light, bool predicted_stop, Params* x_io,
+                         int max_iterations, LightModel light, double predicted_stop_sigma, Params* x_io,
                          Evaluation* ev_out) {
   Params x = *x_io;
   std::size_t n_pixels = 0;
@@ -158,6 +159,7 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     const double step = delta.head<5>().cwiseAbs().maxCoeff();
     const double scaled = scaled_step(delta, tol);
     const double rate = scaled / last_scaled;  // 0 (no prediction) after a rejected step
+    const bool predicted_stop = sigma_of_t(x[kT]) >= predicted_stop_sigma;
     const bool next_small = predicted_stop && rate > 0.0 && rate < 0.1 && scaled * rate < kPredictedTol &&
                             step * rate < kPredictedPx;
     const Params x_new = x + delta;
