@@ -6,6 +6,7 @@
 // the start to rough hints, small elongated dots, neighbours and a board edge; bad input.
 
 #include "locate/locators.hpp"
+#include "locate/model_fit_start.hpp"
 #include "geometry/coverage.hpp"
 
 #include <circlecal/locate.hpp>
@@ -432,6 +433,37 @@ constexpr double kSharpSigmaMaxPx = 0.3;
 // RMS error / CRB over 30 trials (60 squared errors): an efficient estimator's ratio has a
 // ~9% spread, so [0.7, 1.3] is > 3 sigma on each side.
 constexpr double kCrbRatioMin = 0.7, kCrbRatioMax = 1.3;
+
+TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
+  // The clutter mask grows its seeds by a chessboard dilation (model_fit_start.cpp): checked
+  // against the definition (a flag within r along both axes) on sparse and dense random
+  // flags, flags on the borders, and an empty image.
+  std::mt19937 rng(17);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int side = 1 + static_cast<int>(rng() % 60), height = 1 + static_cast<int>(rng() % 60);
+    const int r = static_cast<int>(rng() % 7);
+    const double density = trial % 4 == 0 ? 0.0 : (trial % 4 == 1 ? 0.002 : (trial % 4 == 2 ? 0.03 : 0.3));
+    std::vector<std::uint8_t> in(static_cast<std::size_t>(side) * height, 0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (auto& f : in) f = u(rng) < density;
+    if (trial % 5 == 3) in.front() = in.back() = 1;
+    const std::vector<std::uint8_t> out = circlecal::model_fit_detail::dilate(in, side, height, r);
+    ASSERT_EQ(out.size(), in.size());
+    int mismatches = 0, set = 0;
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < side; ++x) {
+        bool want = false;
+        for (int yy = std::max(0, y - r); yy <= std::min(height - 1, y + r) && !want; ++yy)
+          for (int xx = std::max(0, x - r); xx <= std::min(side - 1, x + r) && !want; ++xx)
+            want = in[static_cast<std::size_t>(yy) * side + xx] != 0;
+        const std::uint8_t got = out[static_cast<std::size_t>(y) * side + x];
+        mismatches += (got != 0) != want || got > 1;
+        set += want;
+      }
+    EXPECT_EQ(mismatches, 0) << "trial " << trial << ": " << side << "x" << height << ", r = " << r << ", " << set
+                             << " flags after dilation";
+  }
+}
 
 TEST(ModelFit, BlurredDotWithAnIndependentBlur) {
   // A separable Gaussian blur written here (not OpenCV's): kernel radius 4 at sigma 1 px,

@@ -3,6 +3,9 @@
 
 #include "locate/model_fit_start.hpp"
 
+#include <algorithm>
+#include <limits>
+
 namespace circlecal::model_fit_detail {
 
 void build_mask(const GrayImage& image, const Window& w, const Params& x, std::vector<std::uint8_t>* mask) {
@@ -20,46 +23,79 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const double far_u = 1.0 + (3.0 + 2.0 * sigma) / bb;
   const double near_u = 1.0 + (1.0 + sigma) / bb;
   const auto unit_d2 = [&](int px, int y) { return (M * (Eigen::Vector2d(px, y) - c)).squaredNorm(); };
-  // v, the pixel's grey from the background towards the dot grey, on whole rows of the
-  // square (a loop that vectorises), three rows at a time: rows r - 1, r, r + 1 at r % 3.
+  // Along a row |M (p - c)|² is a quadratic in x: the row's chord inside radius u, as roots.
+  const Eigen::Vector2d m1 = M.col(0);
+  const double a2 = m1.squaredNorm();
+  const auto roots = [&](int y, double u, double* qa, double* qb) {
+    const Eigen::Vector2d q0 = M * (Eigen::Vector2d(w.x0, y) - c);
+    const double b1 = q0.dot(m1), disc = b1 * b1 - a2 * (q0.squaredNorm() - u * u);
+    if (!(disc > 0.0)) return false;
+    const double sq = std::sqrt(disc);
+    *qa = (-b1 - sq) / a2;
+    *qb = (-b1 + sq) / a2;
+    return true;
+  };
+  // Per row, [skip_a, skip_b): within far_u (conservatively), skipped as a whole. A pixel
+  // two or more columns outside the chord's roots is beyond far_u without testing it (|M p|²
+  // is convex along the row: a2 d² above far_u² at d columns from a root).
+  std::vector<int> skip_a(static_cast<std::size_t>(height), side), skip_b(static_cast<std::size_t>(height), side);
+  std::vector<double> far_a(static_cast<std::size_t>(height)), far_b(static_cast<std::size_t>(height));
+  for (int r = 0; r < height; ++r) {
+    double qa, qb;
+    const std::size_t ri = static_cast<std::size_t>(r);
+    far_a[ri] = -std::numeric_limits<double>::infinity();  // no chord: every pixel tested
+    far_b[ri] = std::numeric_limits<double>::infinity();
+    if (!roots(w.y0 + r, far_u, &qa, &qb)) continue;
+    skip_a[ri] = clamped_ceil(qa + 1e-9, 0, side);
+    skip_b[ri] = clamped_floor(qb - 1e-9, -1, side - 1) + 1;
+    far_a[ri] = qa;
+    far_b[ri] = qb;
+  }
+  // v, the pixel's grey from the background towards the dot grey, three rows at a time
+  // (rows r - 1, r, r + 1 at r % 3), where the seed test reads it: off the skipped chords of
+  // rows r - 1..r + 1, plus one column (a loop that vectorises).
   std::vector<double> vrows(3 * static_cast<std::size_t>(side));
   const auto fill_v = [&](int r) {
     const int y = w.y0 + r;
     const float* in = image.pixels.data() + static_cast<std::size_t>(y) * image.width + w.x0;
     double* out = vrows.data() + static_cast<std::size_t>(r % 3) * side;
-    for (int q = 0; q < side; ++q) {
-      const int px = w.x0 + q;
-      out[q] = (in[q] - light.background(px, y)) / light.contrast(px, y);
+    int ka = 0, kb = side;  // the columns not needed
+    for (int rr = std::max(0, r - 1); rr <= std::min(height - 1, r + 1); ++rr) {
+      const std::size_t ri = static_cast<std::size_t>(rr);
+      ka = std::max(ka, skip_a[ri]);
+      kb = std::min(kb, skip_b[ri]);
     }
+    ka = std::min(side, ka + 1);
+    kb = std::max(ka, kb - 1);
+    const auto fill = [&](int qa, int qb) {
+      for (int q = qa; q < qb; ++q) {
+        const int px = w.x0 + q;
+        out[q] = (in[q] - light.background(px, y)) / light.contrast(px, y);
+      }
+    };
+    fill(0, ka);
+    fill(kb, side);
   };
   const auto v_row = [&](int r) { return vrows.data() + static_cast<std::size_t>(r % 3) * side; };
   if (height > 0) fill_v(0);
-  // Seeds: dot-like pixels of the far zone. Along a row |M (p - c)|² is a quadratic in x,
-  // so the row's part inside far_u is skipped as a whole.
+  // Seeds: dot-like pixels of the far zone.
   std::vector<std::uint8_t> seed;
-  const Eigen::Vector2d m1 = M.col(0);
-  const double a2 = m1.squaredNorm();
   for (int r = 0; r < height; ++r) {
     const int y = w.y0 + r;
     if (r + 1 < height) fill_v(r + 1);
     const double* v0 = v_row(r);
-    const Eigen::Vector2d q0 = M * (Eigen::Vector2d(w.x0, y) - c);
-    const double b1 = q0.dot(m1), disc = b1 * b1 - a2 * (q0.squaredNorm() - far_u * far_u);
-    int skip_a = side, skip_b = side;  // [skip_a, skip_b): within far_u (conservatively)
-    if (disc > 0.0) {
-      const double sq = std::sqrt(disc);
-      skip_a = clamped_ceil((-b1 - sq) / a2 + 1e-9, 0, side);
-      skip_b = clamped_floor((-b1 + sq) / a2 - 1e-9, -1, side - 1) + 1;
-    }
+    const std::size_t ri = static_cast<std::size_t>(r);
+    const int sa = skip_a[ri], sb = skip_b[ri];
+    const double ta = far_a[ri] - 2.0, tb = far_b[ri] + 2.0;  // tested within (ta, tb)
     for (int q = 0; q < side; ++q) {
-      if (q == skip_a && skip_b > skip_a) {
-        q = skip_b - 1;
+      if (q == sa && sb > sa) {
+        q = sb - 1;
         continue;
       }
       const int px = w.x0 + q;
-      const std::size_t i = static_cast<std::size_t>(r) * side + q;
+      const std::size_t i = ri * side + q;
       if (!(v0[q] > 0.5)) continue;
-      if (!(unit_d2(px, y) > far_u * far_u)) continue;
+      if (q > ta && q < tb && !(unit_d2(px, y) > far_u * far_u)) continue;
       bool s = false;
       if (r > 0 && q > 0 && r + 1 < height && q + 1 < side) {
         double sum = 0.0;
@@ -77,11 +113,33 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   }
   if (seed.empty()) return;
   const std::vector<std::uint8_t> grown = dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
+  // The mask: the grown seeds beyond near_u. Per row, two or more columns outside the near_u
+  // chord's roots a grown pixel is beyond it, two or more inside it is within; the columns
+  // between are tested.
   for (int r = 0; r < height; ++r) {
-    for (int q = 0; q < side; ++q) {
-      const std::size_t i = static_cast<std::size_t>(r) * side + q;
-      if (grown[i] && unit_d2(w.x0 + q, w.y0 + r) > near_u * near_u) (*mask)[i] = 1;
+    const std::size_t row = static_cast<std::size_t>(r) * side;
+    const std::uint8_t* g = grown.data() + row;
+    std::uint8_t* out = mask->data() + row;
+    double qa, qb;
+    if (!roots(w.y0 + r, near_u, &qa, &qb)) {
+      qa = std::numeric_limits<double>::infinity();
+      qb = -qa;
     }
+    const auto tested = [&](int xa, int xb) {
+      for (int q = std::max(0, xa); q < std::min(side, xb); ++q) {
+        if (g[q] && unit_d2(w.x0 + q, w.y0 + r) > near_u * near_u) out[q] = 1;
+      }
+    };
+    if (!(qb - qa > 8.0)) {  // a short or no chord: every column tested
+      tested(0, side);
+      continue;
+    }
+    const int na = clamped_floor(qa - 2.0, 0, side), ia = clamped_ceil(qa + 2.0, na, side);
+    const int nb = clamped_ceil(qb + 2.0, ia, side), ib = clamped_floor(qb - 2.0, ia, nb);
+    std::copy(g, g + na, out);
+    tested(na, ia);
+    tested(ib, nb);
+    std::copy(g + nb, g + side, out + nb);
   }
 }
 

@@ -3,6 +3,8 @@
 
 #include "util/stats.hpp"
 
+#include <algorithm>
+
 namespace circlecal::model_fit_detail {
 
 // ---------------------------------------------------------------------------------------
@@ -113,24 +115,30 @@ Labels label_component(const GrayImage& image, const Window& s, double threshold
   return L;
 }
 
-// Chessboard dilation by r of a side x height flag image.
+// Chessboard dilation by r of a side x height flag image: each row that holds a flag ORed
+// with itself shifted by -r..r, then each output row the OR of the 2r + 1 row results around
+// it (whole rows of bytes, loops that vectorise). Rows farther than r from every flagged row
+// stay 0.
 std::vector<std::uint8_t> dilate(const std::vector<std::uint8_t>& in, int side, int height, int r) {
   if (r <= 0) return in;
   std::vector<std::uint8_t> tmp(in.size(), 0), out(in.size(), 0);
-  std::vector<int> prefix(static_cast<std::size_t>(std::max(side, height)) + 1);
+  int first = height, last = -1;
   for (int y = 0; y < height; ++y) {
-    const std::size_t row = static_cast<std::size_t>(y) * side;
-    prefix[0] = 0;
-    for (int x = 0; x < side; ++x) prefix[x + 1] = prefix[x] + (in[row + x] ? 1 : 0);
-    for (int x = 0; x < side; ++x) {
-      tmp[row + x] = prefix[std::min(side, x + r + 1)] - prefix[std::max(0, x - r)] > 0;
+    const std::uint8_t* src = in.data() + static_cast<std::size_t>(y) * side;
+    if (std::find_if(src, src + side, [](std::uint8_t f) { return f != 0; }) == src + side) continue;
+    first = std::min(first, y);
+    last = y;
+    std::uint8_t* t = tmp.data() + static_cast<std::size_t>(y) * side;
+    for (int m = -r; m <= r; ++m) {
+      const int x0 = std::max(0, -m), x1 = std::min(side, side - m);
+      for (int x = x0; x < x1; ++x) t[x] |= src[x + m] != 0;
     }
   }
-  for (int x = 0; x < side; ++x) {
-    prefix[0] = 0;
-    for (int y = 0; y < height; ++y) prefix[y + 1] = prefix[y] + tmp[static_cast<std::size_t>(y) * side + x];
-    for (int y = 0; y < height; ++y) {
-      out[static_cast<std::size_t>(y) * side + x] = prefix[std::min(height, y + r + 1)] - prefix[std::max(0, y - r)] > 0;
+  for (int y = std::max(0, first - r); y <= std::min(height - 1, last + r); ++y) {
+    std::uint8_t* o = out.data() + static_cast<std::size_t>(y) * side;
+    for (int yy = std::max(first, y - r); yy <= std::min(last, y + r); ++yy) {
+      const std::uint8_t* t = tmp.data() + static_cast<std::size_t>(yy) * side;
+      for (int x = 0; x < side; ++x) o[x] |= t[x];
     }
   }
   return out;
