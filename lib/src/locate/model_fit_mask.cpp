@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <utility>
 
 namespace circlecal::model_fit_detail {
 
@@ -78,36 +79,28 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   };
   const auto v_row = [&](int r) { return vrows.data() + static_cast<std::size_t>(r % 3) * side; };
   if (height > 0) fill_v(0);
-  // Seeds: dot-like pixels of the far zone.
+  // Seeds: dot-like pixels of the far zone whose 3x3 neighbourhood is too (its sum of v
+  // above 4.5, summed row by row in a loop that vectorises), off the skipped chord.
   std::vector<std::uint8_t> seed;
+  std::vector<double> sum3(static_cast<std::size_t>(side));
   for (int r = 0; r < height; ++r) {
     const int y = w.y0 + r;
     if (r + 1 < height) fill_v(r + 1);
+    if (r == 0 || r + 1 == height) continue;  // no full neighbourhood
     const double* v0 = v_row(r);
+    const double *va = v_row(r - 1), *vc = v_row(r + 1);
     const std::size_t ri = static_cast<std::size_t>(r);
-    const int sa = skip_a[ri], sb = skip_b[ri];
+    const int sa = skip_a[ri], sb = skip_b[ri] > sa ? skip_b[ri] : sa;
     const double ta = far_a[ri] - 2.0, tb = far_b[ri] + 2.0;  // tested within (ta, tb)
-    for (int q = 0; q < side; ++q) {
-      if (q == sa && sb > sa) {
-        q = sb - 1;
-        continue;
+    for (const auto& [qa, qb] : {std::pair<int, int>{1, std::min(sa, side - 1)}, std::pair<int, int>{std::max(1, sb), side - 1}}) {
+      for (int q = qa; q < qb; ++q) {
+        sum3[q] = va[q - 1] + va[q] + va[q + 1] + v0[q - 1] + v0[q] + v0[q + 1] + vc[q - 1] + vc[q] + vc[q + 1];
       }
-      const int px = w.x0 + q;
-      const std::size_t i = ri * side + q;
-      if (!(v0[q] > 0.5)) continue;
-      if (q > ta && q < tb && !(unit_d2(px, y) > far_u * far_u)) continue;
-      bool s = false;
-      if (r > 0 && q > 0 && r + 1 < height && q + 1 < side) {
-        double sum = 0.0;
-        for (int dr = -1; dr <= 1; ++dr) {
-          const double* vr = v_row(r + dr);
-          for (int dq = -1; dq <= 1; ++dq) sum += vr[q + dq];
-        }
-        s = sum > 4.5;
-      }
-      if (s) {
+      for (int q = qa; q < qb; ++q) {
+        if (!(v0[q] > 0.5) || !(sum3[q] > 4.5)) continue;
+        if (q > ta && q < tb && !(unit_d2(w.x0 + q, y) > far_u * far_u)) continue;
         if (seed.empty()) seed.assign(n, 0);
-        seed[i] = 1;
+        seed[ri * side + q] = 1;
       }
     }
   }
