@@ -334,8 +334,12 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       if (!converged || out_of_bounds(x)) break;
       build_mask(image, win, x, &new_mask);
       if (new_mask == mask) break;
+      // A change outside the fit disc (the window's corners) leaves the fit's pixels as
+      // they are: no refit.
+      std::vector<Span> new_spans = disc_spans(win, &new_mask);
+      if (new_spans == spans) break;
       mask.swap(new_mask);
-      spans = disc_spans(win, &mask);
+      spans.swap(new_spans);
     }
     if (!converged || out_of_bounds(x)) break;
     const SymEigen fitted = sym_eigen(x[kS11], x[kS12], x[kS22]);

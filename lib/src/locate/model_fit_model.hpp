@@ -135,6 +135,7 @@ struct Span {
   int y = 0;
   int x_begin = 0;
   int x_end = 0;  // exclusive
+  bool operator==(const Span& o) const { return y == o.y && x_begin == o.x_begin && x_end == o.x_end; }
 };
 
 // The square window and the disc of fit pixels inscribed in it.
