@@ -109,7 +109,7 @@ void add_views(std::vector<Case>* cases) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
+  if (argc < 2 || argc > 3 || argv[1][0] == '-') {  // an option is not a file to write
     std::fprintf(stderr, "usage: locator_check FILE [OLD_FILE]\n");
     return 2;
   }
