@@ -108,27 +108,35 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const std::vector<std::uint8_t> grown = dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
   // The mask: the grown seeds beyond near_u. Per row, two or more columns outside the near_u
   // chord's roots a grown pixel is beyond it, two or more inside it is within; the columns
-  // between are tested.
+  // between are tested. A row the chord misses by more than rounding is beyond it throughout.
   for (int r = 0; r < height; ++r) {
     const std::size_t row = static_cast<std::size_t>(r) * side;
     const std::uint8_t* g = grown.data() + row;
     std::uint8_t* out = mask->data() + row;
-    double qa, qb;
-    if (!roots(w.y0 + r, near_u, &qa, &qb)) {
-      qa = std::numeric_limits<double>::infinity();
-      qb = -qa;
-    }
     const auto tested = [&](int xa, int xb) {
       for (int q = std::max(0, xa); q < std::min(side, xb); ++q) {
         if (g[q] && unit_d2(w.x0 + q, w.y0 + r) > near_u * near_u) out[q] = 1;
       }
     };
-    if (!(qb - qa > 8.0)) {  // a short or no chord: every column tested
-      tested(0, side);
+    const int y = w.y0 + r;
+    double qa, qb;
+    if (!roots(y, near_u, &qa, &qb)) {
+      const Eigen::Vector2d q0 = M * (Eigen::Vector2d(w.x0, y) - c);
+      const double b1 = q0.dot(m1);
+      const double above = q0.squaredNorm() - b1 * b1 / a2 - near_u * near_u;  // the row's least |M p|² over near_u²
+      if (above > 1e-9 * near_u * near_u) {
+        std::copy(g, g + side, out);
+      } else {
+        tested(0, side);
+      }
       continue;
     }
-    const int na = clamped_floor(qa - 2.0, 0, side), ia = clamped_ceil(qa + 2.0, na, side);
-    const int nb = clamped_ceil(qb + 2.0, ia, side), ib = clamped_floor(qb - 2.0, ia, nb);
+    const int na = clamped_floor(qa - 2.0, 0, side), nb = clamped_ceil(qb + 2.0, na, side);
+    int ia = nb, ib = nb;  // within near_u: [ia, ib), when the chord is long enough
+    if (qb - qa > 8.0) {
+      ia = clamped_ceil(qa + 2.0, na, nb);
+      ib = clamped_floor(qb - 2.0, ia, nb);
+    }
     std::copy(g, g + na, out);
     tested(na, ia);
     tested(ib, nb);
