@@ -44,11 +44,8 @@ struct CoverageBox {
 // The cells q of a row with |q0 + q m|^2 <= U^2 (strictly below when inner), widened
 // (outer) or narrowed (inner) by one cell, within [0, w).
 std::pair<int, int> chord(const Eigen::Vector2d& q0, const Eigen::Vector2d& m, double U, bool inner, int w) {
-  const double a = m.squaredNorm(), b = q0.dot(m), c = q0.squaredNorm() - U * U;
-  const double disc = b * b - a * c;
-  if (!(U > 0.0) || !(disc > 0.0) || !(a > 0.0)) return {0, 0};
-  const double s = std::sqrt(disc);
-  const double qa = (-b - s) / a, qb = (-b + s) / a;
+  double qa, qb;
+  if (!(U > 0.0) || !chord_roots(q0, m, U, &qa, &qb)) return {0, 0};
   const double fa = inner ? std::ceil(qa) + 1.0 : std::floor(qa) - 1.0;
   const double fb = inner ? std::floor(qb) : std::ceil(qb) + 2.0;  // exclusive
   const int ia = static_cast<int>(std::clamp(fa, 0.0, static_cast<double>(w)));

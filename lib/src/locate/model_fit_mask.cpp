@@ -28,13 +28,7 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const Eigen::Vector2d m1 = M.col(0);
   const double a2 = m1.squaredNorm();
   const auto roots = [&](int y, double u, double* qa, double* qb) {
-    const Eigen::Vector2d q0 = M * (Eigen::Vector2d(w.x0, y) - c);
-    const double b1 = q0.dot(m1), disc = b1 * b1 - a2 * (q0.squaredNorm() - u * u);
-    if (!(disc > 0.0)) return false;
-    const double sq = std::sqrt(disc);
-    *qa = (-b1 - sq) / a2;
-    *qb = (-b1 + sq) / a2;
-    return true;
+    return chord_roots(M * (Eigen::Vector2d(w.x0, y) - c), m1, u, qa, qb);
   };
   // Per row, [skip_a, skip_b): within far_u (conservatively), skipped as a whole. A pixel
   // two or more columns outside the chord's roots is beyond far_u without testing it (|M p|²

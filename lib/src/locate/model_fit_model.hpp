@@ -81,6 +81,19 @@ inline int clamped_ceil(double v, int lo, int hi) {
   return static_cast<int>(std::ceil(v));
 }
 
+// A row's chord of the ellipse scaled by `radius` in its unit frame: the roots qa <= qb of
+// |q0 + q m|² = radius² (q0 the row's first pixel and m = M e_x, both in the unit frame; q
+// counts pixels along the row). False when the row misses it (or m = 0).
+inline bool chord_roots(const Eigen::Vector2d& q0, const Eigen::Vector2d& m, double radius, double* qa, double* qb) {
+  const double a = m.squaredNorm(), b = q0.dot(m);
+  const double disc = b * b - a * (q0.squaredNorm() - radius * radius);
+  if (!(disc > 0.0) || !(a > 0.0)) return false;
+  const double s = std::sqrt(disc);
+  *qa = (-b - s) / a;
+  *qb = (-b + s) / a;
+  return true;
+}
+
 // ---------------------------------------------------------------------------------------
 // The blur kernel: w_m = t^(m²) / Z for |m| <= R, and dw_m / dt.
 
