@@ -109,9 +109,6 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
     const Eigen::Vector2d m1 = M.col(0);
     const double rho =
         0.5 * std::sqrt(std::max((M.col(0) + M.col(1)).squaredNorm(), (M.col(0) - M.col(1)).squaredNorm()));
-    const double out2 = (1.0 + rho) * (1.0 + rho);
-    const double in2 = rho < 1.0 ? (1.0 - rho) * (1.0 - rho) : -1.0;
-    const double a2 = m1.squaredNorm();
     Eigen::Vector2d dc;
     Eigen::Matrix2d dA;
     band_.reset(gh);
@@ -120,20 +117,18 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
       double* Crow = C_.data() + row;
       std::fill_n(Crow, gw, 0.0);
       const Eigen::Vector2d q0 = M * (Eigen::Vector2d(gx0, gy0 + ly) - c);
-      const double b1 = q0.dot(m1), c0 = q0.squaredNorm();
-      // |q0 + t m1|² < r2  <=>  t in (t_lo, t_hi); cells [first, last] (with a 1e-9 margin).
-      const auto range = [&](double r2, double grow, int* first, int* last) {
-        const double disc = b1 * b1 - a2 * (c0 - r2);
-        if (!(disc > 0.0)) return false;
-        const double s = std::sqrt(disc);
-        *first = clamped_ceil((-b1 - s) / a2 - grow, 0, gw);
-        *last = clamped_floor((-b1 + s) / a2 + grow, -1, gw - 1);
+      // |q0 + t m1| < radius  <=>  t in (t_lo, t_hi); cells [first, last] (with a 1e-9 margin).
+      const auto range = [&](double radius, double grow, int* first, int* last) {
+        double t_lo, t_hi;
+        if (!chord_roots(q0, m1, radius, &t_lo, &t_hi)) return false;
+        *first = clamped_ceil(t_lo - grow, 0, gw);
+        *last = clamped_floor(t_hi + grow, -1, gw - 1);
         return *first <= *last;
       };
       int o_first, o_last;
-      if (range(out2, 1e-9, &o_first, &o_last)) {
+      if (range(1.0 + rho, 1e-9, &o_first, &o_last)) {
         int i_first = o_last + 1, i_last = o_last;  // empty inner run unless found
-        if (in2 > 0.0 && range(in2, -1e-9, &i_first, &i_last)) {
+        if (rho < 1.0 && range(1.0 - rho, -1e-9, &i_first, &i_last)) {
           i_first = std::max(i_first, o_first);
           i_last = std::min(i_last, o_last);
         }
