@@ -328,9 +328,10 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     build_mask(image, win, x, &mask);
     spans = disc_spans(win, &mask);
     model.bind(&image, win);
+    Curvature curvature;  // carried from a fit to its refit
     for (int round = 0; round < 3; ++round) {
       converged = levenberg_marquardt(&model, spans, out_of_bounds, std::max(1, options_.max_iterations),
-                                      light, centroid_ ? kCentroidPredictedSigma : 0.0, &x, &ev);
+                                      light, centroid_ ? kCentroidPredictedSigma : 0.0, &x, &ev, &curvature);
       if (!converged || out_of_bounds(x)) break;
       build_mask(image, win, x, &new_mask);
       if (new_mask == mask) break;

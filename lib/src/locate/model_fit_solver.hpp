@@ -18,6 +18,14 @@ namespace circlecal::model_fit_detail {
 // scale of the edge width (~1 px or 2σ), so such a step changes H by ~1%. The final step,
 // below tolerance, is taken without evaluating it.
 //
+// A refit (the same dot from the last fit's result, its pixels changed by the clutter mask)
+// passes the last fit's H in *curvature: the start then re-uses it like any step below
+// kRefreshPx (its gradient is exact, so the refit still converges to its own minimum). A
+// refit starts near its minimum and a few changed pixels of thousands change H by about
+// their share, so its path, not its minimum, changes: centres moved by at most 4.3e-5 px
+// on bench/locator_check, the rendered scenes and the photographs of ../shared.
+// *curvature returns the H of the fit's last full evaluation.
+//
 // With a predicted stop (when the blur σ(t) is at least predicted_stop_sigma; infinity
 // turns it off), a step is also the last when the next one is predicted to be tiny:
 // the fit converges linearly (rate ρ = this step / the last accepted one, in units of the
@@ -103,10 +111,17 @@ inline Params tied_light_step(const Params& p, const ParamMatrix& H, const Param
   return x - p;
 }
 
+// H (J^T J) of a full evaluation and the blur parameter t it was computed at.
+struct Curvature {
+  ParamMatrix H = ParamMatrix::Zero();
+  double t = 0.0;
+  bool valid = false;
+};
+
 template <typename OutOfBounds>
 inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, const OutOfBounds& out_of_bounds,
                          int max_iterations, LightModel light, double predicted_stop_sigma, Params* x_io,
-                         Evaluation* ev_out) {
+                         Evaluation* ev_out, Curvature* curvature) {
   Params x = *x_io;
   std::size_t n_pixels = 0;
   for (const Span& s : spans) n_pixels += static_cast<std::size_t>(s.x_end - s.x_begin);
@@ -123,10 +138,12 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     }
   };
   Evaluation ev;
-  evaluate(x, true, &ev);
-  ParamMatrix H_at = ev.H;  // H where it was last computed, at t_at
-  double t_at = x[kT];
-  ParamMatrix H = H_at;
+  const bool carried = curvature->valid;
+  evaluate(x, !carried, &ev);
+  ParamMatrix H_at = carried ? curvature->H : ev.H;  // H where it was last computed, at t_at
+  double t_at = carried ? curvature->t : x[kT];
+  ParamMatrix H = carried ? rescaled_for_blur(H_at, t_at, x[kT]) : H_at;
+  int since_full = carried ? 1 : 0;
   const auto tolerances = [&](double cost) {
     const double sigma2 = cost / std::max<double>(1.0, static_cast<double>(n_pixels) - kNumParams);
     const ParamMatrix cov = H.ldlt().solve(ParamMatrix::Identity());
@@ -142,7 +159,6 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
   bool converged = false;
   double last_accepted_step = std::numeric_limits<double>::infinity();
   double last_scaled = std::numeric_limits<double>::infinity();  // scaled_step of the last step, if accepted
-  int since_full = 0;
   for (int it = 0; it < max_iterations && !converged; ++it) {
     Params delta;
     if (light == LightModel::tied) {
@@ -201,6 +217,9 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     }
   }
   if (!converged && lambda <= 1e-3 && last_accepted_step < kSettledPx) converged = true;
+  curvature->H = H_at;
+  curvature->t = t_at;
+  curvature->valid = true;
   *x_io = x;
   *ev_out = ev;
   return converged;
