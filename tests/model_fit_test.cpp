@@ -6,6 +6,7 @@
 // the start to rough hints, small elongated dots, neighbours and a board edge; bad input.
 
 #include "locate/locators.hpp"
+#include "locate/model_fit_model.hpp"
 #include "locate/model_fit_start.hpp"
 #include "geometry/coverage.hpp"
 
@@ -437,11 +438,11 @@ constexpr double kCrbRatioMin = 0.7, kCrbRatioMax = 1.3;
 TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
   // The clutter mask grows its seeds by a chessboard dilation (model_fit_start.cpp): checked
   // against the definition (a flag within r along both axes) on sparse and dense random
-  // flags, flags on the borders, and an empty image.
+  // flags, flags on the borders, an empty image, and dilations wider than the image.
   std::mt19937 rng(17);
   for (int trial = 0; trial < 40; ++trial) {
     const int side = 1 + static_cast<int>(rng() % 60), height = 1 + static_cast<int>(rng() % 60);
-    const int r = static_cast<int>(rng() % 7);
+    const int r = trial % 10 == 9 ? 55 + static_cast<int>(rng() % 20) : static_cast<int>(rng() % 7);  // some r > the image
     const double density = trial % 4 == 0 ? 0.0 : (trial % 4 == 1 ? 0.002 : (trial % 4 == 2 ? 0.03 : 0.3));
     std::vector<std::uint8_t> in(static_cast<std::size_t>(side) * height, 0);
     std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -462,6 +463,53 @@ TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
       }
     EXPECT_EQ(mismatches, 0) << "trial " << trial << ": " << side << "x" << height << ", r = " << r << ", " << set
                              << " flags after dilation";
+  }
+}
+
+TEST(ModelFit, WindowUnionIsTheUnionOverRows) {
+  // The model's run lists are dilated down the columns by window_union (model_fit_model.hpp):
+  // checked against a per-cell union over rows [y - R, y + R], clipped to [0, width), as
+  // maximal runs, on random runs (overlapping, touching, past either end, across words).
+  using circlecal::model_fit_detail::Run;
+  using circlecal::model_fit_detail::RowRuns;
+  std::mt19937 rng(23);
+  std::vector<std::uint64_t> scratch;
+  for (int trial = 0; trial < 60; ++trial) {
+    const int rows = 1 + static_cast<int>(rng() % 40), width = 1 + static_cast<int>(rng() % 200);
+    const int R = static_cast<int>(rng() % 6);
+    RowRuns in;
+    in.reset(rows);
+    for (int y = 0; y < rows; ++y) {
+      const int n = static_cast<int>(rng() % 4);
+      for (int k = 0; k < n; ++k) {
+        const int a = static_cast<int>(rng() % (width + 20)) - 10;
+        in.runs.push_back({a, a + 1 + static_cast<int>(rng() % 70)});
+      }
+      in.end_row();
+    }
+    const int y_begin = static_cast<int>(rng() % rows), y_end = y_begin + static_cast<int>(rng() % (rows - y_begin + 1));
+    RowRuns out;
+    circlecal::model_fit_detail::window_union(in, R, y_begin, y_end, width, &scratch, &out);
+    ASSERT_EQ(out.off.size(), static_cast<std::size_t>(y_end - y_begin) + 1) << "trial " << trial;
+    int wrong_rows = 0;
+    for (int y = y_begin; y < y_end; ++y) {
+      std::vector<char> cell(static_cast<std::size_t>(width), 0);
+      for (int r = std::max(0, y - R); r <= std::min(rows - 1, y + R); ++r)
+        for (int k = in.off[r]; k < in.off[r + 1]; ++k)
+          for (int x = std::max(0, in.runs[k].a); x < std::min(width, in.runs[k].b); ++x) cell[x] = 1;
+      std::vector<Run> want;
+      for (int x = 0; x < width; ++x) {
+        if (!cell[x]) continue;
+        if (!want.empty() && want.back().b == x) ++want.back().b;
+        else want.push_back({x, x + 1});
+      }
+      const int o = y - y_begin;
+      const std::vector<Run> got(out.runs.begin() + out.off[o], out.runs.begin() + out.off[o + 1]);
+      bool same = got.size() == want.size();
+      for (std::size_t i = 0; same && i < got.size(); ++i) same = got[i].a == want[i].a && got[i].b == want[i].b;
+      wrong_rows += !same;
+    }
+    EXPECT_EQ(wrong_rows, 0) << "trial " << trial << ": " << rows << " rows, width " << width << ", R = " << R;
   }
 }
 

@@ -239,18 +239,54 @@ struct RowRuns {
 };
 
 // out (rows [0, y_end - y_begin) for grid rows [y_begin, y_end)): the union over rows
-// [y - R, y + R] of in's runs, by merging those rows' runs sorted by their start (a few per
-// row: no scan of the columns between them).
-inline void window_union(const RowRuns& in, int R, int y_begin, int y_end, int width, std::vector<Run>* scratch,
-                         RowRuns* out) {
+// [y - R, y + R] of in's runs, clipped to [0, width), as maximal runs. Each input row is a
+// bitmap of 64-bit words; an output row is the OR of its 2R + 1 rows' words, its runs read
+// off by counting trailing zeros (a few word operations per row and run, whatever the
+// number of runs merged).
+inline void window_union(const RowRuns& in, int R, int y_begin, int y_end, int width,
+                         std::vector<std::uint64_t>* scratch, RowRuns* out) {
   const int rows = static_cast<int>(in.off.size()) - 1;
+  const std::size_t words = static_cast<std::size_t>(std::max(0, width) + 63) / 64;
   out->reset(y_end - y_begin);
+  // Rows' bitmaps, then one row of the OR.
+  scratch->assign((static_cast<std::size_t>(std::max(0, rows)) + 1) * words, 0);
+  std::uint64_t* acc = scratch->data() + static_cast<std::size_t>(std::max(0, rows)) * words;
+  for (int y = 0; y < rows; ++y) {
+    std::uint64_t* bits = scratch->data() + static_cast<std::size_t>(y) * words;
+    for (int k = in.off[y]; k < in.off[y + 1]; ++k) {
+      const int a = std::max(in.runs[k].a, 0), b = std::min(in.runs[k].b, width);
+      if (a >= b) continue;
+      const int wa = a >> 6, wb = (b - 1) >> 6;
+      const std::uint64_t ma = ~std::uint64_t{0} << (a & 63), mb = ~std::uint64_t{0} >> (63 - ((b - 1) & 63));
+      if (wa == wb) {
+        bits[wa] |= ma & mb;
+      } else {
+        bits[wa] |= ma;
+        for (int w = wa + 1; w < wb; ++w) bits[w] = ~std::uint64_t{0};
+        bits[wb] |= mb;
+      }
+    }
+  }
+  const int nwords = static_cast<int>(words);
   for (int y = y_begin; y < y_end; ++y) {
     const int r0 = std::max(0, y - R), r1 = std::min(rows - 1, y + R);
-    if (r0 <= r1) {
-      scratch->assign(in.runs.begin() + in.off[r0], in.runs.begin() + in.off[r1 + 1]);
-      std::sort(scratch->begin(), scratch->end(), [](const Run& p, const Run& q) { return p.a < q.a; });
-      for (const Run& r : *scratch) out->add(r.a, r.b, 0, width);
+    std::fill(acc, acc + words, 0);
+    for (int r = r0; r <= r1; ++r) {
+      const std::uint64_t* bits = scratch->data() + static_cast<std::size_t>(r) * words;
+      for (std::size_t w = 0; w < words; ++w) acc[w] |= bits[w];
+    }
+    for (int pos = 0; pos < width;) {
+      int wi = pos >> 6;  // the next set bit at or after pos
+      std::uint64_t w = acc[wi] & (~std::uint64_t{0} << (pos & 63));
+      while (w == 0 && ++wi < nwords) w = acc[wi];
+      if (w == 0) break;
+      const int a = wi * 64 + __builtin_ctzll(w);
+      wi = a >> 6;  // the next clear bit after a (bits past width are clear)
+      w = ~acc[wi] & (~std::uint64_t{0} << (a & 63));
+      while (w == 0 && ++wi < nwords) w = ~acc[wi];
+      const int b = w == 0 ? width : std::min(width, wi * 64 + __builtin_ctzll(w));
+      out->add(a, b, 0, width);
+      pos = b;
     }
     out->end_row();
   }
@@ -318,7 +354,7 @@ class Model {
   std::array<std::vector<float>, kNumParams> J_;  // Jacobian rows of the fit cells (full)
   std::vector<double> o0_, o1_;                   // one output run of the column pass
   RowRuns band_, tact_, oact_, inner_, uact_;
-  std::vector<Run> union_scratch_;  // window_union's
+  std::vector<std::uint64_t> union_scratch_;  // window_union's
   std::vector<Run> fit_runs_;  // grid index ranges [a, b) of the fit cells written to Rg_
 };
 

@@ -115,31 +115,31 @@ Labels label_component(const GrayImage& image, const Window& s, double threshold
   return L;
 }
 
-// Chessboard dilation by r of a side x height flag image: each row that holds a flag ORed
-// with itself shifted by -r..r, then each output row the OR of the 2r + 1 row results around
-// it (whole rows of bytes, loops that vectorise). Rows farther than r from every flagged row
-// stay 0.
+// Chessboard dilation by r of a side x height flag image (output flags 0 or 1): each row's
+// runs of flags widened by r along the row, then their union over rows [y - r, y + r]
+// (window_union, the model's dilation of runs down the columns), written back as flags.
 std::vector<std::uint8_t> dilate(const std::vector<std::uint8_t>& in, int side, int height, int r) {
   if (r <= 0) return in;
-  std::vector<std::uint8_t> tmp(in.size(), 0), out(in.size(), 0);
-  int first = height, last = -1;
+  r = std::min(r, std::max(side, height));  // a larger r dilates no further (and cannot overflow)
+  RowRuns widened, grown;
+  widened.reset(height);
   for (int y = 0; y < height; ++y) {
     const std::uint8_t* src = in.data() + static_cast<std::size_t>(y) * side;
-    if (std::find_if(src, src + side, [](std::uint8_t f) { return f != 0; }) == src + side) continue;
-    first = std::min(first, y);
-    last = y;
-    std::uint8_t* t = tmp.data() + static_cast<std::size_t>(y) * side;
-    for (int m = -r; m <= r; ++m) {
-      const int x0 = std::max(0, -m), x1 = std::min(side, side - m);
-      for (int x = x0; x < x1; ++x) t[x] |= src[x + m] != 0;
+    for (const std::uint8_t* p = src;;) {
+      const std::uint8_t* fa = std::find_if(p, src + side, [](std::uint8_t v) { return v != 0; });
+      if (fa == src + side) break;
+      const std::uint8_t* fb = std::find(fa + 1, src + side, std::uint8_t{0});
+      widened.add(static_cast<int>(fa - src) - r, static_cast<int>(fb - src) + r, 0, side);
+      p = fb;
     }
+    widened.end_row();
   }
-  for (int y = std::max(0, first - r); y <= std::min(height - 1, last + r); ++y) {
+  std::vector<std::uint64_t> scratch;
+  window_union(widened, r, 0, height, side, &scratch, &grown);
+  std::vector<std::uint8_t> out(in.size(), 0);
+  for (int y = 0; y < height; ++y) {
     std::uint8_t* o = out.data() + static_cast<std::size_t>(y) * side;
-    for (int yy = std::max(first, y - r); yy <= std::min(last, y + r); ++yy) {
-      const std::uint8_t* t = tmp.data() + static_cast<std::size_t>(yy) * side;
-      for (int x = 0; x < side; ++x) o[x] |= t[x];
-    }
+    for (int k = grown.off[y]; k < grown.off[y + 1]; ++k) std::fill(o + grown.runs[k].a, o + grown.runs[k].b, std::uint8_t{1});
   }
   return out;
 }
