@@ -513,6 +513,32 @@ TEST(ModelFit, WindowUnionIsTheUnionOverRows) {
   }
 }
 
+TEST(ModelFit, BlurKernelIsEvenBitForBit) {
+  // The model's blur passes fold the taps +m and -m into one product (model_fit_model.cpp),
+  // which is only the same sum if the kernel and its t-derivative are even to the bit; and
+  // the kernel sums to 1 (its derivative to 0) over the blur range the fit uses.
+  int checked = 0;
+  for (double sigma = 0.3; sigma <= 6.0; sigma *= 1.07) {
+    for (double t : {circlecal::model_fit_detail::t_of_sigma(sigma), -0.1}) {
+      const circlecal::model_fit_detail::Kernel K = circlecal::model_fit_detail::make_kernel(t);
+      const int R = K.radius;
+      double sum = 0.0, dsum = 0.0;
+      for (int m = -R; m <= R; ++m) {
+        sum += K.w[m + R];
+        dsum += K.dw[m + R];
+      }
+      EXPECT_NEAR(sum, 1.0, 1e-12) << "sigma " << sigma << ", t " << t;
+      EXPECT_NEAR(dsum, 0.0, 1e-9) << "sigma " << sigma << ", t " << t;
+      for (int m = 1; m <= R; ++m) {
+        EXPECT_EQ(K.w[R + m], K.w[R - m]) << "t " << t << ", m " << m;
+        EXPECT_EQ(K.dw[R + m], K.dw[R - m]) << "t " << t << ", m " << m;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 80);
+}
+
 TEST(ModelFit, BlurredDotWithAnIndependentBlur) {
   // A separable Gaussian blur written here (not OpenCV's): kernel radius 4 at sigma 1 px,
   // the same taps the model keeps (it drops taps below e^-11.5 of the centre one).

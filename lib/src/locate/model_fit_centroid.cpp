@@ -53,24 +53,26 @@ std::pair<int, int> chord(const Eigen::Vector2d& q0, const Eigen::Vector2d& m, d
   return ia < ib ? std::pair<int, int>{ia, ib} : std::pair<int, int>{0, 0};
 }
 
-// The kernel's sum at cell j of row s (w cells), the index clamped to the row, in tap order.
+// Every sum of the kernel here takes its taps in one order: the centre tap, then m = 1..R
+// with the even kernel's taps +-m folded, w_m (s[-m] + s[+m]).
+// The kernel's sum at cell j of row s (w cells), the index clamped to the row.
 double blur_at(const double* s, int j, int w, const Kernel& K) {
   const int R = K.radius;
-  double sum = 0.0;
-  for (int m = -R; m <= R; ++m) sum += K.w[m + R] * s[std::clamp(j + m, 0, w - 1)];
+  double sum = K.w[R] * s[j];
+  for (int m = 1; m <= R; ++m) sum += K.w[m + R] * (s[std::max(j - m, 0)] + s[std::min(j + m, w - 1)]);
   return sum;
 }
 
 // The kernel along the row for the cells [ja, jb): away from the row's ends as sums of the
-// shifted row (a loop that vectorises), near them clamped; each cell's sum in tap order.
+// shifted row (a loop that vectorises), near them clamped.
 void blur_row_range(const double* s, double* d, int w, int ja, int jb, const Kernel& K) {
   const int R = K.radius;
   const int ma = std::clamp(R, ja, jb), mb = std::clamp(w - R, ma, jb);
   for (int j = ja; j < ma; ++j) d[j] = blur_at(s, j, w, K);
-  std::fill(d + ma, d + mb, 0.0);
-  for (int m = -R; m <= R; ++m) {
+  for (int j = ma; j < mb; ++j) d[j] = K.w[R] * s[j];
+  for (int m = 1; m <= R; ++m) {
     const double wm = K.w[m + R];
-    for (int j = ma; j < mb; ++j) d[j] += wm * s[j + m];
+    for (int j = ma; j < mb; ++j) d[j] += wm * (s[j - m] + s[j + m]);
   }
   for (int j = mb; j < jb; ++j) d[j] = blur_at(s, j, w, K);
 }
@@ -102,10 +104,10 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
   box->rows.resize(static_cast<std::size_t>(h));
   // A whole cell's row sum and column sum, in the order blur_row_range and the column
   // pass take them.
-  double row_sum = 0.0;
-  for (int m = -R; m <= R; ++m) row_sum += K.w[m + R] * 1.0;
-  double inner = 0.0;
-  for (int m = -R; m <= R; ++m) inner += K.w[m + R] * row_sum;
+  double row_sum = K.w[R] * 1.0;
+  for (int m = 1; m <= R; ++m) row_sum += K.w[m + R] * (1.0 + 1.0);
+  double inner = K.w[R] * row_sum;
+  for (int m = 1; m <= R; ++m) inner += K.w[m + R] * (row_sum + row_sum);
   box->inner_blurred = inner;
   const double in2 = cell_u < 1.0 ? (1.0 - cell_u) * (1.0 - cell_u) : -1.0;
   const double out2 = (1.0 + cell_u) * (1.0 + cell_u);
@@ -160,11 +162,13 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
     const int nc = computed_ranges(box->rows[static_cast<std::size_t>(r)], 0, w, &cells);
     for (int k = 0; k < nc; ++k) {
       const int qa = cells[k].first, qb = cells[k].second;
-      std::fill(d + qa, d + qb, 0.0);
-      for (int m = -R; m <= R; ++m) {
+      const double* mid = tmp.data() + static_cast<std::size_t>(r) * w;
+      for (int q = qa; q < qb; ++q) d[q] = K.w[R] * mid[q];
+      for (int m = 1; m <= R; ++m) {
         const double wm = K.w[m + R];
-        const double* s = tmp.data() + static_cast<std::size_t>(std::clamp(r + m, 0, h - 1)) * w;
-        for (int q = qa; q < qb; ++q) d[q] += wm * s[q];
+        const double* lo = tmp.data() + static_cast<std::size_t>(std::max(r - m, 0)) * w;
+        const double* hi = tmp.data() + static_cast<std::size_t>(std::min(r + m, h - 1)) * w;
+        for (int q = qa; q < qb; ++q) d[q] += wm * (lo[q] + hi[q]);
       }
     }
   }

@@ -175,13 +175,23 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
         const int len = tact_.runs[kk].b - tact_.runs[kk].a;
         double* t0 = T0_.data() + ia;
         double* t1 = T1_.data() + ia;
-        std::fill_n(t0, len, 0.0);
-        for (int m = -R; m <= R; ++m) {
-          const double wm = K.w[m + R], dwm = K.dw[m + R];
-          const double* src = C_.data() + ia - m;
+        // The kernel is even (w and dw depend on m²): taps ±m folded into one product.
+        {
+          const double w0 = K.w[R], dw0 = K.dw[R];
+          const double* src = C_.data() + ia;
           for (int j = 0; j < len; ++j) {
-            t0[j] += wm * src[j];
-            t1[j] += dwm * src[j];
+            t0[j] = w0 * src[j];
+            t1[j] = dw0 * src[j];
+          }
+        }
+        for (int m = 1; m <= R; ++m) {
+          const double wm = K.w[m + R], dwm = K.dw[m + R];
+          const double* lo = C_.data() + ia - m;
+          const double* hi = C_.data() + ia + m;
+          for (int j = 0; j < len; ++j) {
+            const double s = lo[j] + hi[j];
+            t0[j] += wm * s;
+            t1[j] += dwm * s;
           }
         }
       }
@@ -285,16 +295,26 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
           // Column pass: B and dB/dt of the run.
           double* B = o0_.data();
           double* dBt = o1_.data();
-          std::fill_n(B, n, 0.0);
-          std::fill_n(dBt, n, 0.0);
-          for (int nn = -R; nn <= R; ++nn) {
-            const double wn = K.w[nn + R], dwn = K.dw[nn + R];
-            const std::size_t is = i0 - static_cast<std::ptrdiff_t>(nn) * gw;
-            const double* s0 = T0_.data() + is;
-            const double* s1 = T1_.data() + is;
+          {  // the even kernel's taps ±nn folded, as in the row pass
+            const double w0 = K.w[R], dw0 = K.dw[R];
+            const double* s0 = T0_.data() + i0;
+            const double* s1 = T1_.data() + i0;
             for (int j = 0; j < n; ++j) {
-              B[j] += wn * s0[j];
-              dBt[j] += wn * s1[j] + dwn * s0[j];
+              B[j] = w0 * s0[j];
+              dBt[j] = w0 * s1[j] + dw0 * s0[j];
+            }
+          }
+          for (int nn = 1; nn <= R; ++nn) {
+            const double wn = K.w[nn + R], dwn = K.dw[nn + R];
+            const std::size_t lo = i0 - static_cast<std::size_t>(nn) * gw, hi = i0 + static_cast<std::size_t>(nn) * gw;
+            const double* s0a = T0_.data() + lo;
+            const double* s0b = T0_.data() + hi;
+            const double* s1a = T1_.data() + lo;
+            const double* s1b = T1_.data() + hi;
+            for (int j = 0; j < n; ++j) {
+              const double a0 = s0a[j] + s0b[j], a1 = s1a[j] + s1b[j];
+              B[j] += wn * a0;
+              dBt[j] += wn * a1 + dwn * a0;
             }
           }
           double* rg = Rg_.data() + i0;
@@ -342,11 +362,14 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
             }
             for (int ch = 0; ch < 5; ++ch) {
               float* jj = J_[ch].data() + n_model;
-              std::fill_n(jj, n, 0.0f);
-              for (int nn = -RH; nn <= RH; ++nn) {
+              const float* mid = TJ_[ch].data() + i0;
+              const float w0 = static_cast<float>(K.w[R]);
+              for (int j = 0; j < n; ++j) jj[j] = w0 * mid[j];
+              for (int nn = 1; nn <= RH; ++nn) {  // taps ±nn folded
                 const float wn = static_cast<float>(K.w[nn + R]);
-                const float* src = TJ_[ch].data() + i0 - static_cast<std::ptrdiff_t>(nn) * gw;
-                for (int j = 0; j < n; ++j) jj[j] += wn * src[j];
+                const float* lo = mid - static_cast<std::ptrdiff_t>(nn) * gw;
+                const float* hi = mid + static_cast<std::ptrdiff_t>(nn) * gw;
+                for (int j = 0; j < n; ++j) jj[j] += wn * (lo[j] + hi[j]);
               }
               // Times the local contrast k(p) = jt's factor: k(p) = kr + kx u.
               for (int j = 0; j < n; ++j) jj[j] *= static_cast<float>(kr + kx * ((ra + j - win_.cx) * inv_s));
@@ -382,11 +405,11 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
         const std::size_t ia = row + uact_.runs[kk].a;
         const int len = uact_.runs[kk].b - uact_.runs[kk].a;
         double* u = U_.data() + ia;
-        std::fill_n(u, len, 0.0);
-        for (int m = -R; m <= R; ++m) {
+        const double* mid = Rg_.data() + ia;
+        for (int j = 0; j < len; ++j) u[j] = K.w[R] * mid[j];
+        for (int m = 1; m <= R; ++m) {  // taps ±m folded
           const double wm = K.w[m + R];
-          const double* src = Rg_.data() + ia + m;
-          for (int j = 0; j < len; ++j) u[j] += wm * src[j];
+          for (int j = 0; j < len; ++j) u[j] += wm * (mid[j - m] + mid[j + m]);
         }
       }
     }
@@ -395,8 +418,11 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
         const std::size_t i = band_cells_[b];
         const int lx = static_cast<int>(i - static_cast<std::size_t>(ly) * gw);
         if (lx < R || lx >= gw - R) continue;
-        double r = 0.0;
-        for (int nn = -R; nn <= R; ++nn) r += K.w[nn + R] * U_[i + static_cast<std::ptrdiff_t>(nn) * gw];
+        double r = K.w[R] * U_[i];
+        for (int nn = 1; nn <= R; ++nn) {
+          const std::size_t step = static_cast<std::size_t>(nn) * gw;
+          r += K.w[nn + R] * (U_[i - step] + U_[i + step]);
+        }
         for (int ch = 0; ch < 5; ++ch) g_geo[ch] += dC_[ch][b] * r;
       }
     }

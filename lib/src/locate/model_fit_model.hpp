@@ -104,6 +104,7 @@ constexpr int kMaxRadius = 48;
 inline double t_of_sigma(double sigma) { return sigma > 0.05 ? std::exp(-0.5 / (sigma * sigma)) : 0.0; }
 inline double sigma_of_t(double t) { return t > 0.0 && t < 1.0 ? std::sqrt(-0.5 / std::log(t)) : 0.0; }
 
+// Even in m (w and dw depend on m² only, bit for bit): the passes fold the taps ±m.
 struct Kernel {
   int radius = 1;
   std::array<double, 2 * kMaxRadius + 1> w{};   // index m + radius
