@@ -354,6 +354,7 @@ class Model {
   std::vector<int> band_row_;             // band cells of grid row r: [band_row_[r], band_row_[r + 1])
   std::array<std::vector<float>, kNumParams> J_;  // Jacobian rows of the fit cells (full)
   std::vector<double> o0_, o1_;                   // one output run of the column pass
+  std::vector<float> kpf_;                        // its local contrast k(p), for the Jacobian
   RowRuns band_, tact_, oact_, inner_, uact_;
   std::vector<std::uint64_t> union_scratch_;  // window_union's
   std::vector<Run> fit_runs_;  // grid index ranges [a, b) of the fit cells written to Rg_
