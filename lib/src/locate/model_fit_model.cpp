@@ -12,37 +12,64 @@ namespace circlecal::model_fit_detail {
 
 namespace {
 
-// Σ a_i b_i of float rows, in float blocks of 256, each in eight lanes (lane l sums the
-// elements i ≡ l mod 8 in order, the block's tail goes to lane 0, the lanes are added in
-// order), the blocks summed in double: H is only needed to ~1e-5. With SSE the eight lanes
-// are two registers, and the arithmetic is the same, element for element (no fused
-// multiply-add), as the scalar loop's, which GCC does not vectorise.
-double dot_in_blocks(const float* a, const float* b, std::size_t n) {
-  constexpr std::size_t kLanes = 8, kBlock = 256;
-  double sum = 0.0;
+// J^T J of the model's float Jacobian rows: each Σ a_i b_i in float blocks of 256, each
+// block in eight lanes (lane l sums the elements i ≡ l mod 8 in order, the block's tail
+// goes to lane 0, the lanes are added in order), the blocks summed in double: H is only
+// needed to ~1e-5. With SSE the eight lanes are two registers, with the same arithmetic,
+// element for element (no fused multiply-add), as the scalar loop's, which GCC does not
+// vectorise; a row a is paired with G rows b at once, so that a's elements are loaded once
+// for the G sums (the sums are the same to the bit as one pair at a time).
+template <int G>
+void dot_group(const float* a, const float* const* b, std::size_t i0, std::size_t i1, double* sums) {
+  constexpr std::size_t kLanes = 8;
+  float lane[G][kLanes] = {};
+  std::size_t i = i0;
+#if defined(__SSE__)
+  __m128 lo[G], hi[G];
+  for (int g = 0; g < G; ++g) lo[g] = hi[g] = _mm_setzero_ps();
+  for (; i + kLanes <= i1; i += kLanes) {
+    const __m128 alo = _mm_loadu_ps(a + i), ahi = _mm_loadu_ps(a + i + 4);
+    for (int g = 0; g < G; ++g) {
+      lo[g] = _mm_add_ps(lo[g], _mm_mul_ps(alo, _mm_loadu_ps(b[g] + i)));
+      hi[g] = _mm_add_ps(hi[g], _mm_mul_ps(ahi, _mm_loadu_ps(b[g] + i + 4)));
+    }
+  }
+  for (int g = 0; g < G; ++g) {
+    _mm_storeu_ps(lane[g], lo[g]);
+    _mm_storeu_ps(lane[g] + 4, hi[g]);
+  }
+#else
+  for (; i + kLanes <= i1; i += kLanes) {
+    for (int g = 0; g < G; ++g)
+      for (std::size_t l = 0; l < kLanes; ++l) lane[g][l] += a[i + l] * b[g][i + l];
+  }
+#endif
+  for (int g = 0; g < G; ++g) {
+    for (std::size_t k = i; k < i1; ++k) lane[g][0] += a[k] * b[g][k];
+    float block = 0.0f;
+    for (std::size_t l = 0; l < kLanes; ++l) block += lane[g][l];
+    sums[g] += block;
+  }
+}
+
+ParamMatrix gram_in_blocks(const std::array<std::vector<float>, kNumParams>& J, std::size_t n) {
+  constexpr std::size_t kBlock = 256;
+  constexpr int G = 4;
+  std::array<std::array<double, kNumParams>, kNumParams> sum{};  // sum[a][b], b >= a
   for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
     const std::size_t i1 = std::min(n, i0 + kBlock);
-    float lane[kLanes] = {};
-    std::size_t i = i0;
-#if defined(__SSE__)
-    __m128 lo = _mm_setzero_ps(), hi = _mm_setzero_ps();
-    for (; i + kLanes <= i1; i += kLanes) {
-      lo = _mm_add_ps(lo, _mm_mul_ps(_mm_loadu_ps(a + i), _mm_loadu_ps(b + i)));
-      hi = _mm_add_ps(hi, _mm_mul_ps(_mm_loadu_ps(a + i + 4), _mm_loadu_ps(b + i + 4)));
+    for (int a = 0; a < kNumParams; ++a) {
+      const float* rows[kNumParams];
+      for (int b = a; b < kNumParams; ++b) rows[b - a] = J[b].data();
+      int b = a;
+      for (; b + G <= kNumParams; b += G) dot_group<G>(J[a].data(), rows + (b - a), i0, i1, &sum[a][b]);
+      for (; b < kNumParams; ++b) dot_group<1>(J[a].data(), rows + (b - a), i0, i1, &sum[a][b]);
     }
-    _mm_storeu_ps(lane, lo);
-    _mm_storeu_ps(lane + 4, hi);
-#else
-    for (; i + kLanes <= i1; i += kLanes) {
-      for (std::size_t l = 0; l < kLanes; ++l) lane[l] += a[i + l] * b[i + l];
-    }
-#endif
-    for (; i < i1; ++i) lane[0] += a[i] * b[i];
-    float block = 0.0f;
-    for (std::size_t l = 0; l < kLanes; ++l) block += lane[l];
-    sum += block;
   }
-  return sum;
+  ParamMatrix H;
+  for (int a = 0; a < kNumParams; ++a)
+    for (int b = a; b < kNumParams; ++b) H(a, b) = H(b, a) = sum[a][b];
+  return H;
 }
 
 // The separable blur's one-dimensional passes, with the even kernel's taps ±m folded: for
@@ -462,11 +489,8 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   ev->g = g;
   ev->has_normal = full;
   if (full) {
-    // J^T J of the output cells: dot products of float rows (dot_in_blocks).
-    ParamMatrix H;
-    for (int a = 0; a < kNumParams; ++a) {
-      for (int b = a; b < kNumParams; ++b) H(a, b) = H(b, a) = dot_in_blocks(J_[a].data(), J_[b].data(), n_model);
-    }
+    // J^T J of the output cells (float rows, gram_in_blocks).
+    ParamMatrix H = gram_in_blocks(J_, n_model);
     // The constant pixels: light gradients (1, u, v) for h, and for k inside the ellipse.
     const auto moments = [](const std::array<double, 6>& m) {
       Eigen::Matrix3d out;
