@@ -29,6 +29,10 @@ namespace detail {
 // model-fitting locator.
 double ellipse_coverage_unit_frame(const Eigen::Vector2d& q, const Eigen::Matrix2d& M, const Eigen::Matrix2d& A,
                                    Eigen::Vector2d* d_center, Eigen::Matrix2d* d_matrix);
+// ellipse_pixel_coverage past its checks of A and c: the pixel mapped to q = M (p - c), with
+// M = A^{-1} and rho = mapped_pixel_radius(M) computed once for many pixels.
+double mapped_pixel_radius(const Eigen::Matrix2d& M);
+double mapped_pixel_coverage(const Eigen::Vector2d& q, const Eigen::Matrix2d& M, const Eigen::Matrix2d& A, double rho);
 }  // namespace detail
 
 // Exact area coverage of a closed polygon, accumulated into a dense coverage buffer:

@@ -316,12 +316,23 @@ double ellipse_pixel_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A
   if (!(std::abs(detA) > 0.0) || !std::isfinite(detA) || !c.allFinite()) return 0.0;
   const Eigen::Matrix2d M = A.inverse();
   const Eigen::Vector2d q = M * (Eigen::Vector2d(static_cast<double>(x), static_cast<double>(y)) - c);
-  // Bounding circle of the mapped pixel (a parallelogram centred at q).
-  const double rho = 0.5 * std::sqrt(std::max((M.col(0) + M.col(1)).squaredNorm(), (M.col(0) - M.col(1)).squaredNorm()));
+  return detail::mapped_pixel_coverage(q, M, A, detail::mapped_pixel_radius(M));
+}
+
+namespace detail {
+
+// The bounding circle's radius of a mapped pixel (a parallelogram centred at q).
+double mapped_pixel_radius(const Eigen::Matrix2d& M) {
+  return 0.5 * std::sqrt(std::max((M.col(0) + M.col(1)).squaredNorm(), (M.col(0) - M.col(1)).squaredNorm()));
+}
+
+double mapped_pixel_coverage(const Eigen::Vector2d& q, const Eigen::Matrix2d& M, const Eigen::Matrix2d& A, double rho) {
   const double qn = q.norm();
   if (qn - rho >= 1.0) return 0.0;
   if (qn + rho <= 1.0) return 1.0;
-  return detail::ellipse_coverage_unit_frame(q, M, A, nullptr, nullptr);
+  return ellipse_coverage_unit_frame(q, M, A, nullptr, nullptr);
 }
+
+}  // namespace detail
 
 }  // namespace circlecal::coverage

@@ -112,6 +112,7 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
   const double in2 = cell_u < 1.0 ? (1.0 - cell_u) * (1.0 - cell_u) : -1.0;
   const double out2 = (1.0 + cell_u) * (1.0 + cell_u);
   const Eigen::Vector2d mx = M.col(0);
+  const double rho = coverage::detail::mapped_pixel_radius(M);
   for (int r = 0; r < h; ++r) {
     const int y = box->y0 + r;
     // The unit-frame position along the row: q0 + q M e_x.
@@ -139,7 +140,7 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
         edge_row[q] = u < 0.5 ? -std::numeric_limits<double>::infinity() : (u - 1.0) * u / std::sqrt(gx * gx + gy * gy);
         double v = 0.0;
         if (u2 < in2) v = 1.0;
-        else if (u2 <= out2) v = coverage::ellipse_pixel_coverage(c, A, box->x0 + q, y);
+        else if (u2 <= out2) v = coverage::detail::mapped_pixel_coverage(M * (Eigen::Vector2d(box->x0 + q, y) - c), M, A, rho);
         cov[static_cast<std::size_t>(q)] = v;
       }
     }

@@ -196,8 +196,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
     // in the unit frame) is fully outside if |q| >= 1 + rho, inside if |q| <= 1 - rho; along
     // a row |q|² is a quadratic in x, so each row splits into outside / band / inside runs.
     const Eigen::Vector2d m1 = M.col(0);
-    const double rho =
-        0.5 * std::sqrt(std::max((M.col(0) + M.col(1)).squaredNorm(), (M.col(0) - M.col(1)).squaredNorm()));
+    const double rho = coverage::detail::mapped_pixel_radius(M);
     Eigen::Vector2d dc;
     Eigen::Matrix2d dA;
     band_.reset(gh);
