@@ -170,8 +170,9 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   const int R = K.radius;
   // The Jacobian channels (H only) use the kernel cut at 3σ: it holds 99.7% of the weight.
   const int RH = std::min(R, std::max(1, static_cast<int>(std::ceil(3.0 * sigma_of_t(x[kT])))));
-  std::array<float, kMaxRadius + 1> wf{};  // the kernel's taps 0..RH in float, for the Jacobian channels
-  for (int m = 0; m <= RH; ++m) wf[m] = static_cast<float>(K.w[R + m]);
+  // The kernel's taps -RH..RH in float (index m + RH), for the Jacobian channels.
+  std::array<float, 2 * kMaxRadius + 1> wf{};
+  for (int m = -RH; m <= RH; ++m) wf[m + RH] = static_cast<float>(K.w[m + R]);
 
   // Output region: the window ∩ the ellipse's bounding box dilated by 1 + R (elsewhere in
   // the window B = 0). The grid is the output region dilated by R.
@@ -272,7 +273,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
           for (int ch = 0; ch < 5; ++ch) {
             const float d = dC_[ch][b];
             float* t = TJ_[ch].data() + band_cells_[b];
-            for (int m = m0; m <= m1e; ++m) t[m] += static_cast<float>(K.w[m + R]) * d;
+            for (int m = m0; m <= m1e; ++m) t[m] += wf[m + RH] * d;
           }
         }
       }
@@ -414,7 +415,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
             }
             for (int ch = 0; ch < 5; ++ch) {
               float* jj = J_[ch].data() + n_model;
-              folded_pass<8>(TJ_[ch].data() + i0, gw, wf.data(), RH, n, jj);
+              folded_pass<8>(TJ_[ch].data() + i0, gw, wf.data() + RH, RH, n, jj);
               for (int j = 0; j < n; ++j) jj[j] *= kpf[j];  // times the local contrast k(p)
             }
           }
