@@ -5,6 +5,9 @@ find_package(PkgConfig REQUIRED)
 # cairo draws the printable targets (target.hpp). Linked by full path (as mrcal), so the
 # installed package needs no pkg-config module of its own.
 pkg_check_modules(CAIRO REQUIRED cairo)
+# libdeflate inflates greyscale PNGs (io/png_decode.cpp, about twice zlib's speed) and
+# computes the PNG chunks' CRCs; linked by full path too.
+pkg_check_modules(DEFLATE REQUIRED libdeflate)
 file(GLOB_RECURSE CIRCLECAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(circlecal ${CIRCLECAL_SOURCES})
 add_library(circlecal::circlecal ALIAS circlecal)
@@ -18,11 +21,12 @@ target_include_directories(circlecal
   PRIVATE
     ${CMAKE_CURRENT_SOURCE_DIR}/src
     ${MRCAL_INCLUDE_DIR}
-    ${CAIRO_INCLUDE_DIRS})
+    ${CAIRO_INCLUDE_DIRS}
+    ${DEFLATE_INCLUDE_DIRS})
 target_link_libraries(circlecal
   PUBLIC Eigen3::Eigen
   PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json JPEG::JPEG ${MRCAL_LIBRARY}
-    ${CAIRO_LINK_LIBRARIES})
+    ${CAIRO_LINK_LIBRARIES} ${DEFLATE_LINK_LIBRARIES})
 
 # Install: headers, the library and a CMake package, so that another project's
 # find_package(circlecal) + target_link_libraries(x circlecal::circlecal) works.

@@ -12,7 +12,7 @@ pkgs=(
   build-essential cmake ninja-build pkg-config
   libopencv-dev libceres-dev libeigen3-dev libmrcal-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev
-  libjpeg-dev python3-opencv
+  libjpeg-dev libdeflate-dev python3-opencv
   libcairo2-dev poppler-utils librsvg2-bin
   pybind11-dev python3-dev python3-numpy python3-pytest
   mrcal python3-mrcal chromium

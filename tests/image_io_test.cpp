@@ -618,3 +618,167 @@ TEST(ImageIO, EveryRealPhotographIsAccepted) {
   }
   EXPECT_GE(files, 27);  // ../shared today: 6 regular, 7 hexagonal, 13 chessboards, 1 Kalibr
 }
+
+namespace {
+// A PNG written here, independently of the decoders: rows filtered with the given filter
+// types (PNG's Sub, Up, Average, Paeth applied forwards), the zlib stream made of stored
+// (uncompressed) deflate blocks with its Adler-32, split over several IDAT chunks, and
+// ancillary chunks before the data. Every chunk's CRC by a bitwise CRC-32.
+std::uint32_t crc32_bitwise(const std::string& s) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (unsigned char ch : s) {
+    c ^= ch;
+    for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+  }
+  return c ^ 0xFFFFFFFFu;
+}
+std::string be32_bytes(std::uint32_t v) {
+  return {static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8), static_cast<char>(v)};
+}
+std::string png_chunk(const std::string& type, const std::string& data) {
+  const std::string body = type + data;
+  return be32_bytes(static_cast<std::uint32_t>(data.size())) + body + be32_bytes(crc32_bitwise(body));
+}
+std::string handmade_png(int w, int h, int depth, int colour, const std::vector<std::uint8_t>& samples,
+                         const std::vector<int>& filters, std::size_t idat_split) {
+  const int channels = colour == 2 ? 3 : 1;
+  const std::size_t bpp = static_cast<std::size_t>(channels * depth / 8);
+  const std::size_t row_bytes = static_cast<std::size_t>(w) * bpp;
+  std::string raw;
+  std::vector<std::uint8_t> prior(row_bytes, 0);
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* x = samples.data() + static_cast<std::size_t>(y) * row_bytes;
+    const int f = filters[static_cast<std::size_t>(y) % filters.size()];
+    raw.push_back(static_cast<char>(f));
+    for (std::size_t i = 0; i < row_bytes; ++i) {
+      const int a = i >= bpp ? x[i - bpp] : 0, b = prior[i], c = i >= bpp ? prior[i - bpp] : 0;
+      int pred = 0;
+      if (f == 1) pred = a;
+      if (f == 2) pred = b;
+      if (f == 3) pred = (a + b) / 2;
+      if (f == 4) {
+        const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+        pred = pa <= pb && pa <= pc ? a : (pb <= pc ? b : c);
+      }
+      raw.push_back(static_cast<char>((x[i] - pred) & 0xFF));
+    }
+    prior.assign(x, x + row_bytes);
+  }
+  std::string z = "\x78\x01";
+  for (std::size_t at = 0; at < raw.size() || at == 0;) {
+    const std::size_t n = std::min<std::size_t>(raw.size() - at, 65535);
+    const bool last = at + n == raw.size();
+    z.push_back(static_cast<char>(last ? 1 : 0));
+    z.push_back(static_cast<char>(n & 0xFF));
+    z.push_back(static_cast<char>(n >> 8));
+    z.push_back(static_cast<char>(~n & 0xFF));
+    z.push_back(static_cast<char>((~n >> 8) & 0xFF));
+    z.append(raw, at, n);
+    at += n;
+    if (last) break;
+  }
+  std::uint32_t s1 = 1, s2 = 0;
+  for (unsigned char ch : raw) {
+    s1 = (s1 + ch) % 65521;
+    s2 = (s2 + s1) % 65521;
+  }
+  z += be32_bytes(s2 << 16 | s1);
+  std::string ihdr = be32_bytes(static_cast<std::uint32_t>(w)) + be32_bytes(static_cast<std::uint32_t>(h));
+  ihdr += std::string{static_cast<char>(depth), static_cast<char>(colour), 0, 0, 0};
+  std::string png = "\x89PNG\r\n\x1a\n" + png_chunk("IHDR", ihdr) + png_chunk("gAMA", be32_bytes(45455)) +
+                    png_chunk("tEXt", std::string("Comment\0handmade", 16));
+  for (std::size_t at = 0; at < z.size(); at += idat_split) png += png_chunk("IDAT", z.substr(at, idat_split));
+  return png + png_chunk("IEND", "");
+}
+}  // namespace
+
+TEST(ImageIO, GreyPngsDecodedHereMatchOpenCvAndTheWrittenSamples) {
+  // read_image decodes intact greyscale 8- and 16-bit PNGs itself (io/png_decode.cpp, with
+  // libdeflate); the pixels must be the written samples and cv::imdecode's (libpng's), on
+  // every filter type, widths of 1 to 1 + a pixel's run, several IDAT chunks, and on
+  // OpenCV's own PNGs (compressed, filters of libpng's choice). A colour PNG is still
+  // OpenCV's to decode, and gives the grey of cv::cvtColor.
+  std::mt19937 rng(5);
+  int cases = 0;
+  for (int depth : {8, 16}) {
+    for (int w : {1, 2, 3, 17, 64, 301}) {
+      const int h = 1 + static_cast<int>(rng() % 40);
+      const std::size_t bytes = static_cast<std::size_t>(w) * h * (depth / 8);
+      std::vector<std::uint8_t> samples(bytes);
+      for (std::size_t i = 0; i < bytes; ++i) samples[i] = static_cast<std::uint8_t>(i % 7 == 0 ? rng() : (i * 31) % 251);
+      const std::vector<int> filters = {0, 1, 2, 3, 4, 4, 3, 1, 2};
+      const std::string png = handmade_png(w, h, depth, 0, samples, filters, 1 + rng() % 500);
+      const GrayImage ours = decode_image(png, "handmade.png");
+      const cv::Mat ref = cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8UC1, const_cast<char*>(png.data())),
+                                       cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH);
+      ASSERT_FALSE(ref.empty()) << "libpng refused the handmade PNG, " << w << "x" << h << " depth " << depth;
+      ASSERT_EQ(ours.width, w);
+      ASSERT_EQ(ours.height, h);
+      cv::Mat ref_f;  // what read_image makes of OpenCV's decoded samples
+      ref.convertTo(ref_f, CV_32F, depth == 8 ? 1.0 : 1.0 / 257.0);
+      int off_written = 0, off_opencv = 0;
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          const std::size_t i = (static_cast<std::size_t>(y) * w + x) * (depth / 8);
+          const double written = depth == 8 ? samples[i] : (samples[i] * 256.0 + samples[i + 1]) / 257.0;
+          off_written += std::abs(ours.at(x, y) - written) > 1e-4;
+          off_opencv += ours.at(x, y) != ref_f.at<float>(y, x);
+        }
+      }
+      EXPECT_EQ(off_written, 0) << w << "x" << h << " depth " << depth;
+      EXPECT_EQ(off_opencv, 0) << w << "x" << h << " depth " << depth;
+      ++cases;
+    }
+  }
+  EXPECT_EQ(cases, 12);
+  // OpenCV's own PNG (zlib-compressed), 8 and 16 bits: ours equals cv::imdecode's after the
+  // same conversion to float.
+  for (int type : {CV_8UC1, CV_16UC1}) {
+    cv::Mat m(37, 53, type);
+    cv::randu(m, 0, type == CV_8UC1 ? 256 : 65536);
+    std::vector<uchar> enc;
+    ASSERT_TRUE(cv::imencode(".png", m, enc));
+    const std::string png(enc.begin(), enc.end());
+    const GrayImage ours = decode_image(png, "opencv.png");
+    cv::Mat f;
+    m.convertTo(f, CV_32F, type == CV_8UC1 ? 1.0 : 1.0 / 257.0);
+    int off = 0;
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) off += ours.at(x, y) != f.at<float>(y, x);
+    EXPECT_EQ(off, 0) << "type " << type;
+  }
+  // Colour (OpenCV's decoder): the grey of cvtColor, as before.
+  std::vector<std::uint8_t> rgb(static_cast<std::size_t>(5 * 4 * 3));
+  for (std::size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<std::uint8_t>(i * 13);
+  const GrayImage grey = decode_image(handmade_png(5, 4, 8, 2, rgb, {0, 4}, 1000), "rgb.png");
+  cv::Mat bgr(4, 5, CV_8UC3);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 5; ++x)
+      for (int c = 0; c < 3; ++c) bgr.at<cv::Vec3b>(y, x)[2 - c] = rgb[(static_cast<std::size_t>(y) * 5 + x) * 3 + c];
+  cv::Mat want;
+  cv::cvtColor(bgr, want, cv::COLOR_BGR2GRAY);
+  int off = 0;
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 5; ++x) off += grey.at(x, y) != static_cast<float>(want.at<std::uint8_t>(y, x));
+  EXPECT_EQ(off, 0);
+}
+
+TEST(ImageIO, GreyPngWithBadDataIsStillAClearError) {
+  // A greyscale PNG whose chunks are intact but whose data is not (a filter type of 5; data
+  // that inflates to fewer bytes than its rows) is refused with the file's name, as before
+  // the decoder here (it leaves such files to OpenCV, whose libpng refuses them).
+  std::vector<std::uint8_t> samples(static_cast<std::size_t>(8 * 6), 100);
+  std::string bad_filter = handmade_png(8, 6, 8, 0, samples, {0, 1, 5}, 4096);
+  EXPECT_THROW(decode_image(bad_filter, "bad_filter.png"), Error);
+  try {
+    decode_image(bad_filter, "bad_filter.png");
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad_filter.png"), std::string::npos) << e.what();
+  }
+  // Rows for a 8x6 image in the data, but the header says 8x7.
+  std::string short_data = handmade_png(8, 6, 8, 0, samples, {2}, 4096);
+  std::string ihdr = short_data.substr(12, 17);
+  ihdr[11] = 7;  // height's last byte (IHDR data starts at offset 4 of type+data)
+  short_data.replace(8, 25, png_chunk("IHDR", ihdr.substr(4)));
+  EXPECT_THROW(decode_image(short_data, "short.png"), Error);
+}

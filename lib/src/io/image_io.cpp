@@ -16,6 +16,7 @@
 #include <circlecal/atomic_file.hpp>
 
 #include "io/jpeg_check.hpp"
+#include "io/png_decode.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -236,31 +237,6 @@ std::string pixels_text(std::int64_t w, std::int64_t h) { return std::to_string(
 
 // ---- Damage checks: each returns "" for an intact body, else why it is truncated or corrupt.
 
-// CRC-32 (PNG's, ISO 3309), eight bytes a step ("slicing by 8": one table per byte position).
-std::uint32_t crc32(Bytes b) {
-  static const auto table = [] {
-    std::array<std::array<std::uint32_t, 256>, 8> t{};
-    for (std::uint32_t n = 0; n < 256; ++n) {
-      std::uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[0][n] = c;
-    }
-    for (std::uint32_t n = 0; n < 256; ++n)
-      for (int k = 1; k < 8; ++k) t[k][n] = (t[k - 1][n] >> 8) ^ t[0][t[k - 1][n] & 0xFF];
-    return t;
-  }();
-  auto u8 = [&](std::size_t i) { return static_cast<std::uint32_t>(static_cast<unsigned char>(b[i])); };
-  std::uint32_t c = 0xFFFFFFFFu;
-  std::size_t i = 0;
-  for (; i + 8 <= b.size(); i += 8) {
-    const std::uint32_t lo = c ^ (u8(i) | u8(i + 1) << 8 | u8(i + 2) << 16 | u8(i + 3) << 24);
-    c = table[7][lo & 0xFF] ^ table[6][(lo >> 8) & 0xFF] ^ table[5][(lo >> 16) & 0xFF] ^ table[4][lo >> 24] ^
-        table[3][u8(i + 4)] ^ table[2][u8(i + 5)] ^ table[1][u8(i + 6)] ^ table[0][u8(i + 7)];
-  }
-  for (; i < b.size(); ++i) c = table[0][(c ^ u8(i)) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
 std::string chunk_name(Bytes type) {
   const bool letters = std::all_of(type.begin(), type.end(), [](char c) { return std::isalpha(static_cast<unsigned char>(c)); });
   return letters ? "'" + std::string(type) + "'" : "of invalid type";
@@ -281,7 +257,7 @@ std::string png_damage(Bytes b) {
     if (len > b.size() - p - 12)
       return "truncated PNG: chunk " + chunk_name(type) + at + " needs " + std::to_string(len + 12) +
              " bytes, the file ends after " + std::to_string(b.size() - p);
-    if (crc32(b.substr(p + 4, 4 + len)) != be(b, p + 8 + len, 4))
+    if (png_crc32(b.data() + p + 4, 4 + len) != be(b, p + 8 + len, 4))
       return "corrupt PNG: CRC mismatch in chunk " + chunk_name(type) + at;
     if (type == "IDAT") idat = true;
     if (type == "IEND") return idat ? "" : "corrupt PNG: no IDAT chunk before IEND";
@@ -391,12 +367,15 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
     throw Error(what + "OpenEXR decoding is disabled in OpenCV; set OPENCV_IO_ENABLE_OPENEXR=1 to allow it");
   const std::string damage = body_damage(bytes, header.format);
   if (!damage.empty() && !options.allow_truncated) throw Error(what + damage);
-  cv::Mat decoded;
-  try {
-    const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-    decoded = cv::imdecode(buffer, cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
-  } catch (const cv::Exception& e) {
-    throw Error(what + "the decoder failed (" + e.msg + ")");
+  // An intact greyscale PNG is decoded here (the same pixels, faster: png_decode.hpp).
+  cv::Mat decoded = damage.empty() && header.format == "PNG" ? decode_gray_png(bytes) : cv::Mat();
+  if (decoded.empty()) {
+    try {
+      const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
+      decoded = cv::imdecode(buffer, cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+    } catch (const cv::Exception& e) {
+      throw Error(what + "the decoder failed (" + e.msg + ")");
+    }
   }
   if (decoded.empty())
     throw Error(what + "not a decodable image (" +
