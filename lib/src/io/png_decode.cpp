@@ -1,6 +1,8 @@
 // Greyscale PNG decoding with libdeflate (see png_decode.hpp).
 #include "io/png_decode.hpp"
 
+#include "io/bytes.hpp"
+
 #include <libdeflate.h>
 
 #include <cstdlib>
@@ -13,10 +15,7 @@
 namespace circlecal {
 namespace {
 
-std::uint32_t be32(std::string_view b, std::size_t at) {
-  const auto u = [&](std::size_t i) { return static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + i])); };
-  return u(0) << 24 | u(1) << 16 | u(2) << 8 | u(3);
-}
+using io_detail::be;
 
 // PNG's filters undone in place on rows of 1 + row_bytes bytes (the filter type, then the
 // row), bpp bytes a pixel; false for a filter type other than 0-4.
@@ -62,19 +61,19 @@ std::uint32_t png_crc32(const void* data, std::size_t size) { return libdeflate_
 
 cv::Mat decode_gray_png(std::string_view b) {
   // IHDR: the first chunk, 13 bytes.
-  if (b.size() < 8 + 12 + 13 || b.substr(12, 4) != "IHDR" || be32(b, 8) != 13) return {};
-  const std::uint32_t width = be32(b, 16), height = be32(b, 20);
+  if (b.size() < 8 + 12 + 13 || b.substr(12, 4) != "IHDR" || be(b, 8, 4) != 13) return {};
+  const std::uint64_t width = be(b, 16, 4), height = be(b, 20, 4);
   const int depth = static_cast<unsigned char>(b[24]), colour = static_cast<unsigned char>(b[25]);
   const int compression = static_cast<unsigned char>(b[26]), filter = static_cast<unsigned char>(b[27]);
   const int interlace = static_cast<unsigned char>(b[28]);
   if (colour != 0 || (depth != 8 && depth != 16) || compression != 0 || filter != 0 || interlace != 0) return {};
-  if (width == 0 || height == 0 || width > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) ||
-      height > static_cast<std::uint32_t>(std::numeric_limits<int>::max()))
+  if (width == 0 || height == 0 || width > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) ||
+      height > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
     return {};
   // The image data: the IDAT chunks' contents, concatenated.
   std::string idat;
   for (std::size_t p = 8; p + 12 <= b.size();) {
-    const std::size_t len = be32(b, p);
+    const std::size_t len = be(b, p, 4);
     if (len > b.size() - p - 12) return {};
     const std::string_view type = b.substr(p + 4, 4);
     if (type == "IDAT") idat.append(b.data() + p + 8, len);

@@ -56,14 +56,14 @@ ParamMatrix gram_in_blocks(const std::array<std::vector<float>, kNumParams>& J, 
   constexpr std::size_t kBlock = 256;
   constexpr int G = 4;
   std::array<std::array<double, kNumParams>, kNumParams> sum{};  // sum[a][b], b >= a
+  const float* rows[kNumParams];
+  for (int b = 0; b < kNumParams; ++b) rows[b] = J[b].data();
   for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
     const std::size_t i1 = std::min(n, i0 + kBlock);
     for (int a = 0; a < kNumParams; ++a) {
-      const float* rows[kNumParams];
-      for (int b = a; b < kNumParams; ++b) rows[b - a] = J[b].data();
       int b = a;
-      for (; b + G <= kNumParams; b += G) dot_group<G>(J[a].data(), rows + (b - a), i0, i1, &sum[a][b]);
-      for (; b < kNumParams; ++b) dot_group<1>(J[a].data(), rows + (b - a), i0, i1, &sum[a][b]);
+      for (; b + G <= kNumParams; b += G) dot_group<G>(rows[a], rows + b, i0, i1, &sum[a][b]);
+      for (; b < kNumParams; ++b) dot_group<1>(rows[a], rows + b, i0, i1, &sum[a][b]);
     }
   }
   ParamMatrix H;

@@ -138,11 +138,11 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     }
   };
   Evaluation ev;
-  const bool carried = curvature->valid;
+  Curvature& at = *curvature;  // H where it was last computed (a refit's: its fit's), at t = at.t
+  const bool carried = at.valid;
   evaluate(x, !carried, &ev);
-  ParamMatrix H_at = carried ? curvature->H : ev.H;  // H where it was last computed, at t_at
-  double t_at = carried ? curvature->t : x[kT];
-  ParamMatrix H = carried ? rescaled_for_blur(H_at, t_at, x[kT]) : H_at;
+  if (!carried) at = Curvature{ev.H, x[kT], true};
+  ParamMatrix H = carried ? rescaled_for_blur(at.H, at.t, x[kT]) : at.H;
   int since_full = carried ? 1 : 0;
   const auto tolerances = [&](double cost) {
     const double sigma2 = cost / std::max<double>(1.0, static_cast<double>(n_pixels) - kNumParams);
@@ -200,11 +200,11 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
         last_scaled = scaled;
         lambda = std::max(lambda * 0.1, 1e-12);
         if (ev.has_normal) {
-          H = H_at = ev.H;
-          t_at = x[kT];
+          H = at.H = ev.H;
+          at.t = x[kT];
           since_full = 0;
         } else {
-          H = rescaled_for_blur(H_at, t_at, x[kT]);
+          H = rescaled_for_blur(at.H, at.t, x[kT]);
           ++since_full;
         }
         tol = tolerances(ev.cost);
@@ -217,9 +217,6 @@ inline bool levenberg_marquardt(Model* model, const std::vector<Span>& spans, co
     }
   }
   if (!converged && lambda <= 1e-3 && last_accepted_step < kSettledPx) converged = true;
-  curvature->H = H_at;
-  curvature->t = t_at;
-  curvature->valid = true;
   *x_io = x;
   *ev_out = ev;
   return converged;
