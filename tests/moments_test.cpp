@@ -147,8 +147,8 @@ double max_moment_diff(const mom::Moments& a, const mom::Moments& b) {
 }
 
 bool all_finite(const mom::EdgeEstimate& e) {
-  return std::isfinite(e.theta_rad) && std::isfinite(e.l) && std::isfinite(e.k) && std::isfinite(e.h) &&
-         std::isfinite(e.curvature) && std::isfinite(e.phi_rad) && e.point_px.allFinite();
+  return e.normal.allFinite() && std::isfinite(e.l) && std::isfinite(e.k) && std::isfinite(e.h) &&
+         std::isfinite(e.curvature) && std::isfinite(e.cos_phi) && e.point_px.allFinite();
 }
 
 }  // namespace
@@ -334,7 +334,7 @@ TEST(Lyvers, ExactOnTheContinuousStraightEdgeModel) {
       EXPECT_NEAR(e.l, l, 1e-12);
       EXPECT_NEAR(e.k, 120.0, 1e-9);
       EXPECT_NEAR(e.h, 40.0, 1e-9);
-      EXPECT_NEAR(std::remainder(e.theta_rad - theta, 2 * kPi), 0.0, 1e-12);
+      EXPECT_NEAR(std::remainder(std::atan2(e.normal.y(), e.normal.x()) - theta, 2 * kPi), 0.0, 1e-12);
       EXPECT_NEAR(e.point_px.x(), 10 + 3.5 * l * std::cos(theta), 1e-11);
       EXPECT_NEAR(e.point_px.y(), 20 + 3.5 * l * std::sin(theta), 1e-11);
     }
@@ -373,7 +373,7 @@ TEST(Lyvers, RecoversSampledStraightEdges) {
         ASSERT_TRUE(e.solved);
         EXPECT_TRUE(mom::edge_accepted(e, n, 20.0));
         const double dist = nx * e.point_px.x() + ny * e.point_px.y() - d;
-        const double dk = std::abs(e.k - k) / k, dt = std::abs(std::remainder(e.theta_rad - angle, 2 * kPi));
+        const double dk = std::abs(e.k - k) / k, dt = std::abs(std::remainder(std::atan2(e.normal.y(), e.normal.x()) - angle, 2 * kPi));
         worst = std::max(worst, std::abs(dist));
         worst_k = std::max(worst_k, dk);
         worst_t = std::max(worst_t, dt);
@@ -512,10 +512,10 @@ TEST(CircularEdge, RecoversModelParameters) {
             EXPECT_NEAR(e.l, le, kTol);
             EXPECT_NEAR(e.k, ke, kTol * ke);
             EXPECT_NEAR(e.h, he, kTol * ke);
-            EXPECT_NEAR(std::remainder(e.theta_rad - te, 2 * kPi), 0.0, 1e-12);
+            EXPECT_NEAR(std::remainder(std::atan2(e.normal.y(), e.normal.x()) - te, 2 * kPi), 0.0, 1e-12);
             // phi: where the arc meets the unit circle, cos(phi) = x*.
             const double xs = (ce * (1 + le * le) + 2 * le) / (2 * (ce * le + 1));
-            EXPECT_NEAR(std::cos(e.phi_rad), xs, 1e-8);
+            EXPECT_NEAR(e.cos_phi, xs, 1e-8);
             // Edge point: the arc's crossing of the normal through the mask centre.
             EXPECT_NEAR(e.point_px.x(), x + 0.5 * n * l * std::cos(theta), kTol * n);
             EXPECT_NEAR(e.point_px.y(), y + 0.5 * n * l * std::sin(theta), kTol * n);

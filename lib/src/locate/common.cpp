@@ -1,5 +1,6 @@
 #include "locate/common.hpp"
 #include "util/finite.hpp"
+#include "util/row_extrema.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -88,19 +89,6 @@ void sobel_row(const float* up, const float* mid, const float* down, float* __re
     oy[i] = sy;
     om[i] = sx * sx + sy * sy;
   }
-}
-
-// The largest of p[a..b) and m (no NaN), in eight lanes that vectorise (max is exact, so
-// the order does not matter).
-float max_of(const float* p, int a, int b, float m) {
-  float lane[8] = {m, m, m, m, m, m, m, m};
-  int i = a;
-  for (; i + 8 <= b; i += 8) {
-    for (int l = 0; l < 8; ++l) lane[l] = std::max(lane[l], p[i + l]);
-  }
-  for (; i < b; ++i) lane[0] = std::max(lane[0], p[i]);
-  for (int l = 1; l < 8; ++l) lane[0] = std::max(lane[0], lane[l]);
-  return lane[0];
 }
 
 double median(std::vector<float>* v) {
@@ -213,8 +201,8 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     int o0, o1, n0, n1;
     if (!row_annulus(j, &o0, &o1, &n0, &n1)) continue;
     const float* m0 = &mag2[static_cast<std::size_t>(j) * w];
-    max_mag2 = max_of(m0, o0, std::min(n0, o1 + 1), max_mag2);
-    max_mag2 = max_of(m0, std::max(n1 + 1, o0), o1 + 1, max_mag2);
+    max_mag2 = util::max_of(m0, o0, std::min(n0, o1 + 1), max_mag2);
+    max_mag2 = util::max_of(m0, std::max(n1 + 1, o0), o1 + 1, max_mag2);
   }
   const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
   constexpr float kTan22_5 = 0.41421356f;

@@ -2,8 +2,11 @@
 #include "locate/model_fit_mask.hpp"
 
 #include "locate/model_fit_start.hpp"
+#include "util/row_extrema.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <limits>
 #include <utility>
 
@@ -72,21 +75,63 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
     fill(kb, side);
   };
   const auto v_row = [&](int r) { return vrows.data() + static_cast<std::size_t>(r % 3) * side; };
-  if (height > 0) fill_v(0);
+  // The seed test's columns of row r: off the skipped chord, with a full neighbourhood.
+  const auto seed_ranges = [&](int r) {
+    const std::size_t ri = static_cast<std::size_t>(r);
+    const int sa = skip_a[ri], sb = skip_b[ri] > sa ? skip_b[ri] : sa;
+    return std::array<std::pair<int, int>, 2>{std::pair<int, int>{1, std::min(sa, side - 1)},
+                                              std::pair<int, int>{std::max(1, sb), side - 1}};
+  };
+  // may_seed[r]: row r may hold a seed. A seed needs v > 0.5 at its own pixel, so a row whose
+  // greys are bounded away from that (their least and largest grey against the light's
+  // range over the row, both affine in x) has none; its v, and that of rows next only to such
+  // rows, is never needed. The margin covers the rounding of v's own computation.
+  std::vector<char> may_seed(static_cast<std::size_t>(height), 0);
+  for (int r = 1; r + 1 < height; ++r) {
+    const int y = w.y0 + r;
+    const float* in = image.pixels.data() + static_cast<std::size_t>(y) * image.width + w.x0;
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    int qmin = side, qmax = -1;
+    for (const auto& [qa, qb] : seed_ranges(r)) {
+      if (qa >= qb) continue;
+      lo = util::min_of(in, qa, qb, lo);
+      hi = util::max_of(in, qa, qb, hi);
+      qmin = std::min(qmin, qa);
+      qmax = std::max(qmax, qb - 1);
+    }
+    if (qmax < qmin) continue;
+    const double b0 = light.background(w.x0 + qmin, y), b1 = light.background(w.x0 + qmax, y);
+    const double c0 = light.contrast(w.x0 + qmin, y), c1 = light.contrast(w.x0 + qmax, y);
+    const double c_least = std::min(std::abs(c0), std::abs(c1));
+    if (!((c0 > 0.0 && c1 > 0.0) || (c0 < 0.0 && c1 < 0.0)) || !(c_least > 0.0)) {
+      may_seed[static_cast<std::size_t>(r)] = 1;  // the contrast changes sign: test every pixel
+      continue;
+    }
+    // The largest (grey - background) towards the dot's side, over the row.
+    const double towards = c0 > 0.0 ? hi - std::min(b0, b1) : std::max(b0, b1) - lo;
+    const double scale = std::max({std::abs(double{lo}), std::abs(double{hi}), std::abs(b0), std::abs(b1)});
+    may_seed[static_cast<std::size_t>(r)] = towards / c_least > 0.5 - 1e-9 * (1.0 + scale / c_least);
+  }
+  const auto v_needed = [&](int r) {
+    for (int rr = std::max(1, r - 1); rr <= std::min(height - 2, r + 1); ++rr)
+      if (may_seed[static_cast<std::size_t>(rr)]) return true;
+    return false;
+  };
+  if (height > 0 && v_needed(0)) fill_v(0);
   // Seeds: dot-like pixels of the far zone whose 3x3 neighbourhood is too (its sum of v
   // above 4.5, summed row by row in a loop that vectorises), off the skipped chord.
   std::vector<std::uint8_t> seed;
   std::vector<double> sum3(static_cast<std::size_t>(side));
   for (int r = 0; r < height; ++r) {
     const int y = w.y0 + r;
-    if (r + 1 < height) fill_v(r + 1);
+    if (r + 1 < height && v_needed(r + 1)) fill_v(r + 1);
     if (r == 0 || r + 1 == height) continue;  // no full neighbourhood
+    const std::size_t ri = static_cast<std::size_t>(r);
+    if (!may_seed[ri]) continue;
     const double* v0 = v_row(r);
     const double *va = v_row(r - 1), *vc = v_row(r + 1);
-    const std::size_t ri = static_cast<std::size_t>(r);
-    const int sa = skip_a[ri], sb = skip_b[ri] > sa ? skip_b[ri] : sa;
     const double ta = far_a[ri] - 2.0, tb = far_b[ri] + 2.0;  // tested within (ta, tb)
-    for (const auto& [qa, qb] : {std::pair<int, int>{1, std::min(sa, side - 1)}, std::pair<int, int>{std::max(1, sb), side - 1}}) {
+    for (const auto& [qa, qb] : seed_ranges(r)) {
       for (int q = qa; q < qb; ++q) {
         sum3[q] = va[q - 1] + va[q] + va[q + 1] + v0[q - 1] + v0[q] + v0[q + 1] + vc[q - 1] + vc[q] + vc[q + 1];
       }

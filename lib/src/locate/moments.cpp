@@ -578,7 +578,7 @@ EdgeEstimate lyvers_edge(const Moments& m, int x, int y, int n) {
   e.point_px = Eigen::Vector2d(x, y);
   Rotated r;
   if (!rotate(m, r)) return e;
-  e.theta_rad = std::atan2(r.sin_t, r.cos_t);
+  e.normal = Eigen::Vector2d(r.cos_t, r.sin_t);
   const double l = (4.0 * r.m20 - r.m00) / (3.0 * r.m10);
   if (!(std::abs(l) < 1.0)) return e;
   const double s = std::sqrt((1.0 - l) * (1.0 + l));
@@ -589,7 +589,7 @@ EdgeEstimate lyvers_edge(const Moments& m, int x, int y, int n) {
   e.k = k;
   e.h = (r.m00 - k * area_right) / kPi;
   e.curvature = 0.0;
-  e.phi_rad = std::acos(l);
+  e.cos_phi = l;
   const double rho = 0.5 * n * l;
   e.point_px = Eigen::Vector2d(x + rho * r.cos_t, y + rho * r.sin_t);
   return e;
@@ -600,7 +600,7 @@ EdgeEstimate circular_edge(const Moments& m, int x, int y, int n, double curvatu
   e.point_px = Eigen::Vector2d(x, y);
   Rotated r;
   if (!rotate(m, r)) return e;
-  e.theta_rad = std::atan2(r.sin_t, r.cos_t);
+  e.normal = Eigen::Vector2d(r.cos_t, r.sin_t);
   // Measured ratios (eq. 6, 7): independent of h (4 pi/4 - pi = 0) and of k.
   const double F1 = (4.0 * r.m20 - r.m00) / r.m10;
   const double F2 = (4.0 * r.m02 - r.m00) / r.m10;
@@ -657,7 +657,7 @@ EdgeEstimate circular_edge(const Moments& m, int x, int y, int n, double curvatu
   e.k = k;
   e.h = h;
   e.curvature = c;
-  e.phi_rad = std::acos(std::clamp(xs, -1.0, 1.0));
+  e.cos_phi = std::clamp(xs, -1.0, 1.0);
   // The arc crosses the rotated x axis at x' = l: eq. (10) with the plus sign.
   const double rho = 0.5 * n * l;
   e.point_px = Eigen::Vector2d(x + rho * r.cos_t, y + rho * r.sin_t);

@@ -34,12 +34,12 @@ Moments compute_moments(const GrayImage& image, int x, int y, const MomentMasks&
 
 struct EdgeEstimate {
   bool solved = false;       // the equations had a solution
-  double theta_rad = 0.0;    // edge normal, atan2(M01, M10): points to the brighter side
+  Eigen::Vector2d normal{1.0, 0.0};  // unit edge normal (M10, M01) / |.|: points to the brighter side
   double l = 0.0;            // signed distance mask centre -> edge along the normal, normalised
   double k = 0.0;            // grey step across the edge (sign per the circular model's case)
   double h = 0.0;            // grey on the reference side
   double curvature = 0.0;    // signed curvature c = 1/R in normalised units (0 for Lyvers)
-  double phi_rad = 0.0;      // circular model: angle where the arc meets the unit circle
+  double cos_phi = 1.0;      // cos of the angle phi where the arc meets the unit circle (x* of moments.cpp)
   Eigen::Vector2d point_px{0.0, 0.0};  // sub-pixel edge point, eq. (10)
 };
 
