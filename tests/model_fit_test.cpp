@@ -6,6 +6,7 @@
 // the start to rough hints, small elongated dots, neighbours and a board edge; bad input.
 
 #include "locate/locators.hpp"
+#include "locate/model_fit_mask.hpp"
 #include "locate/model_fit_model.hpp"
 #include "locate/model_fit_start.hpp"
 #include "geometry/coverage.hpp"
@@ -464,6 +465,96 @@ TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
     EXPECT_EQ(mismatches, 0) << "trial " << trial << ": " << side << "x" << height << ", r = " << r << ", " << set
                              << " flags after dilation";
   }
+}
+
+TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
+  // build_mask (model_fit_mask.cpp) skips chords, rows and columns it can prove hold no seed
+  // or are wholly inside or outside a zone; checked here against the definition (model_fit_mask.hpp)
+  // tested at every pixel: seeds beyond far_u with v > 0.5 and a 3x3 sum of v above 4.5,
+  // dilated, kept beyond near_u. Dark and light dots, tilted, with neighbours and a board edge
+  // in the window, under even light and under light slopes strong enough that some rows of
+  // the window hold no dot-like pixel and others do.
+  namespace mf = circlecal::model_fit_detail;
+  std::mt19937 rng(29);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  int seeded_cases = 0;
+  for (int trial = 0; trial < 16; ++trial) {
+    const bool dark = trial % 2 == 0;
+    const double slope = trial % 4 < 2 ? 0.0 : 25.0;  // grey per window radius
+    const double r = 12.0 + trial, spacing = (2.3 + 0.03 * (trial % 8)) * r, angle = 0.3 * trial;
+    const Vector2d c(80.3 + 0.11 * trial, 79.6 - 0.07 * trial);
+    const double bg = dark ? 160.0 : 60.0, dot = dark ? 50.0 : 190.0;
+    GrayImage img(170, 170, 0.0f);
+    for (int y = 0; y < 170; ++y)
+      for (int x = 0; x < 170; ++x) {
+        double cov = 0.0;
+        for (int i = -1; i <= 1; ++i)
+          for (int j = -1; j <= 1; ++j)
+            if ((i != 0 || j != 0) && (trial + i + 2 * j) % 3 != 0)
+              cov += ellipse_pixel_coverage(c + spacing * Vector2d(i + 0.1 * j, j), r * Matrix2d::Identity(), x, y);
+        if (trial % 5 == 4 && x + 0.4 * y > 175.0) cov = 1.0;  // a board edge
+        const double light = 1.0 + slope * ((x - c.x()) - 0.5 * (y - c.y())) / (200.0 * r);
+        img.at(x, y) = static_cast<float>(light * (bg + (dot - bg) * std::min(cov, 1.0)) + noise(rng));
+      }
+    mf::Window w;
+    const int half = static_cast<int>(std::ceil(1.6 * r + 2.0));
+    w.x0 = static_cast<int>(c.x()) - half;
+    w.y0 = static_cast<int>(c.y()) - half;
+    w.x1 = w.x0 + 2 * half;
+    w.y1 = w.y0 + 2 * half;
+    w.cx = c.x();
+    w.cy = c.y();
+    w.radius = 1.6 * r + 2.0;
+    mf::Params x = mf::Params::Zero();
+    x[mf::kCx] = c.x();
+    x[mf::kCy] = c.y();
+    mf::set_axes(r * (1.0 + 0.02 * trial), r, angle, &x);
+    x[mf::kT] = mf::t_of_sigma(0.6 + 0.1 * trial);
+    x[mf::kH] = bg;
+    x[mf::kK] = dot - bg;
+    const double g = slope / 200.0;  // the light's gain per window radius along x and y
+    x[mf::kHx] = bg * g * w.radius / r;
+    x[mf::kHy] = -0.5 * bg * g * w.radius / r;
+    x[mf::kKx] = (dot - bg) * g * w.radius / r;
+    x[mf::kKy] = -0.5 * (dot - bg) * g * w.radius / r;
+    std::vector<std::uint8_t> mask;
+    mf::build_mask(img, w, x, &mask);
+    // The definition.
+    const int side = w.side(), height = w.y1 - w.y0 + 1;
+    const Eigen::Matrix2d M = mf::matrix_of(x).inverse();
+    const mf::SymEigen e = mf::sym_eigen(x[mf::kS11], x[mf::kS12], x[mf::kS22]);
+    const double sigma = mf::sigma_of_t(x[mf::kT]);
+    const double bb = std::max(e.small, 0.5);
+    const double far_u = 1.0 + (3.0 + 2.0 * sigma) / bb, near_u = 1.0 + (1.0 + sigma) / bb;
+    const mf::Light light(x, w);
+    const auto unit_d2 = [&](int q, int rr) { return (M * (Vector2d(w.x0 + q, w.y0 + rr) - c)).squaredNorm(); };
+    const auto v = [&](int q, int rr) {
+      const int px = w.x0 + q, py = w.y0 + rr;
+      return (img.at(px, py) - light.background(px, py)) / light.contrast(px, py);
+    };
+    std::vector<std::uint8_t> seed(w.size(), 0);
+    int seeds = 0;
+    for (int rr = 1; rr + 1 < height; ++rr)
+      for (int q = 1; q + 1 < side; ++q) {
+        if (!(unit_d2(q, rr) > far_u * far_u) || !(v(q, rr) > 0.5)) continue;
+        double sum = 0.0;
+        for (int dr = -1; dr <= 1; ++dr) sum += v(q - 1, rr + dr) + v(q, rr + dr) + v(q + 1, rr + dr);
+        if (sum > 4.5) seed[static_cast<std::size_t>(rr) * side + q] = 1, ++seeds;
+      }
+    seeded_cases += seeds > 0;
+    const std::vector<std::uint8_t> grown = mf::dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
+    ASSERT_EQ(mask.size(), grown.size());
+    int mismatches = 0, masked = 0;
+    for (int rr = 0; rr < height; ++rr)
+      for (int q = 0; q < side; ++q) {
+        const std::size_t k = static_cast<std::size_t>(rr) * side + q;
+        const bool want = grown[k] && unit_d2(q, rr) > near_u * near_u;
+        mismatches += (mask[k] != 0) != want;
+        masked += want;
+      }
+    EXPECT_EQ(mismatches, 0) << "trial " << trial << ": " << seeds << " seeds, " << masked << " masked pixels";
+  }
+  EXPECT_GE(seeded_cases, 12);  // the neighbours do reach into the windows
 }
 
 TEST(ModelFit, WindowUnionIsTheUnionOverRows) {
