@@ -89,16 +89,10 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   std::vector<char> may_seed(static_cast<std::size_t>(height), 0);
   for (int r = 1; r + 1 < height; ++r) {
     const int y = w.y0 + r;
-    const float* in = image.pixels.data() + static_cast<std::size_t>(y) * image.width + w.x0;
-    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    const auto ranges = seed_ranges(r);
     int qmin = side, qmax = -1;
-    for (const auto& [qa, qb] : seed_ranges(r)) {
-      if (qa >= qb) continue;
-      lo = util::min_of(in, qa, qb, lo);
-      hi = util::max_of(in, qa, qb, hi);
-      qmin = std::min(qmin, qa);
-      qmax = std::max(qmax, qb - 1);
-    }
+    for (const auto& [qa, qb] : ranges)
+      if (qa < qb) qmin = std::min(qmin, qa), qmax = std::max(qmax, qb - 1);
     if (qmax < qmin) continue;
     const double b0 = light.background(w.x0 + qmin, y), b1 = light.background(w.x0 + qmax, y);
     const double c0 = light.contrast(w.x0 + qmin, y), c1 = light.contrast(w.x0 + qmax, y);
@@ -107,9 +101,15 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
       may_seed[static_cast<std::size_t>(r)] = 1;  // the contrast changes sign: test every pixel
       continue;
     }
-    // The largest (grey - background) towards the dot's side, over the row.
-    const double towards = c0 > 0.0 ? hi - std::min(b0, b1) : std::max(b0, b1) - lo;
-    const double scale = std::max({std::abs(double{lo}), std::abs(double{hi}), std::abs(b0), std::abs(b1)});
+    // The largest (grey - background) towards the dot's side over the row: the largest grey
+    // for a light dot (contrast > 0), the least for a dark one.
+    const float* in = image.pixels.data() + static_cast<std::size_t>(y) * image.width + w.x0;
+    const bool light_dot = c0 > 0.0;
+    float extreme = light_dot ? -std::numeric_limits<float>::infinity() : std::numeric_limits<float>::infinity();
+    for (const auto& [qa, qb] : ranges)
+      if (qa < qb) extreme = light_dot ? util::max_of(in, qa, qb, extreme) : util::min_of(in, qa, qb, extreme);
+    const double towards = light_dot ? extreme - std::min(b0, b1) : std::max(b0, b1) - extreme;
+    const double scale = std::max({std::abs(double{extreme}), std::abs(b0), std::abs(b1)});
     may_seed[static_cast<std::size_t>(r)] = towards / c_least > 0.5 - 1e-9 * (1.0 + scale / c_least);
   }
   const auto v_needed = [&](int r) {

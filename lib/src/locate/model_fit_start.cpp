@@ -4,6 +4,7 @@
 #include "util/stats.hpp"
 
 #include <algorithm>
+#include <cstdint>
 
 namespace circlecal::model_fit_detail {
 
@@ -23,26 +24,27 @@ double quantile(std::vector<double>* v, double q) {
 // Otsu's threshold of the square's pixels (256 bins between lo and hi).
 double otsu_threshold(const GrayImage& image, const Window& s, double lo, double hi) {
   constexpr int kBins = 256;
-  std::array<double, kBins> hist{};
+  std::array<std::uint32_t, kBins> hist{};  // counts (exact in the doubles below)
   const double scale = kBins / (hi - lo);
   // A grid of at most ~4096 samples: the histogram's shape needs no more.
   const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(s.size()) / 4096.0)));
   for (int y = s.y0; y <= s.y1; y += stride) {
+    const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width;
     for (int x = s.x0; x <= s.x1; x += stride) {
-      const int b = std::clamp(static_cast<int>((image.at(x, y) - lo) * scale), 0, kBins - 1);
-      hist[b] += 1.0;
+      const int b = std::clamp(static_cast<int>((row[x] - lo) * scale), 0, kBins - 1);
+      ++hist[b];
     }
   }
   double total = 0.0, sum = 0.0;
   for (int b = 0; b < kBins; ++b) {
     total += hist[b];
-    sum += b * hist[b];
+    sum += b * static_cast<double>(hist[b]);
   }
   double w0 = 0.0, s0 = 0.0, best = -1.0;
   int best_bin = kBins / 2;
   for (int b = 0; b + 1 < kBins; ++b) {
     w0 += hist[b];
-    s0 += b * hist[b];
+    s0 += b * static_cast<double>(hist[b]);
     const double w1 = total - w0;
     if (w0 <= 0.0 || w1 <= 0.0) continue;
     const double d = s0 / w0 - (sum - s0) / w1;
