@@ -100,7 +100,10 @@ double median(std::vector<float>* v) {
 }  // namespace
 
 DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
-  std::vector<float> inner, ring;
+  // Per-thread scratch: no allocation per dot.
+  thread_local std::vector<float> inner, ring;
+  inner.clear();
+  ring.clear();
   const double r = hint.radius_px;
   const double inner_r2 = 0.25 * r * r;
   const double ring_lo2 = (1.3 * r + 1.0) * (1.3 * r + 1.0), ring_hi2 = (1.55 * r + 1.5) * (1.55 * r + 1.5);
@@ -142,6 +145,7 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
   std::vector<EdgePixel> edges;
   if (x1 - x0 < 4 || y1 - y0 < 4) return edges;
   const int w = x1 - x0 + 1, h = y1 - y0 + 1;
+  edges.reserve(static_cast<std::size_t>(8.0 * hint.radius_px) + 16);  // ~2 pi r rim pixels, NMS ties
   // Per-thread scratch: no allocation or zeroing per dot. Only the pixels within the outer
   // circle (plus one for the neighbours NMS reads) are computed and read.
   thread_local std::vector<float> gx, gy, mag2;

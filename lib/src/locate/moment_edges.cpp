@@ -16,7 +16,9 @@ MomentEdgePoints moment_edge_points(const GrayImage& image, const DotHint& hint,
   // side: a dark dot bends away from it, a light dot towards it.
   const double c_abs = std::min(0.95, (0.5 * n) / std::max(hint.radius_px, 1.0));
   const double c_guess = polarity == Polarity::dark ? -c_abs : c_abs;
-  for (const EdgePixel& e : sobel_edge_pixels(image, hint, window, polarity)) {
+  const std::vector<EdgePixel> edges = sobel_edge_pixels(image, hint, window, polarity);
+  out.points.reserve(edges.size());
+  for (const EdgePixel& e : edges) {
     if (e.x - half < 0 || e.y - half < 0 || e.x + half >= image.width || e.y + half >= image.height) continue;
     ++out.candidates;
     const moments::Moments m = moments::compute_moments(image, e.x, e.y, masks);
