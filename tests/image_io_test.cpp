@@ -603,6 +603,72 @@ TEST(ImageIO, JpegSamplingRestartsAndScanLayoutsAreAcceptedAndTheirCutsRefused) 
   EXPECT_EQ(checked, 3 * (4 + 20));
 }
 
+// What read_image made of a JPEG before it decoded them itself: cv::imdecode's pixels
+// (IMREAD_UNCHANGED), to grey by cv::cvtColor, as floats.
+cv::Mat opencv_grey_of(const std::string& bytes) {
+  const cv::Mat decoded = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())),
+                                       cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  cv::Mat grey, f;
+  if (decoded.channels() == 3) cv::cvtColor(decoded, grey, cv::COLOR_BGR2GRAY);
+  else grey = decoded;
+  grey.convertTo(f, CV_32F);
+  return f;
+}
+
+// The number of pixels of ours that differ from ref (or -1 when the sizes differ).
+long pixels_differing(const GrayImage& ours, const cv::Mat& ref) {
+  if (ref.empty() || ref.cols != ours.width || ref.rows != ours.height) return -1;
+  long off = 0;
+  for (int y = 0; y < ours.height; ++y)
+    for (int x = 0; x < ours.width; ++x) off += ours.at(x, y) != ref.at<float>(y, x);
+  return off;
+}
+
+TEST(ImageIO, JpegsDecodedHereMatchOpenCvToTheBit) {
+  // read_image decodes a JPEG once with libjpeg (io/jpeg_check.cpp, the damage checks in the
+  // same pass); its pixels must be cv::imdecode's: grey and colour, libjpeg's samplings and
+  // restart markers, one scan per component, OpenCV's five encodings, odd sizes.
+  const cv::Mat view = demo_view();
+  int cases = 0;
+  for (const cv::Size size : {cv::Size(37, 23), cv::Size(201, 133)}) {
+    const cv::Mat grey = view(cv::Rect(0, 0, size.width, size.height)).clone();
+    cv::Mat rgb;
+    cv::merge(std::vector<cv::Mat>{grey, 255 - grey, grey / 2 + 60}, rgb);
+    for (const cv::Mat* m : std::vector<const cv::Mat*>{&grey, &rgb}) {
+      for (const auto& [h, v] : std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {1, 2}, {2, 2}, {4, 1}}) {
+        if (m == &grey && (h != 1 || v != 1)) continue;
+        for (const bool per_component : {false, true}) {
+          const std::string jpg = libjpeg_encode(*m, h, v, per_component ? 0 : 1, per_component);
+          EXPECT_EQ(pixels_differing(decode_image(jpg, "s.jpg"), opencv_grey_of(jpg)), 0)
+              << size.width << (m == &grey ? " grey " : " colour ") << h << "x" << v << (per_component ? " per component" : "");
+          ++cases;
+        }
+      }
+      for (const JpegVariant& variant : jpeg_variants()) {
+        const std::string jpg = encode(*m, ".jpg", variant.params);
+        EXPECT_EQ(pixels_differing(decode_image(jpg, "s.jpg"), opencv_grey_of(jpg)), 0)
+            << size.width << (m == &grey ? " grey " : " colour ") << variant.name;
+        ++cases;
+      }
+    }
+  }
+  EXPECT_EQ(cases, 2 * (2 + 10 + 10));
+}
+
+TEST(ImageIO, RealJpegPhotographsDecodedHereMatchOpenCvToTheBit) {
+  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
+  int files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(*test::real_data_dir())) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (ext != ".jpg" && ext != ".jpeg") continue;
+    const std::string bytes = slurp(e.path().string());
+    EXPECT_EQ(pixels_differing(decode_image(bytes, e.path().string()), opencv_grey_of(bytes)), 0) << e.path();
+    ++files;
+  }
+  EXPECT_GE(files, 20);  // ../shared today: 6 regular, 7 hexagonal, 13 chessboards, 1 Kalibr
+}
+
 TEST(ImageIO, EveryRealPhotographIsAccepted) {
   CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   int files = 0;

@@ -4,8 +4,8 @@
 // Sun raster) so that an image above the pixel limit is refused without allocating its
 // pixels. Formats whose header is not parsed here are refused. Then the file's body is
 // checked for truncation and corruption that the codec would hide (OpenCV returns a cut
-// JPEG as a whole image): JPEG by libjpeg's warnings and a block-by-block scan check
-// (jpeg_check.cpp), PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile
+// JPEG as a whole image): JPEG by libjpeg's warnings in the one decode that also gives its
+// pixels, and a block-by-block scan check (jpeg_check.cpp), PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile
 // extents. The post-decode checks (size again, channels, depth, NaN/Inf) catch what a
 // header can hide.
 #include "io/bytes.hpp"
@@ -310,8 +310,8 @@ std::string tiff_damage(Bytes b) {
 
 // The other formats' decoders in OpenCV refuse a cut file themselves (BMP, PNM/PFM, Sun
 // raster: "Unexpected end of input stream"; WebP, Radiance HDR, OpenEXR: their libraries).
+// A JPEG's is checked where it is decoded (jpeg_decode, decode_image).
 std::string body_damage(Bytes b, const std::string& format) {
-  if (format == "JPEG") return jpeg_damage(b);
   if (format == "PNG") return png_damage(b);
   if (format == "TIFF") return tiff_damage(b);
   return "";
@@ -365,10 +365,19 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
                 " pixels (ImageReadOptions::max_pixels)");
   if (header.format == "OpenEXR" && !exr_enabled())
     throw Error(what + "OpenEXR decoding is disabled in OpenCV; set OPENCV_IO_ENABLE_OPENEXR=1 to allow it");
-  const std::string damage = body_damage(bytes, header.format);
+  // A JPEG is decoded and checked at once (jpeg_check.hpp; OpenCV's pixels, to the bit).
+  JpegDecode jpeg;
+  if (header.format == "JPEG") jpeg = jpeg_decode(bytes);
+  const std::string damage = header.format == "JPEG" ? jpeg.damage : body_damage(bytes, header.format);
   if (!damage.empty() && !options.allow_truncated) throw Error(what + damage);
+  cv::Mat decoded;
+  if (jpeg.channels == 1 || jpeg.channels == 3) {
+    const cv::Mat rows(jpeg.height, jpeg.width, CV_8UC(jpeg.channels), jpeg.pixels.data());
+    if (jpeg.channels == 1) decoded = rows;
+    else cv::cvtColor(rows, decoded, cv::COLOR_RGB2GRAY);  // integer weights: as BGR2GRAY of OpenCV's BGR
+  }
   // An intact greyscale PNG is decoded here (the same pixels, faster: png_decode.hpp).
-  cv::Mat decoded = damage.empty() && header.format == "PNG" ? decode_gray_png(bytes) : cv::Mat();
+  if (damage.empty() && header.format == "PNG") decoded = decode_gray_png(bytes);
   if (decoded.empty()) {
     try {
       const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));

@@ -21,8 +21,8 @@ namespace {
 using io_detail::Bytes;
 using io_detail::be;
 
-// libjpeg decodes at 1/8 scale (DC only: the work is the Huffman decoding, where damage
-// shows). Nothing is printed: output_message is silent.
+// libjpeg's error manager for the decode: it counts the damage warnings and keeps the
+// first message. Nothing is printed: output_message is silent.
 struct JpegCheck {
   jpeg_error_mgr pub;
   std::jmp_buf jump;
@@ -60,8 +60,11 @@ void jpeg_check_exit(j_common_ptr c) {
 
 void jpeg_check_silent(j_common_ptr) {}
 
-// No C++ object with a destructor lives in this frame: longjmp leaves it.
-void run_jpeg_check(const unsigned char* data, unsigned long size, JpegCheck* e) {
+// No C++ object with a destructor lives in this frame: longjmp leaves it. The pixels are
+// kept (out->channels set) only for the colour spaces read_image takes from here: grey
+// (one component) and RGB (three); an abbreviated JPEG without Huffman tables (Motion
+// JPEG), to which OpenCV adds its own, and CMYK are decoded for the check only.
+void run_jpeg_decode(const unsigned char* data, unsigned long size, JpegCheck* e, JpegDecode* out) {
   jpeg_decompress_struct cinfo;
   std::memset(&cinfo, 0, sizeof cinfo);
   cinfo.err = jpeg_std_error(&e->pub);
@@ -69,21 +72,35 @@ void run_jpeg_check(const unsigned char* data, unsigned long size, JpegCheck* e)
   e->pub.error_exit = jpeg_check_exit;
   e->pub.output_message = jpeg_check_silent;
   if (setjmp(e->jump)) {
+    out->channels = 0;
     jpeg_destroy_decompress(&cinfo);
     return;
   }
   jpeg_create_decompress(&cinfo);
   jpeg_mem_src(&cinfo, data, size);
   jpeg_read_header(&cinfo, TRUE);
-  cinfo.scale_num = 1;
-  cinfo.scale_denom = 8;
-  cinfo.dct_method = JDCT_IFAST;
-  cinfo.do_fancy_upsampling = FALSE;
-  cinfo.do_block_smoothing = FALSE;
+  bool has_tables = false;
+  for (int t = 0; t < NUM_HUFF_TBLS; ++t) has_tables |= cinfo.dc_huff_tbl_ptrs[t] || cinfo.ac_huff_tbl_ptrs[t];
+  const bool keep = (has_tables || cinfo.arith_code) &&
+                    (cinfo.out_color_space == JCS_GRAYSCALE || cinfo.out_color_space == JCS_RGB);
   jpeg_start_decompress(&cinfo);
-  JSAMPARRAY row = (*cinfo.mem->alloc_sarray)(reinterpret_cast<j_common_ptr>(&cinfo), JPOOL_IMAGE,
-                                              cinfo.output_width * static_cast<JDIMENSION>(cinfo.output_components), 1);
-  while (cinfo.output_scanline < cinfo.output_height) jpeg_read_scanlines(&cinfo, row, 1);
+  const std::size_t row_bytes = static_cast<std::size_t>(cinfo.output_width) * cinfo.output_components;
+  JSAMPROW scratch = nullptr;
+  if (keep) {
+    out->pixels.resize(row_bytes * cinfo.output_height);
+  } else {
+    scratch = (*cinfo.mem->alloc_sarray)(reinterpret_cast<j_common_ptr>(&cinfo), JPOOL_IMAGE,
+                                         static_cast<JDIMENSION>(row_bytes), 1)[0];
+  }
+  while (cinfo.output_scanline < cinfo.output_height) {
+    JSAMPROW row = keep ? out->pixels.data() + row_bytes * cinfo.output_scanline : scratch;
+    jpeg_read_scanlines(&cinfo, &row, 1);
+  }
+  if (keep) {
+    out->width = static_cast<int>(cinfo.output_width);
+    out->height = static_cast<int>(cinfo.output_height);
+    out->channels = cinfo.output_components;
+  }
   jpeg_finish_decompress(&cinfo);
   jpeg_destroy_decompress(&cinfo);
 }
@@ -354,21 +371,21 @@ class HuffmanScanCheck {
 
 }  // namespace
 
-std::string jpeg_libjpeg_damage(std::string_view b) {
-  JpegCheck e;
-  run_jpeg_check(reinterpret_cast<const unsigned char*>(b.data()), static_cast<unsigned long>(b.size()), &e);
-  if (e.damage == 0 && !e.fatal) return "";
-  std::string why = "libjpeg: " + std::string(e.first);
-  if (e.damage > 1) why += "; " + std::to_string(e.damage - 1) + " more warning" + (e.damage > 2 ? "s" : "");
-  return why;
-}
-
 JpegScanCheck jpeg_scan_damage(std::string_view bytes) { return HuffmanScanCheck(bytes).run(); }
 
-std::string jpeg_damage(std::string_view bytes) {
-  std::string why = jpeg_libjpeg_damage(bytes);
-  if (why.empty()) why = jpeg_scan_damage(bytes).damage;
-  return why.empty() ? "" : "truncated or corrupt JPEG data (" + why + ")";
+JpegDecode jpeg_decode(std::string_view b) {
+  JpegDecode out;
+  JpegCheck e;
+  run_jpeg_decode(reinterpret_cast<const unsigned char*>(b.data()), static_cast<unsigned long>(b.size()), &e, &out);
+  if (out.channels == 0) out.pixels = {};
+  std::string why;
+  if (e.damage > 0 || e.fatal) {
+    why = "libjpeg: " + std::string(e.first);
+    if (e.damage > 1) why += "; " + std::to_string(e.damage - 1) + " more warning" + (e.damage > 2 ? "s" : "");
+  }
+  if (why.empty()) why = jpeg_scan_damage(b).damage;
+  if (!why.empty()) out.damage = "truncated or corrupt JPEG data (" + why + ")";
+  return out;
 }
 
 }  // namespace circlecal

@@ -5,16 +5,9 @@
 // Huffman-coded data loses step, which a cut file always does (docs/errors.md).
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace circlecal {
-
-// libjpeg itself, with an error manager that prints nothing and counts the warnings that
-// mean lost or corrupt data: "Premature end of JPEG file" (no EOI), "Corrupt JPEG data:
-// premature end of data segment", "... extraneous bytes before marker", "bad Huffman
-// code", resync and bad-progression warnings, and any fatal error. Warnings about metadata
-// (JFIF revision, Adobe transform, ICC) are not damage. "" or "libjpeg: MESSAGE[; N more
-// warnings]". Any JPEG coding (baseline, progressive, arithmetic).
-std::string jpeg_libjpeg_damage(std::string_view bytes);
 
 struct JpegScanCheck {
   bool checked = false;  // false: not a sequential Huffman JPEG, or not parseable here
@@ -30,7 +23,21 @@ struct JpegScanCheck {
 // files are not checked (checked = false).
 JpegScanCheck jpeg_scan_damage(std::string_view bytes);
 
-// Both: "" for an intact file, else "truncated or corrupt JPEG data (WHY)".
-std::string jpeg_damage(std::string_view bytes);
+// The file decoded once by libjpeg with its default settings, as OpenCV's imdecode uses
+// them (accurate integer IDCT, fancy upsampling, RGB for three components), and checked by
+// both: libjpeg's error manager prints nothing and counts the warnings that mean lost or
+// corrupt data: "Premature end of JPEG file" (no EOI), "Corrupt JPEG data: premature end of
+// data segment", "... extraneous bytes before marker", "bad Huffman code", resync and
+// bad-progression warnings, and any fatal error; warnings about metadata (JFIF revision,
+// Adobe transform, ICC) are not damage. Then jpeg_scan_damage. Any JPEG coding (baseline,
+// progressive, arithmetic).
+struct JpegDecode {
+  std::string damage;  // "" for an intact file, else "truncated or corrupt JPEG data (WHY)"
+  // The pixels, row-major, 1 (grey) or 3 (R, G, B) channels; channels = 0 when they are
+  // not decoded here (a fatal error, CMYK/YCCK, Motion JPEG without Huffman tables).
+  int width = 0, height = 0, channels = 0;
+  std::vector<unsigned char> pixels;
+};
+JpegDecode jpeg_decode(std::string_view bytes);
 
 }  // namespace circlecal
