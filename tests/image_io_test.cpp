@@ -655,20 +655,6 @@ TEST(ImageIO, JpegsDecodedHereMatchOpenCvToTheBit) {
   EXPECT_EQ(cases, 2 * (2 + 10 + 10));
 }
 
-TEST(ImageIO, RealJpegPhotographsDecodedHereMatchOpenCvToTheBit) {
-  CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
-  int files = 0;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(*test::real_data_dir())) {
-    std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    if (ext != ".jpg" && ext != ".jpeg") continue;
-    const std::string bytes = slurp(e.path().string());
-    EXPECT_EQ(pixels_differing(decode_image(bytes, e.path().string()), opencv_grey_of(bytes)), 0) << e.path();
-    ++files;
-  }
-  EXPECT_GE(files, 20);  // ../shared today: 6 regular, 7 hexagonal, 13 chessboards, 1 Kalibr
-}
-
 TEST(ImageIO, EveryRealPhotographIsAccepted) {
   CIRCLECAL_SKIP_WITHOUT_REAL_DATA();
   int files = 0;
@@ -678,7 +664,10 @@ TEST(ImageIO, EveryRealPhotographIsAccepted) {
     if (ext != ".jpg" && ext != ".jpeg" && ext != ".png" && ext != ".tif" && ext != ".tiff") continue;
     EXPECT_EQ(read(e.path().string(), false).error, "") << e.path();
     if (ext == ".jpg") {
-      EXPECT_TRUE(jpeg_scan_damage(slurp(e.path().string())).checked) << e.path() << " is baseline";
+      const std::string bytes = slurp(e.path().string());
+      EXPECT_TRUE(jpeg_scan_damage(bytes).checked) << e.path() << " is baseline";
+      // Decoded here (jpeg_decode): OpenCV's pixels to the bit.
+      EXPECT_EQ(pixels_differing(decode_image(bytes, e.path().string()), opencv_grey_of(bytes)), 0) << e.path();
     }
     ++files;
   }

@@ -11,42 +11,29 @@
 
 namespace circlecal::util {
 
-// The largest of p[a..b) and m (no NaN).
-inline float max_of(const float* p, int a, int b, float m) {
+// The largest (kLargest) or least of p[a..b) and m (no NaN).
+template <bool kLargest>
+float extreme_of(const float* p, int a, int b, float m) {
+  const auto pick = [](float x, float y) { return kLargest ? std::max(x, y) : std::min(x, y); };
   int i = a;
 #if defined(__SSE2__)
   if (b - a >= 8) {
+    const auto pick4 = [](__m128 x, __m128 y) { return kLargest ? _mm_max_ps(x, y) : _mm_min_ps(x, y); };
     __m128 l0 = _mm_set1_ps(m), l1 = l0;
     for (; i + 8 <= b; i += 8) {
-      l0 = _mm_max_ps(l0, _mm_loadu_ps(p + i));
-      l1 = _mm_max_ps(l1, _mm_loadu_ps(p + i + 4));
+      l0 = pick4(l0, _mm_loadu_ps(p + i));
+      l1 = pick4(l1, _mm_loadu_ps(p + i + 4));
     }
     float lane[4];
-    _mm_storeu_ps(lane, _mm_max_ps(l0, l1));
-    m = std::max(std::max(lane[0], lane[1]), std::max(lane[2], lane[3]));
+    _mm_storeu_ps(lane, pick4(l0, l1));
+    m = pick(pick(lane[0], lane[1]), pick(lane[2], lane[3]));
   }
 #endif
-  for (; i < b; ++i) m = std::max(m, p[i]);
+  for (; i < b; ++i) m = pick(m, p[i]);
   return m;
 }
 
-// The least of p[a..b) and m (no NaN).
-inline float min_of(const float* p, int a, int b, float m) {
-  int i = a;
-#if defined(__SSE2__)
-  if (b - a >= 8) {
-    __m128 l0 = _mm_set1_ps(m), l1 = l0;
-    for (; i + 8 <= b; i += 8) {
-      l0 = _mm_min_ps(l0, _mm_loadu_ps(p + i));
-      l1 = _mm_min_ps(l1, _mm_loadu_ps(p + i + 4));
-    }
-    float lane[4];
-    _mm_storeu_ps(lane, _mm_min_ps(l0, l1));
-    m = std::min(std::min(lane[0], lane[1]), std::min(lane[2], lane[3]));
-  }
-#endif
-  for (; i < b; ++i) m = std::min(m, p[i]);
-  return m;
-}
+inline float max_of(const float* p, int a, int b, float m) { return extreme_of<true>(p, a, b, m); }
+inline float min_of(const float* p, int a, int b, float m) { return extreme_of<false>(p, a, b, m); }
 
 }  // namespace circlecal::util
