@@ -23,9 +23,18 @@ target_include_directories(circlecal
     ${MRCAL_INCLUDE_DIR}
     ${CAIRO_INCLUDE_DIRS}
     ${DEFLATE_INCLUDE_DIRS})
+# OpenCV's imgcodecs is not linked but opened on first use (io/codecs.hpp): on Debian it
+# brings GDAL and ~120 more libraries whose loading was most of every process's start-up.
+# Its headers come with OpenCV's include directory; the path found here is opened first.
+get_target_property(CIRCLECAL_IMGCODECS_LIBRARY opencv_imgcodecs IMPORTED_LOCATION_RELEASE)
+if(NOT CIRCLECAL_IMGCODECS_LIBRARY)
+  get_target_property(CIRCLECAL_IMGCODECS_LIBRARY opencv_imgcodecs LOCATION)
+endif()
+set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp APPEND PROPERTY
+  COMPILE_DEFINITIONS CIRCLECAL_IMGCODECS_LIBRARY="${CIRCLECAL_IMGCODECS_LIBRARY}")
 target_link_libraries(circlecal
   PUBLIC Eigen3::Eigen
-  PRIVATE ${OpenCV_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json JPEG::JPEG ${MRCAL_LIBRARY}
+  PRIVATE opencv_core opencv_imgproc opencv_features2d opencv_calib3d ${CMAKE_DL_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json JPEG::JPEG ${MRCAL_LIBRARY}
     ${CAIRO_LINK_LIBRARIES} ${DEFLATE_LINK_LIBRARIES})
 
 # Install: headers, the library and a CMake package, so that another project's

@@ -245,6 +245,28 @@ TEST(CliDetect, TruncatedJpegIsAnErrorUnlessAllowed) {
   EXPECT_EQ(rows_for(allowed.out, full), 80);
 }
 
+TEST(CliDetect, GreyPngsAndJpegsNeedNoOpenCvCodecs) {
+  // read_image decodes greyscale PNGs and JPEGs itself, and OpenCV's imgcodecs (with GDAL's
+  // ~120 libraries: most of a process's start-up) is opened only when a codec is needed
+  // (io/codecs.hpp): the loader's own log (glibc's LD_DEBUG=libs) says whether it was.
+  TempDir dir;
+  write_jpegs(dir);
+  const std::string png = kDemo + "/view_00.png", jpg = dir.file("full.jpg");
+  const auto loads_codecs = [&](const std::string& args) {
+    setenv("LD_DEBUG", "libs", 1);
+    const auto r = run_app(args);
+    unsetenv("LD_DEBUG");
+    EXPECT_EQ(r.exit_code, 0) << args << ": " << r.err;
+    if (r.err.find("calling init:") == std::string::npos) return -1;  // no loader log (secure mode)
+    return r.err.find("libopencv_imgcodecs") != std::string::npos ? 1 : 0;
+  };
+  const int plain = loads_codecs("detect --grid symmetric:10x8 '" + png + "' '" + jpg + "'");
+  if (plain < 0) GTEST_SKIP() << "the dynamic loader writes no LD_DEBUG log here";
+  EXPECT_EQ(plain, 0) << "detect on a grey PNG and a JPEG opened OpenCV's codecs";
+  // Drawing writes PNGs with OpenCV's encoder: then it is opened.
+  EXPECT_EQ(loads_codecs("detect --grid symmetric:10x8 --draw '" + dir.file("drawn") + "' '" + png + "'"), 1);
+}
+
 TEST(CliCalibrate, TruncatedImageIsAnErrorUnlessAllowedByFlagOrConfig) {
   TempDir dir;
   write_jpegs(dir);

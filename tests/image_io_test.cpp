@@ -2,10 +2,13 @@
 #include <circlecal/error.hpp>
 #include <circlecal/image_io.hpp>
 
+#include "io/codecs.hpp"
 #include "io/jpeg_check.hpp"
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>
+
+#include <dlfcn.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -653,6 +656,20 @@ TEST(ImageIO, JpegsDecodedHereMatchOpenCvToTheBit) {
     }
   }
   EXPECT_EQ(cases, 2 * (2 + 10 + 10));
+}
+
+TEST(ImageIO, CodecSymbolsAreOpenCvsOwnFunctions) {
+  // io/codecs.cpp opens libopencv_imgcodecs on first use and finds cv::imdecode and
+  // cv::imencode by their mangled names; this test binary links the library, so the names
+  // must resolve to the very functions the compiler calls.
+  using Decode = cv::Mat (*)(cv::InputArray, int);
+  using Encode = bool (*)(const cv::String&, cv::InputArray, std::vector<uchar>&, const std::vector<int>&);
+  void* decode = dlsym(RTLD_DEFAULT, circlecal::io_detail::kImdecodeSymbol);
+  void* encode = dlsym(RTLD_DEFAULT, circlecal::io_detail::kImencodeSymbol);
+  ASSERT_NE(decode, nullptr);
+  ASSERT_NE(encode, nullptr);
+  EXPECT_EQ(reinterpret_cast<Decode>(decode), static_cast<Decode>(&cv::imdecode));
+  EXPECT_EQ(reinterpret_cast<Encode>(encode), static_cast<Encode>(&cv::imencode));
 }
 
 TEST(ImageIO, EveryRealPhotographIsAccepted) {

@@ -3,7 +3,8 @@
 #include <circlecal/atomic_file.hpp>
 #include <circlecal/error.hpp>
 
-#include <opencv2/imgcodecs.hpp>
+#include "io/codecs.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -25,7 +26,7 @@ void write_png_atomically(const std::string& path, const cv::Mat& canvas) {
   std::vector<unsigned char> bytes;
   bool ok = false;
   try {
-    ok = cv::imencode(".png", canvas, bytes);
+    ok = io_detail::imencode(".png", canvas, &bytes);
   } catch (const cv::Exception& e) {
     throw Error("cannot write '" + path + "': PNG encoding failed: " + e.what());
   }

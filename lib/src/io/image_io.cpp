@@ -18,7 +18,9 @@
 #include "io/jpeg_check.hpp"
 #include "io/png_decode.hpp"
 
-#include <opencv2/imgcodecs.hpp>
+#include "io/codecs.hpp"
+
+#include <opencv2/imgcodecs.hpp>  // constants; the codecs themselves: io/codecs.hpp
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -381,7 +383,7 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
   if (decoded.empty()) {
     try {
       const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-      decoded = cv::imdecode(buffer, cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+      decoded = io_detail::imdecode(buffer, cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
     } catch (const cv::Exception& e) {
       throw Error(what + "the decoder failed (" + e.msg + ")");
     }
@@ -465,7 +467,7 @@ void write_png(const std::string& path, const GrayImage& image, SampleDepth dept
         out.at<unsigned short>(y, x) = cv::saturate_cast<unsigned short>(std::round(image.at(x, y) * 257.0));
   }
   std::vector<uchar> bytes;
-  if (!cv::imencode(".png", out, bytes)) throw Error("cannot write '" + path + "': PNG encoding failed");
+  if (!io_detail::imencode(".png", out, &bytes)) throw Error("cannot write '" + path + "': PNG encoding failed");
   write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
 }
 

@@ -3,7 +3,8 @@
 
 #include <circlecal/atomic_file.hpp>
 
-#include <opencv2/imgcodecs.hpp>
+#include "io/codecs.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -71,7 +72,7 @@ void write_detection_overlay(const std::string& path, const GrayImage& image, co
   cv::putText(img, text, cv::Point(10, static_cast<int>(30 * scale + 10)), font, 0.7 * scale,
               obs.found() ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
   std::vector<uchar> bytes;
-  if (!cv::imencode(".png", img, bytes)) throw Error("cannot write overlay '" + path + "': PNG encoding failed");
+  if (!io_detail::imencode(".png", img, &bytes)) throw Error("cannot write overlay '" + path + "': PNG encoding failed");
   write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
 }
 

@@ -7,7 +7,9 @@
 #include <circlecal/image_io.hpp>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "io/codecs.hpp"
+
+#include <opencv2/imgcodecs.hpp>  // constants; the codecs themselves: io/codecs.hpp
 #include <opencv2/imgproc.hpp>
 
 #include <filesystem>
@@ -55,7 +57,7 @@ std::string encode(const std::string& path, const cv::Mat& image, std::string ex
   std::vector<uchar> bytes;
   bool ok = false;
   try {
-    ok = cv::imencode(ext, image, bytes);
+    ok = io_detail::imencode(ext, image, &bytes);
   } catch (const cv::Exception& e) {
     throw Error("cannot write '" + path + "': OpenCV cannot encode this image as " + ext + ": " + e.msg);
   }
@@ -78,7 +80,7 @@ void undistort_image_file(const std::string& input, const std::string& output, c
   cv::Mat source;
   try {
     const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-    source = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);
+    source = io_detail::imdecode(buffer, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw Error("cannot read image '" + input + "': the decoder failed (" + e.msg + ")");
   }

@@ -6,10 +6,11 @@
 #include <circlecal/projection_diff.hpp>
 
 #include "geometry/coverage.hpp"
+#include "io/codecs.hpp"
 #include "synth/render_internal.hpp"
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // constants; the codecs themselves: io/codecs.hpp
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -120,8 +121,8 @@ void jpeg_roundtrip(GrayImage* image, int quality) {
   for (int y = 0; y < image->height; ++y)
     for (int x = 0; x < image->width; ++x) u8.at<uchar>(y, x) = cv::saturate_cast<uchar>(image->at(x, y));
   std::vector<uchar> bytes;
-  cv::imencode(".jpg", u8, bytes, {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)});
-  const cv::Mat back = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
+  io_detail::imencode(".jpg", u8, &bytes, {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)});
+  const cv::Mat back = io_detail::imdecode(bytes, cv::IMREAD_GRAYSCALE);
   if (back.rows != image->height || back.cols != image->width) return;  // cannot happen for a valid encode
   for (int y = 0; y < image->height; ++y)
     for (int x = 0; x < image->width; ++x) image->at(x, y) = static_cast<float>(back.at<uchar>(y, x));
