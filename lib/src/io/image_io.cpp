@@ -5,8 +5,8 @@
 // pixels. Formats whose header is not parsed here are refused. Then the file's body is
 // checked for truncation and corruption that the codec would hide (OpenCV returns a cut
 // JPEG as a whole image): JPEG by libjpeg's warnings in the one decode that also gives its
-// pixels, and a block-by-block scan check (jpeg_check.cpp), PNG by its chunk lengths, CRCs and IEND, TIFF by its strip/tile
-// extents. The post-decode checks (size again, channels, depth, NaN/Inf) catch what a
+// pixels, and a block-by-block scan check (jpeg_check.cpp), PNG by its chunk lengths, CRCs
+// and IEND, TIFF by its strip/tile extents. The post-decode checks (size again, channels, depth, NaN/Inf) catch what a
 // header can hide.
 #include "io/bytes.hpp"
 

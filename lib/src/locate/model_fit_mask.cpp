@@ -83,9 +83,9 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
                                               std::pair<int, int>{std::max(1, sb), side - 1}};
   };
   // may_seed[r]: row r may hold a seed. A seed needs v > 0.5 at its own pixel, so a row whose
-  // greys are bounded away from that (their least and largest grey against the light's
-  // range over the row, both affine in x) has none; its v, and that of rows next only to such
-  // rows, is never needed. The margin covers the rounding of v's own computation.
+  // greys are bounded away from that (their extreme towards the dot against the light's
+  // range over the row, both affine in x) has none; its v, and that of rows next only to
+  // such rows, is never needed. The margin covers the rounding of v's own computation.
   std::vector<char> may_seed(static_cast<std::size_t>(height), 0);
   for (int r = 1; r + 1 < height; ++r) {
     const int y = w.y0 + r;
