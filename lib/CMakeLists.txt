@@ -32,10 +32,12 @@ if(NOT CIRCLECAL_IMGCODECS_LIBRARY)
 endif()
 set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/src/io/codecs.cpp APPEND PROPERTY
   COMPILE_DEFINITIONS CIRCLECAL_IMGCODECS_LIBRARY="${CIRCLECAL_IMGCODECS_LIBRARY}")
+set(CIRCLECAL_OPENCV_LINKED ${OpenCV_LIBS})  # the components found at the top, imgcodecs aside
+list(REMOVE_ITEM CIRCLECAL_OPENCV_LINKED opencv_imgcodecs)
 target_link_libraries(circlecal
   PUBLIC Eigen3::Eigen
-  PRIVATE opencv_core opencv_imgproc opencv_features2d opencv_calib3d ${CMAKE_DL_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json JPEG::JPEG ${MRCAL_LIBRARY}
-    ${CAIRO_LINK_LIBRARIES} ${DEFLATE_LINK_LIBRARIES})
+  PRIVATE ${CIRCLECAL_OPENCV_LINKED} ${CMAKE_DL_LIBS} Ceres::ceres yaml-cpp nlohmann_json::nlohmann_json JPEG::JPEG
+    ${MRCAL_LIBRARY} ${CAIRO_LINK_LIBRARIES} ${DEFLATE_LINK_LIBRARIES})
 
 # Install: headers, the library and a CMake package, so that another project's
 # find_package(circlecal) + target_link_libraries(x circlecal::circlecal) works.

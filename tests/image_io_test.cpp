@@ -814,10 +814,7 @@ TEST(ImageIO, GreyPngsDecodedHereMatchOpenCvAndTheWrittenSamples) {
     const GrayImage ours = decode_image(png, "opencv.png");
     cv::Mat f;
     m.convertTo(f, CV_32F, type == CV_8UC1 ? 1.0 : 1.0 / 257.0);
-    int off = 0;
-    for (int y = 0; y < m.rows; ++y)
-      for (int x = 0; x < m.cols; ++x) off += ours.at(x, y) != f.at<float>(y, x);
-    EXPECT_EQ(off, 0) << "type " << type;
+    EXPECT_EQ(pixels_differing(ours, f), 0) << "type " << type;
   }
   // Colour (OpenCV's decoder): the grey of cvtColor, as before.
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(5 * 4 * 3));
@@ -827,12 +824,10 @@ TEST(ImageIO, GreyPngsDecodedHereMatchOpenCvAndTheWrittenSamples) {
   for (int y = 0; y < 4; ++y)
     for (int x = 0; x < 5; ++x)
       for (int c = 0; c < 3; ++c) bgr.at<cv::Vec3b>(y, x)[2 - c] = rgb[(static_cast<std::size_t>(y) * 5 + x) * 3 + c];
-  cv::Mat want;
+  cv::Mat want, want_f;
   cv::cvtColor(bgr, want, cv::COLOR_BGR2GRAY);
-  int off = 0;
-  for (int y = 0; y < 4; ++y)
-    for (int x = 0; x < 5; ++x) off += grey.at(x, y) != static_cast<float>(want.at<std::uint8_t>(y, x));
-  EXPECT_EQ(off, 0);
+  want.convertTo(want_f, CV_32F);
+  EXPECT_EQ(pixels_differing(grey, want_f), 0);
 }
 
 TEST(ImageIO, GreyPngWithBadDataIsStillAClearError) {

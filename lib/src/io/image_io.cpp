@@ -6,8 +6,8 @@
 // checked for truncation and corruption that the codec would hide (OpenCV returns a cut
 // JPEG as a whole image): JPEG by libjpeg's warnings in the one decode that also gives its
 // pixels, and a block-by-block scan check (jpeg_check.cpp), PNG by its chunk lengths, CRCs
-// and IEND, TIFF by its strip/tile extents. The post-decode checks (size again, channels, depth, NaN/Inf) catch what a
-// header can hide.
+// and IEND, TIFF by its strip/tile extents. The post-decode checks (size again, channels,
+// depth, NaN/Inf) catch what a header can hide.
 #include "io/bytes.hpp"
 
 #include <circlecal/error.hpp>
@@ -34,6 +34,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <utility>
 
 namespace circlecal {
 namespace {
@@ -310,13 +311,29 @@ std::string tiff_damage(Bytes b) {
   return "";
 }
 
-// The other formats' decoders in OpenCV refuse a cut file themselves (BMP, PNM/PFM, Sun
-// raster: "Unexpected end of input stream"; WebP, Radiance HDR, OpenEXR: their libraries).
-// A JPEG's is checked where it is decoded (jpeg_decode, decode_image).
-std::string body_damage(Bytes b, const std::string& format) {
-  if (format == "PNG") return png_damage(b);
-  if (format == "TIFF") return tiff_damage(b);
-  return "";
+// The body's damage, and its pixels where they are decoded here: a JPEG by the decode that
+// checks it (jpeg_decode, OpenCV's pixels to the bit), an intact greyscale PNG by
+// decode_gray_png. Empty pixels leave the file to OpenCV, whose other decoders refuse a cut
+// file themselves (BMP, PNM/PFM, Sun raster: "Unexpected end of input stream"; WebP,
+// Radiance HDR, OpenEXR: their libraries).
+struct Body {
+  std::string damage;
+  cv::Mat decoded;
+};
+Body read_body(Bytes b, const std::string& format) {
+  Body out;
+  if (format == "JPEG") {
+    JpegDecode jpeg = jpeg_decode(b);
+    out.damage = std::move(jpeg.damage);
+    if (jpeg.pixels.channels() == 3) cv::cvtColor(jpeg.pixels, out.decoded, cv::COLOR_RGB2GRAY);  // as BGR2GRAY of OpenCV's BGR
+    else out.decoded = jpeg.pixels;
+  } else if (format == "PNG") {
+    out.damage = png_damage(b);
+    if (out.damage.empty()) out.decoded = decode_gray_png(b);
+  } else if (format == "TIFF") {
+    out.damage = tiff_damage(b);
+  }
+  return out;
 }
 
 }  // namespace
@@ -367,19 +384,10 @@ GrayImage decode_image(std::string_view bytes, const std::string& name, const Im
                 " pixels (ImageReadOptions::max_pixels)");
   if (header.format == "OpenEXR" && !exr_enabled())
     throw Error(what + "OpenEXR decoding is disabled in OpenCV; set OPENCV_IO_ENABLE_OPENEXR=1 to allow it");
-  // A JPEG is decoded and checked at once (jpeg_check.hpp; OpenCV's pixels, to the bit).
-  JpegDecode jpeg;
-  if (header.format == "JPEG") jpeg = jpeg_decode(bytes);
-  const std::string damage = header.format == "JPEG" ? jpeg.damage : body_damage(bytes, header.format);
+  Body body = read_body(bytes, header.format);
+  const std::string& damage = body.damage;
   if (!damage.empty() && !options.allow_truncated) throw Error(what + damage);
-  cv::Mat decoded;
-  if (jpeg.channels == 1 || jpeg.channels == 3) {
-    const cv::Mat rows(jpeg.height, jpeg.width, CV_8UC(jpeg.channels), jpeg.pixels.data());
-    if (jpeg.channels == 1) decoded = rows;
-    else cv::cvtColor(rows, decoded, cv::COLOR_RGB2GRAY);  // integer weights: as BGR2GRAY of OpenCV's BGR
-  }
-  // An intact greyscale PNG is decoded here (the same pixels, faster: png_decode.hpp).
-  if (damage.empty() && header.format == "PNG") decoded = decode_gray_png(bytes);
+  cv::Mat decoded = std::move(body.decoded);
   if (decoded.empty()) {
     try {
       const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));

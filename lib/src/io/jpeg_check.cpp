@@ -61,10 +61,10 @@ void jpeg_check_exit(j_common_ptr c) {
 void jpeg_check_silent(j_common_ptr) {}
 
 // No C++ object with a destructor lives in this frame: longjmp leaves it. The pixels are
-// kept (out->channels set) only for the colour spaces read_image takes from here: grey
-// (one component) and RGB (three); an abbreviated JPEG without Huffman tables (Motion
-// JPEG), to which OpenCV adds its own, and CMYK are decoded for the check only.
-void run_jpeg_decode(const unsigned char* data, unsigned long size, JpegCheck* e, JpegDecode* out) {
+// kept only for the colour spaces read_image takes from here: grey (one component) and RGB
+// (three); an abbreviated JPEG without Huffman tables (Motion JPEG), to which OpenCV adds
+// its own, and CMYK are decoded for the check only.
+void run_jpeg_decode(const unsigned char* data, unsigned long size, JpegCheck* e, cv::Mat* pixels) {
   jpeg_decompress_struct cinfo;
   std::memset(&cinfo, 0, sizeof cinfo);
   cinfo.err = jpeg_std_error(&e->pub);
@@ -72,7 +72,7 @@ void run_jpeg_decode(const unsigned char* data, unsigned long size, JpegCheck* e
   e->pub.error_exit = jpeg_check_exit;
   e->pub.output_message = jpeg_check_silent;
   if (setjmp(e->jump)) {
-    out->channels = 0;
+    pixels->release();
     jpeg_destroy_decompress(&cinfo);
     return;
   }
@@ -84,22 +84,17 @@ void run_jpeg_decode(const unsigned char* data, unsigned long size, JpegCheck* e
   const bool keep = (has_tables || cinfo.arith_code) &&
                     (cinfo.out_color_space == JCS_GRAYSCALE || cinfo.out_color_space == JCS_RGB);
   jpeg_start_decompress(&cinfo);
-  const std::size_t row_bytes = static_cast<std::size_t>(cinfo.output_width) * cinfo.output_components;
   JSAMPROW scratch = nullptr;
   if (keep) {
-    out->pixels.resize(row_bytes * cinfo.output_height);
+    pixels->create(static_cast<int>(cinfo.output_height), static_cast<int>(cinfo.output_width),
+                   CV_8UC(cinfo.output_components));
   } else {
     scratch = (*cinfo.mem->alloc_sarray)(reinterpret_cast<j_common_ptr>(&cinfo), JPOOL_IMAGE,
-                                         static_cast<JDIMENSION>(row_bytes), 1)[0];
+                                         cinfo.output_width * static_cast<JDIMENSION>(cinfo.output_components), 1)[0];
   }
   while (cinfo.output_scanline < cinfo.output_height) {
-    JSAMPROW row = keep ? out->pixels.data() + row_bytes * cinfo.output_scanline : scratch;
+    JSAMPROW row = keep ? pixels->ptr<unsigned char>(static_cast<int>(cinfo.output_scanline)) : scratch;
     jpeg_read_scanlines(&cinfo, &row, 1);
-  }
-  if (keep) {
-    out->width = static_cast<int>(cinfo.output_width);
-    out->height = static_cast<int>(cinfo.output_height);
-    out->channels = cinfo.output_components;
   }
   jpeg_finish_decompress(&cinfo);
   jpeg_destroy_decompress(&cinfo);
@@ -376,8 +371,7 @@ JpegScanCheck jpeg_scan_damage(std::string_view bytes) { return HuffmanScanCheck
 JpegDecode jpeg_decode(std::string_view b) {
   JpegDecode out;
   JpegCheck e;
-  run_jpeg_decode(reinterpret_cast<const unsigned char*>(b.data()), static_cast<unsigned long>(b.size()), &e, &out);
-  if (out.channels == 0) out.pixels = {};
+  run_jpeg_decode(reinterpret_cast<const unsigned char*>(b.data()), static_cast<unsigned long>(b.size()), &e, &out.pixels);
   std::string why;
   if (e.damage > 0 || e.fatal) {
     why = "libjpeg: " + std::string(e.first);

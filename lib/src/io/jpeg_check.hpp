@@ -1,11 +1,12 @@
 #pragma once
-// Is a JPEG file's body complete and intact? read_image() (image_io.cpp) asks before
-// OpenCV decodes, because libjpeg decodes a cut or corrupted file without failing (it
-// invents what is missing). JPEG has no checksum: corruption is seen only where the
+// Is a JPEG file's body complete and intact? read_image() (image_io.cpp) asks, and takes
+// the pixels of the decode that tells it, because libjpeg decodes a cut or corrupted file
+// without failing (it invents what is missing). JPEG has no checksum: corruption is seen only where the
 // Huffman-coded data loses step, which a cut file always does (docs/errors.md).
+#include <opencv2/core.hpp>
+
 #include <string>
 #include <string_view>
-#include <vector>
 
 namespace circlecal {
 
@@ -33,10 +34,9 @@ JpegScanCheck jpeg_scan_damage(std::string_view bytes);
 // progressive, arithmetic).
 struct JpegDecode {
   std::string damage;  // "" for an intact file, else "truncated or corrupt JPEG data (WHY)"
-  // The pixels, row-major, 1 (grey) or 3 (R, G, B) channels; channels = 0 when they are
-  // not decoded here (a fatal error, CMYK/YCCK, Motion JPEG without Huffman tables).
-  int width = 0, height = 0, channels = 0;
-  std::vector<unsigned char> pixels;
+  // CV_8UC1 (grey) or CV_8UC3 (R, G, B); empty when not decoded here (a fatal error,
+  // CMYK/YCCK, Motion JPEG without Huffman tables).
+  cv::Mat pixels;
 };
 JpegDecode jpeg_decode(std::string_view bytes);
 
