@@ -658,6 +658,21 @@ TEST(ImageIO, JpegsDecodedHereMatchOpenCvToTheBit) {
   EXPECT_EQ(cases, 2 * (2 + 10 + 10));
 }
 
+TEST(ImageIO, JpegWhoseDecodeFailsPartWayIsAClearErrorOrOpenCvs) {
+  // A fuzzer's input (tests/fuzz/regressions/image/): libjpeg starts the decode, then meets
+  // a fatal error. The decode here keeps no pixels then; the damage is an error naming the
+  // file, and with allow_truncated the file goes to OpenCV as any other it cannot decode.
+  const std::string path =
+      std::string(CIRCLECAL_SOURCE_DIR) + "/tests/fuzz/regressions/image/jpeg_fatal_error_after_start.jpg";
+  const std::string bytes = slurp(path);
+  EXPECT_TRUE(jpeg_decode(bytes).pixels.empty());
+  EXPECT_NE(jpeg_decode(bytes).damage.find("truncated or corrupt JPEG data (libjpeg: "), std::string::npos);
+  EXPECT_NE(read(path, false).error.find("cannot read image '" + path + "': truncated or corrupt JPEG data"),
+            std::string::npos);
+  const Outcome allowed = read(path, true);
+  EXPECT_NE(allowed.warning.find("decoded anyway (allow_truncated)"), std::string::npos) << allowed.error;
+}
+
 TEST(ImageIO, CodecSymbolsAreOpenCvsOwnFunctions) {
   // io/codecs.cpp opens libopencv_imgcodecs on first use and finds cv::imdecode and
   // cv::imencode by their mangled names; this test binary links the library, so the names

@@ -325,7 +325,7 @@ Body read_body(Bytes b, const std::string& format) {
   if (format == "JPEG") {
     JpegDecode jpeg = jpeg_decode(b);
     out.damage = std::move(jpeg.damage);
-    if (jpeg.pixels.channels() == 3) cv::cvtColor(jpeg.pixels, out.decoded, cv::COLOR_RGB2GRAY);  // as BGR2GRAY of OpenCV's BGR
+    if (!jpeg.pixels.empty() && jpeg.pixels.channels() == 3) cv::cvtColor(jpeg.pixels, out.decoded, cv::COLOR_RGB2GRAY);  // as BGR2GRAY of OpenCV's BGR
     else out.decoded = jpeg.pixels;
   } else if (format == "PNG") {
     out.damage = png_damage(b);

@@ -72,7 +72,7 @@ void run_jpeg_decode(const unsigned char* data, unsigned long size, JpegCheck* e
   e->pub.error_exit = jpeg_check_exit;
   e->pub.output_message = jpeg_check_silent;
   if (setjmp(e->jump)) {
-    pixels->release();
+    *pixels = cv::Mat();  // empty and of no type (release() would keep CV_8UC3)
     jpeg_destroy_decompress(&cinfo);
     return;
   }
