@@ -55,6 +55,7 @@
 #include "locate/model_fit_solver.hpp"
 #include "locate/model_fit_start.hpp"
 #include "util/finite.hpp"
+#include "util/row_extrema.hpp"
 
 namespace circlecal {
 
@@ -125,10 +126,8 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       if (!util::all_finite(row + search.x0, search.x1 - search.x0 + 1)) {
         return fail(LocateStatus::invalid_input, "non-finite pixel in the window");
       }
-      for (int x = search.x0; x <= search.x1; ++x) {
-        lo = std::min(lo, row[x]);
-        hi = std::max(hi, row[x]);
-      }
+      lo = util::min_of(row, search.x0, search.x1 + 1, lo);
+      hi = util::max_of(row, search.x0, search.x1 + 1, hi);
     }
     if (!(hi - lo >= options_.min_contrast)) {
       return fail(LocateStatus::no_contrast, "dot and background greys differ by less than min_contrast");
@@ -372,7 +371,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
   r.center_px = Eigen::Vector2d(x[kCx], x[kCy]);
   if (centroid_) {
     Eigen::Vector2d delta;
-    if (centroid_correction(image, x, win, spans, &delta) && delta.norm() < 0.5) r.center_px += delta;
+    if (centroid_correction(image, x, model.row_sums(), spans, &delta) && delta.norm() < 0.5) r.center_px += delta;
   }
   r.radius_px = std::sqrt(a * b);
   r.ellipse.center_px = r.center_px;

@@ -176,72 +176,81 @@ void blur_coverage(const Eigen::Vector2d& c, const Eigen::Matrix2d& A, const Ker
 }
 
 // The light, refitted (affine background and contrast, as in the fit) by least squares on
-// the fit pixels off the band (within band_px of the boundary): phi = (1, B, u, v, B u, B v). Per row v
-// is constant, so the normal equations are assembled from per-row sums. *interior counts
-// the pixels inside the dot beyond the band (its interior).
+// the fit pixels off the band (within band_px of the boundary): phi = (1, B, u, v, B u, B v).
+// Per row v is constant, so the normal equations are assembled from per-row sums: those
+// of the runs where B is constant (0 outside the box and beyond the outer chord, the
+// kernel's whole-cell sum inside the inner one) from the row sums, the computed cells'
+// one by one. *interior counts the pixels inside the dot beyond the band (its interior).
 Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vector<Span>& fit_spans,
-                                        const CoverageBox& box, const Light& fitted, double band_px, int* interior) {
+                                        const CoverageBox& box, const RowSums& sums, double band_px, int* interior) {
   Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+  const Window& win = sums.win;
+  const double inv_s = win.radius > 0.0 ? 1.0 / win.radius : 1.0;
   *interior = 0;
   for (const Span& sp : fit_spans) {
     const float* row = image.pixels.data() + static_cast<std::size_t>(sp.y) * image.width;
     const bool row_in_box = sp.y >= box.y0 && sp.y < box.y0 + box.h;
     double s1 = 0, sb = 0, sbb = 0, su = 0, sbu = 0, sbbu = 0, suu = 0, sbuu = 0, sbbuu = 0;
     double si = 0, sib = 0, siu = 0, sibu = 0;
-    // The sums without B (all a pixel outside the box, where B = 0, adds); du and I out.
-    const auto add_light = [&](int px, double* du, double* I) {
-      *du = (px - fitted.cx) * fitted.inv_s;
-      *I = row[px];
-      s1 += 1.0;
-      su += *du;
-      suu += *du * *du;
-      si += *I;
-      siu += *I * *du;
-    };
-    const auto outside = [&](int xa, int xb) {
-      double du, I;
-      for (int px = xa; px < xb; ++px) add_light(px, &du, &I);
+    // The pixels [xa, xb) of the span, all of blurred coverage B.
+    const auto constant = [&](int xa, int xb, double B) {
+      if (xb <= xa) return;
+      const RowSums::Run r = sums.run(sp.y, xa, xb - xa);
+      s1 += r.n;
+      su += r.su;
+      suu += r.suu;
+      si += r.si;
+      siu += r.siu;
+      if (B == 0.0) return;
+      sb += B * r.n;
+      sbb += B * B * r.n;
+      sbu += B * r.su;
+      sbbu += B * B * r.su;
+      sbuu += B * r.suu;
+      sbbuu += B * B * r.suu;
+      sib += B * r.si;
+      sibu += B * r.siu;
     };
     const int bx0 = row_in_box ? std::clamp(box.x0, sp.x_begin, sp.x_end) : sp.x_end;
     const int bx1 = row_in_box ? std::clamp(box.x0 + box.w, bx0, sp.x_end) : sp.x_end;
-    // A pixel off the band with blurred coverage B (B = 0 adds nothing to the B sums).
-    const auto add_lit = [&](int px, double B) {
-      double du, I;
-      add_light(px, &du, &I);
-      sb += B;
-      sbb += B * B;
-      sbu += B * du;
-      sbbu += B * B * du;
-      sbuu += B * du * du;
-      sbbuu += B * B * du * du;
-      sib += I * B;
-      sibu += I * B * du;
-    };
-    outside(sp.x_begin, bx0);
+    constant(sp.x_begin, bx0, 0.0);
     if (bx0 < bx1) {
       const RowCells& rc = box.rows[static_cast<std::size_t>(sp.y - box.y0)];
       const int lo = box.x0 + rc.lo, ia = box.x0 + rc.ia, ib = box.x0 + rc.ib, hi = box.x0 + rc.hi;
+      // A computed cell off the band, with its blurred coverage B.
       const auto computed = [&](int xa, int xb) {
         for (int px = std::max(xa, bx0); px < std::min(xb, bx1); ++px) {
           const std::size_t i = box.index(px, sp.y);
           const double d = box.edge_px[i];
           if (std::abs(d) <= band_px) continue;
           *interior += d < -band_px;
-          add_lit(px, box.blurred[i]);
+          const double B = box.blurred[i], du = (px - win.cx) * inv_s, I = row[px];
+          s1 += 1.0;
+          su += du;
+          suu += du * du;
+          si += I;
+          siu += I * du;
+          sb += B;
+          sbb += B * B;
+          sbu += B * du;
+          sbbu += B * B * du;
+          sbuu += B * du * du;
+          sbbuu += B * B * du * du;
+          sib += I * B;
+          sibu += I * B * du;
         }
       };
-      outside(bx0, std::clamp(lo, bx0, bx1));
+      constant(bx0, std::clamp(lo, bx0, bx1), 0.0);
       computed(lo, ia);
-      for (int px = std::max(ia, bx0); px < std::min(ib, bx1); ++px) {
-        ++*interior;
-        add_lit(px, box.inner_blurred);
-      }
+      const int ja = std::max(ia, bx0), jb = std::min(ib, bx1);
+      if (ja < jb) *interior += jb - ja;
+      constant(ja, jb, box.inner_blurred);
       computed(ib, hi);
-      outside(std::clamp(hi, bx0, bx1), bx1);
+      constant(std::clamp(hi, bx0, bx1), bx1, 0.0);
     }
-    outside(bx1, sp.x_end);
-    const double v = (sp.y - fitted.cy) * fitted.inv_s, v2 = v * v;
+    constant(bx1, sp.x_end, 0.0);
+    const double v = (sp.y - win.cy) * inv_s, v2 = v * v;
     const double n[6][6] = {{s1, sb, su, v * s1, sbu, v * sb},
                             {0, sbb, sbu, v * sb, sbbu, v * sbb},
                             {0, 0, suu, v * su, sbuu, v * sbu},
@@ -258,8 +267,9 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
 
 }  // namespace
 
-bool centroid_correction(const GrayImage& image, const Params& x, const Window& fit_window,
+bool centroid_correction(const GrayImage& image, const Params& x, const RowSums& sums,
                          const std::vector<Span>& fit_spans, Eigen::Vector2d* delta) {
+  const Window& fit_window = sums.win;
   const Eigen::Matrix2d A = matrix_of(x);
   const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
   const double sigma = sigma_of_t(x[kT]);
@@ -296,9 +306,8 @@ bool centroid_correction(const GrayImage& image, const Params& x, const Window& 
   // bend (the odd harmonics of the boundary) looks like a light gradient to the fit, which
   // then takes it out of the band's residual. The interior and the ring do not see the
   // bend, so this light leaves it in the residual.
-  const Light fitted(x, fit_window);
   int interior = 0;
-  const Eigen::Matrix<double, 6, 1> l = relit_light(image, fit_spans, box, fitted, band, &interior);
+  const Eigen::Matrix<double, 6, 1> l = relit_light(image, fit_spans, box, sums, band, &interior);
   Params relit = x;
   // A narrow interior makes the contrast's slopes noise (they then cost more than the bend
   // they recover, which is small on small dots anyway): the fit's light is kept there.

@@ -20,7 +20,8 @@ namespace circlecal::model_fit_detail {
 // calibration's bias model predicts exactly this centroid (circlecal/circle_image.hpp).
 // Returns false (no correction) when the band leaves the image, holds clutter, or a ring
 // just beyond it is not background (a neighbour's edge close enough to reach the band).
-bool centroid_correction(const GrayImage& image, const Params& x, const Window& fit_window,
+// `sums` are the fit window's (Model::row_sums), fit_spans the fit's pixels.
+bool centroid_correction(const GrayImage& image, const Params& x, const RowSums& sums,
                          const std::vector<Span>& fit_spans, Eigen::Vector2d* delta);
 
 }  // namespace circlecal::model_fit_detail

@@ -134,30 +134,68 @@ void folded_pass_dt(const double* s0, const double* s1, std::ptrdiff_t stride, c
 
 }  // namespace
 
+void bind_row_sums(const GrayImage& image, const Window& window, RowSums* out) {
+  out->win = window;
+  const int side = window.side(), rows = window.y1 - window.y0 + 1;
+  const std::size_t n = side > 0 && rows > 0 ? static_cast<std::size_t>(side + 1) * rows : 0;
+  out->i.resize(n);
+  out->iu.resize(n);
+  out->ii.resize(n);
+  const double inv_s = window.radius > 0.0 ? 1.0 / window.radius : 1.0;
+  // kRows rows at a time, interleaved: each row's sums are a chain of dependent additions,
+  // so one row at a time waits on their latency. The group's sums run over the union of its
+  // rows' disc chords, [qa, qb) in window columns: 0 before it, its total after it.
+  constexpr int kRows = 4;
+  for (int r0 = 0; r0 < rows && side > 0; r0 += kRows) {
+    const int nr = std::min(kRows, rows - r0);
+    int qa = side, qb = 0;
+    for (int r = r0; r < r0 + nr; ++r) {
+      int xa, xb;
+      if (!disc_chord(window, window.y0 + r, &xa, &xb) || xb < xa) continue;
+      qa = std::min(qa, xa - window.x0);
+      qb = std::max(qb, xb - window.x0 + 1);
+    }
+    if (qb <= qa) qa = qb = 0;
+    const float* row[kRows];
+    double* si_out[kRows];
+    double* siu_out[kRows];
+    double* sii_out[kRows];
+    double si[kRows] = {}, siu[kRows] = {}, sii[kRows] = {};
+    for (int l = 0; l < kRows; ++l) {
+      const int r = r0 + std::min(l, nr - 1);  // a short group repeats its last row
+      row[l] = image.pixels.data() + static_cast<std::size_t>(window.y0 + r) * image.width + window.x0;
+      const std::size_t o = static_cast<std::size_t>(r) * (side + 1);
+      si_out[l] = out->i.data() + o;
+      siu_out[l] = out->iu.data() + o;
+      sii_out[l] = out->ii.data() + o;
+      std::fill(si_out[l], si_out[l] + qa + 1, 0.0);
+      std::fill(siu_out[l], siu_out[l] + qa + 1, 0.0);
+      std::fill(sii_out[l], sii_out[l] + qa + 1, 0.0);
+    }
+    for (int q = qa; q < qb; ++q) {
+      const double u = (window.x0 + q - window.cx) * inv_s;
+      for (int l = 0; l < kRows; ++l) {
+        const double I = row[l][q];
+        si[l] += I;
+        siu[l] += I * u;
+        sii[l] += I * I;
+        si_out[l][q + 1] = si[l];
+        siu_out[l][q + 1] = siu[l];
+        sii_out[l][q + 1] = sii[l];
+      }
+    }
+    for (int l = 0; l < kRows; ++l) {
+      std::fill(si_out[l] + qb + 1, si_out[l] + side + 1, si[l]);
+      std::fill(siu_out[l] + qb + 1, siu_out[l] + side + 1, siu[l]);
+      std::fill(sii_out[l] + qb + 1, sii_out[l] + side + 1, sii[l]);
+    }
+  }
+}
+
 void Model::bind(const GrayImage* image, const Window& window) {
   image_ = image;
   win_ = window;
-  const int side = win_.side(), rows = win_.y1 - win_.y0 + 1;
-  const std::size_t n = side > 0 && rows > 0 ? static_cast<std::size_t>(side + 1) * rows : 0;
-  sum_i_.resize(n);
-  sum_iu_.resize(n);
-  sum_ii_.resize(n);
-  const double inv_s = win_.radius > 0.0 ? 1.0 / win_.radius : 1.0;
-  for (int r = 0; r < rows && side > 0; ++r) {
-    const float* row = image_->pixels.data() + static_cast<std::size_t>(win_.y0 + r) * image_->width + win_.x0;
-    const std::size_t o = static_cast<std::size_t>(r) * (side + 1);
-    double si = 0.0, siu = 0.0, sii = 0.0;
-    sum_i_[o] = sum_iu_[o] = sum_ii_[o] = 0.0;
-    for (int q = 0; q < side; ++q) {
-      const double I = row[q], u = (win_.x0 + q - win_.cx) * inv_s;
-      si += I;
-      siu += I * u;
-      sii += I * I;
-      sum_i_[o + q + 1] = si;
-      sum_iu_[o + q + 1] = siu;
-      sum_ii_[o + q + 1] = sii;
-    }
-  }
+  bind_row_sums(*image, window, &sums_);
 }
 
 void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev) {
@@ -313,17 +351,13 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
     o1_.resize(static_cast<std::size_t>(gw));
   }
   // A run of n constant pixels from px0 in row y: residual base0 + slope u - I, its sums
-  // from the row's prefix sums of I, I u, I² and the closed forms of Σ u, Σ u².
-  const int side = win_.side();
+  // from the row sums.
   const auto constant = [&](int y, int px0, int n, double v, bool inside) {
     if (n <= 0) return;
     const double hr = h + hy * v, kr = k + ky * v;
     const double base0 = inside ? hr + kr : hr, slope = inside ? hx + kx : hx;
-    const std::size_t a = static_cast<std::size_t>(y - win_.y0) * (side + 1) + (px0 - win_.x0), b = a + n;
-    const double si = sum_i_[b] - sum_i_[a], siu = sum_iu_[b] - sum_iu_[a], sii = sum_ii_[b] - sum_ii_[a];
-    const double d = px0 - win_.cx, nn = n, t1 = 0.5 * nn * (nn - 1.0), t2 = t1 * (2.0 * nn - 1.0) / 3.0;
-    const double su = (nn * d + t1) * inv_s;
-    const double suu = (nn * d * d + 2.0 * d * t1 + t2) * inv_s * inv_s;
+    const RowSums::Run run = sums_.run(y, px0, n);
+    const double nn = run.n, su = run.su, suu = run.suu, si = run.si, siu = run.siu, sii = run.sii;
     const double c1 = nn * base0 + slope * su - si;
     const double cu = base0 * su + slope * suu - siu;
     const double c2 = nn * base0 * base0 + 2.0 * base0 * slope * su + slope * slope * suu - 2.0 * (base0 * si + slope * siu) + sii;

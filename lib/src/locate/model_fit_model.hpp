@@ -4,6 +4,8 @@
 
 #include <circlecal/image.hpp>
 
+#include "util/byte_scan.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -161,29 +163,36 @@ struct Window {
   std::size_t size() const { return static_cast<std::size_t>(side()) * static_cast<std::size_t>(y1 - y0 + 1); }
 };
 
+// The disc's pixels [*xa, *xb] of row y (within the square); false when the row misses
+// the disc.
+inline bool disc_chord(const Window& w, int y, int* xa, int* xb) {
+  const double dy = y - w.cy;
+  const double rem = w.radius * w.radius - dy * dy;
+  if (rem < 0.0) return false;
+  const double wx = std::sqrt(rem);
+  *xa = std::max(w.x0, static_cast<int>(std::ceil(w.cx - wx)));
+  *xb = std::min(w.x1, static_cast<int>(std::floor(w.cx + wx)));
+  return true;
+}
+
 // Runs of disc pixels, skipping those flagged in `excluded` (square-sized, row-major).
 inline std::vector<Span> disc_spans(const Window& w, const std::vector<std::uint8_t>* excluded) {
   std::vector<Span> spans;
   const int side = w.side();
-  const double r2 = w.radius * w.radius;
   for (int y = w.y0; y <= w.y1; ++y) {
-    const double dy = y - w.cy;
-    const double rem = r2 - dy * dy;
-    if (rem < 0.0) continue;
-    const double wx = std::sqrt(rem);
-    const int xa = std::max(w.x0, static_cast<int>(std::ceil(w.cx - wx)));
-    const int xb = std::min(w.x1, static_cast<int>(std::floor(w.cx + wx)));
+    int xa, xb;
+    if (!disc_chord(w, y, &xa, &xb)) continue;
     if (!excluded) {
       if (xb >= xa) spans.push_back({y, xa, xb + 1});
       continue;
     }
+    // In the row's columns q = x - x0: runs of kept (0) flags in [qa, qb].
     const std::uint8_t* row = excluded->data() + static_cast<std::size_t>(y - w.y0) * side;
-    int x = xa;
-    while (x <= xb) {
-      while (x <= xb && row[x - w.x0]) ++x;
-      const int begin = x;
-      while (x <= xb && !row[x - w.x0]) ++x;
-      if (x > begin) spans.push_back({y, begin, x});
+    const int qa = xa - w.x0, qb = xb - w.x0;
+    for (int q = qa; q <= qb;) {
+      const int begin = util::find_forward<true>(row, q, qb + 1, 0);  // the next kept pixel
+      q = util::find_forward<false>(row, begin, qb + 1, 0);           // the next excluded one
+      if (q > begin) spans.push_back({y, begin + w.x0, q + w.x0});
     }
   }
   return spans;
@@ -200,6 +209,37 @@ struct Light {
   double background(double px, double py) const { return h + (hx * (px - cx) + hy * (py - cy)) * inv_s; }
   double contrast(double px, double py) const { return k + (kx * (px - cx) + ky * (py - cy)) * inv_s; }
 };
+
+// Per window row, prefix sums over its columns of the grey I, I u and I² (u = (x - cx) /
+// radius, the light's coordinate, see Light): the sums over any run of the row's disc
+// pixels in O(1) (the sums start at the disc, shared by each four rows). Row r's sums are
+// at [r * (side + 1), (r + 1) * (side + 1)).
+struct RowSums {
+  Window win;
+  std::vector<double> i, iu, ii;
+  // The sums over the n pixels of row y from px0 (inside the window): Σ1, Σu and Σu² in
+  // closed form, ΣI, ΣI u and ΣI² from the prefix sums.
+  struct Run {
+    double n = 0.0, su = 0.0, suu = 0.0, si = 0.0, siu = 0.0, sii = 0.0;
+  };
+  Run run(int y, int px0, int n) const {
+    Run s;
+    const int side = win.side();
+    const double inv_s = win.radius > 0.0 ? 1.0 / win.radius : 1.0;
+    const std::size_t a = static_cast<std::size_t>(y - win.y0) * (side + 1) + (px0 - win.x0), b = a + n;
+    s.si = i[b] - i[a];
+    s.siu = iu[b] - iu[a];
+    s.sii = ii[b] - ii[a];
+    const double d = px0 - win.cx, nn = n, t1 = 0.5 * nn * (nn - 1.0), t2 = t1 * (2.0 * nn - 1.0) / 3.0;
+    s.n = nn;
+    s.su = (nn * d + t1) * inv_s;
+    s.suu = (nn * d * d + 2.0 * d * t1 + t2) * inv_s * inv_s;
+    return s;
+  }
+};
+
+// The sums of `window`'s rows of `image` (re-using out's buffers).
+void bind_row_sums(const GrayImage& image, const Window& window, RowSums* out);
 
 // ---------------------------------------------------------------------------------------
 // The model and its normal equations.
@@ -312,6 +352,8 @@ class Model {
   // Per-thread instances re-use their buffers across calls; bind() before evaluating.
   void bind(const GrayImage* image, const Window& window);
   void evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev);
+  // The bound window's row sums (model_centroid's correction re-uses them).
+  const RowSums& row_sums() const { return sums_; }
 
  private:
   void resize(std::size_t n) {
@@ -331,10 +373,7 @@ class Model {
 
   const GrayImage* image_ = nullptr;
   Window win_;
-  // Per window row, prefix sums over its columns of the grey I, I u and I² (u as in the
-  // light): the constant pixels' cost and light gradient from them, O(1) per run. Row r's
-  // sums are at [r * (side + 1), (r + 1) * (side + 1)).
-  std::vector<double> sum_i_, sum_iu_, sum_ii_;
+  RowSums sums_;  // the constant pixels' cost and light gradient from them, O(1) per run
   // Grid buffers, row-major gw x gh (60 bytes a cell), reused across evaluations. T1_, TJ_
   // and Rg_ are zero outside the cells an evaluation writes, which it resets before
   // returning.

@@ -1,6 +1,8 @@
 // model_fit's start (see model_fit.cpp for the method).
 #include "locate/model_fit_start.hpp"
 
+#include "util/byte_scan.hpp"
+#include "util/float_bounds.hpp"
 #include "util/stats.hpp"
 
 #include <algorithm>
@@ -62,14 +64,17 @@ Labels label_component(const GrayImage& image, const Window& s, double threshold
   Labels L;
   const int side = s.side();
   const int height = s.y1 - s.y0 + 1;
-  L.label.assign(s.size(), 0);
+  L.label.resize(s.size());
+  // Compared with the float that splits the floats as the threshold does (a comparison of
+  // floats vectorises; one of a float with a double does not).
+  const float t = dark ? util::least_float_not_below(threshold) : util::largest_float_not_above(threshold);
   for (int y = s.y0; y <= s.y1; ++y) {
     const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width + s.x0;
     std::uint8_t* lab = L.label.data() + static_cast<std::size_t>(y - s.y0) * side;
     if (dark) {
-      for (int q = 0; q < side; ++q) lab[q] = row[q] < threshold ? 2 : 0;
+      for (int q = 0; q < side; ++q) lab[q] = row[q] < t ? 2 : 0;
     } else {
-      for (int q = 0; q < side; ++q) lab[q] = row[q] > threshold ? 2 : 0;
+      for (int q = 0; q < side; ++q) lab[q] = row[q] > t ? 2 : 0;
     }
   }
   const int sx = seed_x - s.x0, sy = seed_y - s.y0;
@@ -86,9 +91,8 @@ Labels label_component(const GrayImage& image, const Window& s, double threshold
     stack.pop_back();
     std::uint8_t* lab = L.label.data() + static_cast<std::size_t>(py) * side;
     if (lab[px] != 2) continue;
-    int a = px, b = px;
-    while (a > 0 && lab[a - 1] == 2) --a;
-    while (b + 1 < side && lab[b + 1] == 2) ++b;
+    const int a = util::find_backward<false>(lab, 0, px, 2) + 1;
+    const int b = util::find_forward<false>(lab, px + 1, side, 2) - 1;
     std::fill(lab + a, lab + b + 1, 1);
     // Moments of the run [a, b] about the seed.
     const double n = b - a + 1;
@@ -108,9 +112,11 @@ Labels label_component(const GrayImage& image, const Window& s, double threshold
     if (a == 0 || b == side - 1 || py == 0 || py == height - 1) L.touches_edge = true;
     for (const int ny : {py - 1, py + 1}) {
       if (ny < 0 || ny >= height) continue;
+      // The first pixel of each run of 2s that meets [a, b] (at a, or where a run starts).
       const std::uint8_t* nl = L.label.data() + static_cast<std::size_t>(ny) * side;
-      for (int q = a; q <= b; ++q) {
-        if (nl[q] == 2 && (q == a || nl[q - 1] != 2)) stack.push_back({q, ny});
+      for (int q = util::find_forward<true>(nl, a, b + 1, 2); q <= b;
+           q = util::find_forward<true>(nl, util::find_forward<false>(nl, q + 1, b + 1, 2), b + 1, 2)) {
+        stack.push_back({q, ny});
       }
     }
   }
@@ -127,12 +133,12 @@ std::vector<std::uint8_t> dilate(const std::vector<std::uint8_t>& in, int side, 
   widened.reset(height);
   for (int y = 0; y < height; ++y) {
     const std::uint8_t* src = in.data() + static_cast<std::size_t>(y) * side;
-    for (const std::uint8_t* p = src;;) {
-      const std::uint8_t* fa = std::find_if(p, src + side, [](std::uint8_t v) { return v != 0; });
-      if (fa == src + side) break;
-      const std::uint8_t* fb = std::find(fa + 1, src + side, std::uint8_t{0});
-      widened.add(static_cast<int>(fa - src) - r, static_cast<int>(fb - src) + r, 0, side);
-      p = fb;
+    for (int q = 0;;) {
+      const int fa = util::find_forward<false>(src, q, side, 0);  // a run of flags [fa, fb)
+      if (fa == side) break;
+      const int fb = util::find_forward<true>(src, fa + 1, side, 0);
+      widened.add(fa - r, fb + r, 0, side);
+      q = fb;
     }
     widened.end_row();
   }
@@ -178,21 +184,39 @@ bool component_ellipse(const Labels& L, EllipseGuess* e) {
 }
 
 // The pixels of `sub` within unit-frame distance [lo, hi] of `ref`, not labelled 2 (other
-// objects) in the search window's labels; f(x, y) for each.
+// objects) in the search window's labels; f(x, y) for each, in row order. Each pixel is
+// tested, but only those of a row's chord of the outer ellipse minus that of the inner
+// one (each rounded by a pixel towards the tested side) are visited.
 template <typename F>
 void for_near(const Window& sub, const Window& search, const Labels& labels, const EllipseGuess& ref, double lo,
               double hi, const F& f) {
   const Eigen::Matrix2d M = ref.inverse();
+  const Eigen::Vector2d m = M.col(0);
   const double lo2 = lo > 0.0 ? lo * lo : -1.0, hi2 = hi * hi;
   const int side = search.side();
   for (int y = sub.y0; y <= sub.y1; ++y) {
     const std::uint8_t* lab = labels.label.data() + static_cast<std::size_t>(y - search.y0) * side - search.x0;
-    Eigen::Vector2d q = M * (Eigen::Vector2d(sub.x0, y) - ref.c);
-    for (int x = sub.x0; x <= sub.x1; ++x, q += M.col(0)) {
-      const double d2 = q.squaredNorm();
-      if (d2 > hi2 || d2 < lo2 || lab[x] == 2) continue;
-      f(x, y);
+    const Eigen::Vector2d q0 = M * (Eigen::Vector2d(sub.x0, y) - ref.c);
+    double qa, qb;
+    if (!chord_roots(q0, m, hi, &qa, &qb)) continue;
+    const int xa = clamped_floor(sub.x0 + qa - 1.0, sub.x0, sub.x1 + 1);
+    const int xb = clamped_ceil(sub.x0 + qb + 1.0, sub.x0 - 1, sub.x1);
+    // Pixels in [skip_a, skip_b) are inside the inner ellipse.
+    int skip_a = xb + 1, skip_b = xb + 1;
+    if (lo > 0.0 && chord_roots(q0, m, lo, &qa, &qb)) {
+      skip_a = clamped_ceil(sub.x0 + qa + 1.0, xa, xb + 1);
+      skip_b = std::max(skip_a, clamped_floor(sub.x0 + qb - 1.0, xa, xb + 1));
     }
+    const auto visit = [&](int x_begin, int x_end) {
+      for (int x = x_begin; x < x_end; ++x) {
+        const Eigen::Vector2d q = q0 + static_cast<double>(x - sub.x0) * m;
+        const double d2 = q.squaredNorm();
+        if (d2 > hi2 || d2 < lo2 || lab[x] == 2) continue;
+        f(x, y);
+      }
+    };
+    visit(xa, std::min(skip_a, xb + 1));
+    visit(std::max(skip_b, xa), xb + 1);
   }
 }
 
@@ -204,16 +228,31 @@ bool grey_ellipse(const GrayImage& image, const Window& sub, const Window& searc
   double m0 = 0.0, mx = 0.0, my = 0.0, mxx = 0.0, mxy = 0.0, myy = 0.0;
   const double ox = ref.c.x(), oy = ref.c.y();
   const double inv_k = 1.0 / k;
+  // Per row, Σ w, Σ w dx and Σ w dx²; dy is the row's.
+  double rw = 0.0, rwx = 0.0, rwxx = 0.0;
+  int row_y = sub.y0;
+  const auto end_row = [&] {
+    const double dy = row_y - oy;
+    m0 += rw;
+    mx += rwx;
+    my += rw * dy;
+    mxx += rwxx;
+    mxy += rwx * dy;
+    myy += rw * dy * dy;
+    rw = rwx = rwxx = 0.0;
+  };
   for_near(sub, search, labels, ref, 0.0, 1.0 + pad / ref.b, [&](int x, int y) {
+    if (y != row_y) {
+      end_row();
+      row_y = y;
+    }
     const double w = (image.at(x, y) - h) * inv_k;
-    const double dx = x - ox, dy = y - oy;
-    m0 += w;
-    mx += w * dx;
-    my += w * dy;
-    mxx += w * dx * dx;
-    mxy += w * dx * dy;
-    myy += w * dy * dy;
+    const double dx = x - ox;
+    rw += w;
+    rwx += w * dx;
+    rwxx += w * dx * dx;
   });
+  end_row();
   if (!(m0 > 0.5)) return false;
   mx /= m0;
   my /= m0;
