@@ -543,7 +543,9 @@ TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
       }
     seeded_cases += seeds > 0;
     const std::vector<std::uint8_t> grown = mf::dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
-    ASSERT_EQ(mask.size(), grown.size());
+    // An empty mask leaves nothing out.
+    ASSERT_TRUE(mask.empty() || mask.size() == grown.size()) << mask.size();
+    if (mask.empty()) mask.assign(grown.size(), 0);
     int mismatches = 0, masked = 0;
     for (int rr = 0; rr < height; ++rr)
       for (int q = 0; q < side; ++q) {

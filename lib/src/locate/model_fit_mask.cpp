@@ -16,7 +16,7 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const int side = w.side();
   const int height = w.y1 - w.y0 + 1;
   const std::size_t n = w.size();
-  mask->assign(n, 0);
+  mask->clear();  // no seed: nothing to leave out
   const Eigen::Matrix2d M = matrix_of(x).inverse();
   const Eigen::Vector2d c(x[kCx], x[kCy]);
   const SymEigen e = sym_eigen(x[kS11], x[kS12], x[kS22]);
@@ -144,6 +144,7 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
     }
   }
   if (seed.empty()) return;
+  mask->assign(n, 0);
   const std::vector<std::uint8_t> grown = dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
   // The mask: the grown seeds beyond near_u. Per row, two or more columns outside the near_u
   // chord's roots a grown pixel is beyond it, two or more inside it is within; the columns

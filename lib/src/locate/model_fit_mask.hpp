@@ -9,7 +9,8 @@ namespace circlecal::model_fit_detail {
 // well outside the ellipse of x. Seeds: pixels more than 3 + 2σ px outside the ellipse that,
 // averaged over 3x3 (robust to noise), are more than halfway from the background grey to the
 // dot grey. The seeds are dilated by 2 + 2σ px (the neighbour's own blurred edge), not
-// closer than 1 + σ px to the ellipse.
+// closer than 1 + σ px to the ellipse. *mask is square-sized (row-major, 1 = left out), or
+// empty when there is no seed (nothing is left out).
 void build_mask(const GrayImage& image, const Window& w, const Params& x, std::vector<std::uint8_t>* mask);
 
 }  // namespace circlecal::model_fit_detail
