@@ -436,10 +436,25 @@ constexpr double kSharpSigmaMaxPx = 0.3;
 // ~9% spread, so [0.7, 1.3] is > 3 sigma on each side.
 constexpr double kCrbRatioMin = 0.7, kCrbRatioMax = 1.3;
 
+// The definition of the chessboard dilation by r: a flag within r along both axes.
+std::vector<std::uint8_t> chessboard_dilation(const std::vector<std::uint8_t>& in, int side, int height, int r) {
+  std::vector<std::uint8_t> out(in.size(), 0);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < side; ++x) {
+      bool want = false;
+      for (int yy = std::max(0, y - r); yy <= std::min(height - 1, y + r) && !want; ++yy)
+        for (int xx = std::max(0, x - r); xx <= std::min(side - 1, x + r) && !want; ++xx)
+          want = in[static_cast<std::size_t>(yy) * side + xx] != 0;
+      out[static_cast<std::size_t>(y) * side + x] = want;
+    }
+  return out;
+}
+
 TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
-  // The clutter mask grows its seeds by a chessboard dilation (model_fit_start.cpp): checked
-  // against the definition (a flag within r along both axes) on sparse and dense random
-  // flags, flags on the borders, an empty image, and dilations wider than the image.
+  // The clutter mask grows its seeds' runs by a chessboard dilation (dilate_runs,
+  // model_fit_start.cpp): checked against the definition on sparse and dense random flags,
+  // flags on the borders, an empty image, and dilations wider than the image.
+  namespace mf = circlecal::model_fit_detail;
   std::mt19937 rng(17);
   for (int trial = 0; trial < 40; ++trial) {
     const int side = 1 + static_cast<int>(rng() % 60), height = 1 + static_cast<int>(rng() % 60);
@@ -449,19 +464,32 @@ TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
     std::uniform_real_distribution<double> u(0.0, 1.0);
     for (auto& f : in) f = u(rng) < density;
     if (trial % 5 == 3) in.front() = in.back() = 1;
-    const std::vector<std::uint8_t> out = circlecal::model_fit_detail::dilate(in, side, height, r);
-    ASSERT_EQ(out.size(), in.size());
-    int mismatches = 0, set = 0;
+    // The flags as runs (one per flag: dilate_runs must merge them), dilated, as flags.
+    mf::RowRuns runs, grown;
+    runs.reset(height);
+    for (int y = 0; y < height; ++y) {
+      for (int x = 0; x < side; ++x)
+        if (in[static_cast<std::size_t>(y) * side + x]) runs.add(x, x + 1, 0, side);
+      runs.end_row();
+    }
+    std::vector<std::uint64_t> scratch;
+    mf::dilate_runs(runs, side, height, r, &scratch, &grown);
+    ASSERT_EQ(static_cast<int>(grown.off.size()), height + 1);
+    std::vector<std::uint8_t> out(in.size(), 0);
+    bool disjoint = true;
     for (int y = 0; y < height; ++y)
-      for (int x = 0; x < side; ++x) {
-        bool want = false;
-        for (int yy = std::max(0, y - r); yy <= std::min(height - 1, y + r) && !want; ++yy)
-          for (int xx = std::max(0, x - r); xx <= std::min(side - 1, x + r) && !want; ++xx)
-            want = in[static_cast<std::size_t>(yy) * side + xx] != 0;
-        const std::uint8_t got = out[static_cast<std::size_t>(y) * side + x];
-        mismatches += (got != 0) != want || got > 1;
-        set += want;
+      for (int k = grown.off[y]; k < grown.off[y + 1]; ++k) {
+        const mf::Run& g = grown.runs[k];
+        disjoint = disjoint && g.a < g.b && g.a >= 0 && g.b <= side && (k == grown.off[y] || grown.runs[k - 1].b < g.a);
+        for (int x = std::max(0, g.a); x < std::min(side, g.b); ++x) out[static_cast<std::size_t>(y) * side + x] = 1;
       }
+    EXPECT_TRUE(disjoint) << "trial " << trial << ": runs not sorted, disjoint and maximal";
+    const std::vector<std::uint8_t> want = chessboard_dilation(in, side, height, r);
+    int mismatches = 0, set = 0;
+    for (std::size_t k = 0; k < in.size(); ++k) {
+      mismatches += out[k] != want[k];
+      set += want[k];
+    }
     EXPECT_EQ(mismatches, 0) << "trial " << trial << ": " << side << "x" << height << ", r = " << r << ", " << set
                              << " flags after dilation";
   }
@@ -542,7 +570,7 @@ TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
         if (sum > 4.5) seed[static_cast<std::size_t>(rr) * side + q] = 1, ++seeds;
       }
     seeded_cases += seeds > 0;
-    const std::vector<std::uint8_t> grown = mf::dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
+    const std::vector<std::uint8_t> grown = chessboard_dilation(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
     // An empty mask leaves nothing out.
     ASSERT_TRUE(mask.empty() || mask.size() == grown.size()) << mask.size();
     if (mask.empty()) mask.assign(grown.size(), 0);

@@ -119,15 +119,18 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   };
   if (height > 0 && v_needed(0)) fill_v(0);
   // Seeds: dot-like pixels of the far zone whose 3x3 neighbourhood is too (its sum of v
-  // above 4.5, summed row by row in a loop that vectorises), off the skipped chord.
-  std::vector<std::uint8_t> seed;
+  // above 4.5, summed row by row in a loop that vectorises), off the skipped chord; as runs
+  // per row.
+  RowRuns seeds;
+  seeds.reset(height);
+  Run run;  // the row's current run of seeds
   std::vector<double> sum3(static_cast<std::size_t>(side));
-  for (int r = 0; r < height; ++r) {
+  const auto seed_row = [&](int r) {
     const int y = w.y0 + r;
     if (r + 1 < height && v_needed(r + 1)) fill_v(r + 1);
-    if (r == 0 || r + 1 == height) continue;  // no full neighbourhood
+    if (r == 0 || r + 1 == height) return;  // no full neighbourhood
     const std::size_t ri = static_cast<std::size_t>(r);
-    if (!may_seed[ri]) continue;
+    if (!may_seed[ri]) return;
     const double* v0 = v_row(r);
     const double *va = v_row(r - 1), *vc = v_row(r + 1);
     const double ta = far_a[ri] - 2.0, tb = far_b[ri] + 2.0;  // tested within (ta, tb)
@@ -138,37 +141,47 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
       for (int q = qa; q < qb; ++q) {
         if (!(v0[q] > 0.5) || !(sum3[q] > 4.5)) continue;
         if (q > ta && q < tb && !(unit_d2(w.x0 + q, y) > far_u * far_u)) continue;
-        if (seed.empty()) seed.assign(n, 0);
-        seed[ri * side + q] = 1;
+        if (q == run.b) {
+          ++run.b;
+        } else {
+          if (run.a < run.b) seeds.runs.push_back(run);
+          run = {q, q + 1};
+        }
       }
     }
+  };
+  for (int r = 0; r < height; ++r) {
+    run = {};
+    seed_row(r);
+    if (run.a < run.b) seeds.runs.push_back(run);
+    seeds.end_row();
   }
-  if (seed.empty()) return;
+  if (seeds.runs.empty()) return;
+  RowRuns grown;
+  std::vector<std::uint64_t> scratch;
+  dilate_runs(seeds, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)), &scratch, &grown);
   mask->assign(n, 0);
-  const std::vector<std::uint8_t> grown = dilate(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
   // The mask: the grown seeds beyond near_u. Per row, two or more columns outside the near_u
   // chord's roots a grown pixel is beyond it, two or more inside it is within; the columns
   // between are tested. A row the chord misses by more than rounding is beyond it throughout.
   for (int r = 0; r < height; ++r) {
-    const std::size_t row = static_cast<std::size_t>(r) * side;
-    const std::uint8_t* g = grown.data() + row;
-    std::uint8_t* out = mask->data() + row;
-    const auto tested = [&](int xa, int xb) {
-      for (int q = std::max(0, xa); q < std::min(side, xb); ++q) {
-        if (g[q] && unit_d2(w.x0 + q, w.y0 + r) > near_u * near_u) out[q] = 1;
+    std::uint8_t* out = mask->data() + static_cast<std::size_t>(r) * side;
+    const int y = w.y0 + r;
+    // The grown runs' columns within [xa, xb): all set (beyond), or each tested.
+    const auto apply = [&](int xa, int xb, bool test) {
+      for (int k = grown.off[r]; k < grown.off[r + 1]; ++k) {
+        const int a = std::max({xa, grown.runs[k].a, 0}), b = std::min({xb, grown.runs[k].b, side});
+        for (int q = a; q < b; ++q) {
+          if (!test || unit_d2(w.x0 + q, y) > near_u * near_u) out[q] = 1;
+        }
       }
     };
-    const int y = w.y0 + r;
     double qa, qb;
     if (!roots(y, near_u, &qa, &qb)) {
       const Eigen::Vector2d q0 = M * (Eigen::Vector2d(w.x0, y) - c);
       const double b1 = q0.dot(m1);
       const double above = q0.squaredNorm() - b1 * b1 / a2 - near_u * near_u;  // the row's least |M p|² over near_u²
-      if (above > 1e-9 * near_u * near_u) {
-        std::copy(g, g + side, out);
-      } else {
-        tested(0, side);
-      }
+      apply(0, side, !(above > 1e-9 * near_u * near_u));
       continue;
     }
     const int na = clamped_floor(qa - 2.0, 0, side), nb = clamped_ceil(qb + 2.0, na, side);
@@ -177,10 +190,10 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
       ia = clamped_ceil(qa + 2.0, na, nb);
       ib = clamped_floor(qb - 2.0, ia, nb);
     }
-    std::copy(g, g + na, out);
-    tested(na, ia);
-    tested(ib, nb);
-    std::copy(g + nb, g + side, out + nb);
+    apply(0, na, false);
+    apply(na, ia, true);
+    apply(ib, nb, true);
+    apply(nb, side, false);
   }
 }
 

@@ -123,33 +123,15 @@ Labels label_component(const GrayImage& image, const Window& s, double threshold
   return L;
 }
 
-// Chessboard dilation by r of a side x height flag image (output flags 0 or 1): each row's
-// runs of flags widened by r along the row, then their union over rows [y - r, y + r]
-// (window_union, the model's dilation of runs down the columns), written back as flags.
-std::vector<std::uint8_t> dilate(const std::vector<std::uint8_t>& in, int side, int height, int r) {
-  if (r <= 0) return in;
-  r = std::min(r, std::max(side, height));  // a larger r dilates no further (and cannot overflow)
-  RowRuns widened, grown;
+void dilate_runs(const RowRuns& in, int side, int height, int r, std::vector<std::uint64_t>* scratch, RowRuns* out) {
+  r = std::max(0, std::min(r, std::max(side, height)));  // a larger r dilates no further (and cannot overflow)
+  RowRuns widened;
   widened.reset(height);
   for (int y = 0; y < height; ++y) {
-    const std::uint8_t* src = in.data() + static_cast<std::size_t>(y) * side;
-    for (int q = 0;;) {
-      const int fa = util::find_forward<false>(src, q, side, 0);  // a run of flags [fa, fb)
-      if (fa == side) break;
-      const int fb = util::find_forward<true>(src, fa + 1, side, 0);
-      widened.add(fa - r, fb + r, 0, side);
-      q = fb;
-    }
+    for (int k = in.off[y]; k < in.off[y + 1]; ++k) widened.add(in.runs[k].a - r, in.runs[k].b + r, 0, side);
     widened.end_row();
   }
-  std::vector<std::uint64_t> scratch;
-  window_union(widened, r, 0, height, side, &scratch, &grown);
-  std::vector<std::uint8_t> out(in.size(), 0);
-  for (int y = 0; y < height; ++y) {
-    std::uint8_t* o = out.data() + static_cast<std::size_t>(y) * side;
-    for (int k = grown.off[y]; k < grown.off[y + 1]; ++k) std::fill(o + grown.runs[k].a, o + grown.runs[k].b, std::uint8_t{1});
-  }
-  return out;
+  window_union(widened, r, 0, height, side, scratch, out);
 }
 
 // Square of half-size `half` around pixel (ix, iy).

@@ -32,7 +32,11 @@ double median(std::vector<double>* v);
 double quantile(std::vector<double>* v, double q);
 double otsu_threshold(const GrayImage& image, const Window& s, double lo, double hi);
 Labels label_component(const GrayImage& image, const Window& s, double threshold, bool dark, int seed_x, int seed_y);
-std::vector<std::uint8_t> dilate(const std::vector<std::uint8_t>& in, int side, int height, int r);
+// Chessboard dilation by r of a side x height image of flags given as runs per row (rows
+// [0, height), runs within [0, side)): each run widened by r along its row, then their
+// union over rows [y - r, y + r] (window_union, the model's dilation of runs down the
+// columns). scratch: window_union's.
+void dilate_runs(const RowRuns& in, int side, int height, int r, std::vector<std::uint64_t>* scratch, RowRuns* out);
 Window square_around(long ix, long iy, int half);
 bool ellipse_of_moments(const Eigen::Vector2d& c, double cxx, double cxy, double cyy, EllipseGuess* e);
 bool component_ellipse(const Labels& L, EllipseGuess* e);
