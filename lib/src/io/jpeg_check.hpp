@@ -1,8 +1,9 @@
 #pragma once
 // Is a JPEG file's body complete and intact? read_image() (image_io.cpp) asks, and takes
 // the pixels of the decode that tells it, because libjpeg decodes a cut or corrupted file
-// without failing (it invents what is missing). JPEG has no checksum: corruption is seen only where the
-// Huffman-coded data loses step, which a cut file always does (docs/errors.md).
+// without failing (it invents what is missing). JPEG has no checksum: corruption is seen
+// only where the Huffman-coded data loses step, which a cut file always does
+// (docs/errors.md).
 #include <opencv2/core.hpp>
 
 #include <string>

@@ -325,7 +325,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     // bench/locator_check by 2e-4 px.
     std::vector<std::uint8_t> mask, new_mask;
     build_mask(image, win, x, &mask);
-    spans = disc_spans(win, mask.empty() ? nullptr : &mask);
+    spans = disc_spans(win, &mask);
     model.bind(&image, win);
     Curvature curvature;  // carried from a fit to its refit
     for (int round = 0; round < 3; ++round) {
@@ -336,7 +336,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       if (new_mask == mask) break;
       // A change outside the fit disc (the window's corners) leaves the fit's pixels as
       // they are: no refit.
-      std::vector<Span> new_spans = disc_spans(win, new_mask.empty() ? nullptr : &new_mask);
+      std::vector<Span> new_spans = disc_spans(win, &new_mask);
       if (new_spans == spans) break;
       mask.swap(new_mask);
       spans.swap(new_spans);

@@ -186,17 +186,14 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
   Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
   const Window& win = sums.win;
-  const double inv_s = win.radius > 0.0 ? 1.0 / win.radius : 1.0;
   *interior = 0;
   for (const Span& sp : fit_spans) {
     const float* row = image.pixels.data() + static_cast<std::size_t>(sp.y) * image.width;
     const bool row_in_box = sp.y >= box.y0 && sp.y < box.y0 + box.h;
     double s1 = 0, sb = 0, sbb = 0, su = 0, sbu = 0, sbbu = 0, suu = 0, sbuu = 0, sbbuu = 0;
     double si = 0, sib = 0, siu = 0, sibu = 0;
-    // The pixels [xa, xb) of the span, all of blurred coverage B.
-    const auto constant = [&](int xa, int xb, double B) {
-      if (xb <= xa) return;
-      const RowSums::Run r = sums.run(sp.y, xa, xb - xa);
+    // Pixels of blurred coverage B, by their sums (a run of the span's, or one cell).
+    const auto add = [&](const RowSums::Run& r, double B) {
       s1 += r.n;
       su += r.su;
       suu += r.suu;
@@ -212,6 +209,10 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
       sib += B * r.si;
       sibu += B * r.siu;
     };
+    // The pixels [xa, xb) of the span, all of blurred coverage B.
+    const auto constant = [&](int xa, int xb, double B) {
+      if (xb > xa) add(sums.run(sp.y, xa, xb - xa), B);
+    };
     const int bx0 = row_in_box ? std::clamp(box.x0, sp.x_begin, sp.x_end) : sp.x_end;
     const int bx1 = row_in_box ? std::clamp(box.x0 + box.w, bx0, sp.x_end) : sp.x_end;
     constant(sp.x_begin, bx0, 0.0);
@@ -225,20 +226,8 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
           const double d = box.edge_px[i];
           if (std::abs(d) <= band_px) continue;
           *interior += d < -band_px;
-          const double B = box.blurred[i], du = (px - win.cx) * inv_s, I = row[px];
-          s1 += 1.0;
-          su += du;
-          suu += du * du;
-          si += I;
-          siu += I * du;
-          sb += B;
-          sbb += B * B;
-          sbu += B * du;
-          sbbu += B * B * du;
-          sbuu += B * du * du;
-          sbbuu += B * B * du * du;
-          sib += I * B;
-          sibu += I * B * du;
+          const double du = (px - win.cx) * sums.inv_s, I = row[px];
+          add({1.0, du, du * du, I, I * du, I * I}, box.blurred[i]);
         }
       };
       constant(bx0, std::clamp(lo, bx0, bx1), 0.0);
@@ -250,7 +239,7 @@ Eigen::Matrix<double, 6, 1> relit_light(const GrayImage& image, const std::vecto
       constant(std::clamp(hi, bx0, bx1), bx1, 0.0);
     }
     constant(bx1, sp.x_end, 0.0);
-    const double v = (sp.y - win.cy) * inv_s, v2 = v * v;
+    const double v = (sp.y - win.cy) * sums.inv_s, v2 = v * v;
     const double n[6][6] = {{s1, sb, su, v * s1, sbu, v * sb},
                             {0, sbb, sbu, v * sb, sbbu, v * sbb},
                             {0, 0, suu, v * su, sbuu, v * sbu},

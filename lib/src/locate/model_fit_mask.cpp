@@ -123,7 +123,6 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   // per row.
   RowRuns seeds;
   seeds.reset(height);
-  Run run;  // the row's current run of seeds
   std::vector<double> sum3(static_cast<std::size_t>(side));
   const auto seed_row = [&](int r) {
     const int y = w.y0 + r;
@@ -141,19 +140,12 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
       for (int q = qa; q < qb; ++q) {
         if (!(v0[q] > 0.5) || !(sum3[q] > 4.5)) continue;
         if (q > ta && q < tb && !(unit_d2(w.x0 + q, y) > far_u * far_u)) continue;
-        if (q == run.b) {
-          ++run.b;
-        } else {
-          if (run.a < run.b) seeds.runs.push_back(run);
-          run = {q, q + 1};
-        }
+        seeds.add_cell(q);
       }
     }
   };
   for (int r = 0; r < height; ++r) {
-    run = {};
     seed_row(r);
-    if (run.a < run.b) seeds.runs.push_back(run);
     seeds.end_row();
   }
   if (seeds.runs.empty()) return;

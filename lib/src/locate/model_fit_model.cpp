@@ -141,7 +141,8 @@ void bind_row_sums(const GrayImage& image, const Window& window, RowSums* out) {
   out->i.resize(n);
   out->iu.resize(n);
   out->ii.resize(n);
-  const double inv_s = window.radius > 0.0 ? 1.0 / window.radius : 1.0;
+  out->inv_s = window.inv_radius();
+  const double inv_s = out->inv_s;
   // kRows rows at a time, interleaved: each row's sums are a chain of dependent additions,
   // so one row at a time waits on their latency. The group's sums run over the union of its
   // rows' disc chords, [qa, qb) in window columns: 0 before it, its total after it.
@@ -194,11 +195,11 @@ void bind_row_sums(const GrayImage& image, const Window& window, RowSums* out) {
 
 void Model::bind(const GrayImage* image, const Window& window) {
   image_ = image;
-  win_ = window;
   bind_row_sums(*image, window, &sums_);
 }
 
 void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full, Evaluation* ev) {
+  const Window& win = sums_.win;
   const Eigen::Matrix2d A = matrix_of(x);
   const Eigen::Matrix2d M = A.inverse();
   const Eigen::Vector2d c(x[kCx], x[kCy]);
@@ -215,10 +216,10 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   // Output region: the window ∩ the ellipse's bounding box dilated by 1 + R (elsewhere in
   // the window B = 0). The grid is the output region dilated by R.
   const double ex = std::hypot(A(0, 0), A(0, 1)), ey = std::hypot(A(1, 0), A(1, 1));
-  const int ox0 = clamped_floor(c.x() - ex - 1 - R, win_.x0, win_.x1 + 1);
-  const int ox1 = clamped_ceil(c.x() + ex + 1 + R, win_.x0 - 1, win_.x1);
-  const int oy0 = clamped_floor(c.y() - ey - 1 - R, win_.y0, win_.y1 + 1);
-  const int oy1 = clamped_ceil(c.y() + ey + 1 + R, win_.y0 - 1, win_.y1);
+  const int ox0 = clamped_floor(c.x() - ex - 1 - R, win.x0, win.x1 + 1);
+  const int ox1 = clamped_ceil(c.x() + ex + 1 + R, win.x0 - 1, win.x1);
+  const int oy0 = clamped_floor(c.y() - ey - 1 - R, win.y0, win.y1 + 1);
+  const int oy1 = clamped_ceil(c.y() + ey + 1 + R, win.y0 - 1, win.y1);
   const bool any = ox0 <= ox1 && oy0 <= oy1;
   const int gx0 = ox0 - R, gy0 = oy0 - R;
   const int gw = any ? ox1 - ox0 + 1 + 2 * R : 0;
@@ -332,7 +333,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   // which covers both additive (background) and multiplicative (illumination) gradients,
   // vignetting to first order over one dot. Its six parameters enter linearly.
   const double hx = x[kHx], hy = x[kHy], kx = x[kKx], ky = x[kKy];
-  const double inv_s = win_.radius > 0.0 ? 1.0 / win_.radius : 1.0;
+  const double inv_s = sums_.inv_s;
   double cost = 0.0;
   double g_t = 0.0;
   std::array<double, kNumLight> g_light{};  // h, k, hx, hy, kx, ky
@@ -380,7 +381,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
   };
   for (const Span& s : spans) {
     const float* row = image_->pixels.data() + static_cast<std::size_t>(s.y) * image_->width;
-    const double v = (s.y - win_.cy) * inv_s;
+    const double v = (s.y - win.cy) * inv_s;
     const double hr = h + hy * v, kr = k + ky * v;
     const bool row_in = any && s.y >= oy0 && s.y <= oy1;
     int px = s.x_begin;
@@ -405,7 +406,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
           const float* obs = row + ra;
           double c2 = 0.0, c1 = 0.0, cu = 0.0, ck = 0.0, cku = 0.0, ct = 0.0;
           for (int j = 0; j < n; ++j) {
-            const double u = (ra + j - win_.cx) * inv_s;
+            const double u = (ra + j - win.cx) * inv_s;
             const double kp = kr + kx * u;
             const double res = hr + hx * u + kp * B[j] - obs[j];
             c2 += res * res;
@@ -436,7 +437,7 @@ void Model::evaluate(const std::vector<Span>& spans, const Params& x, bool full,
             if (kpf_.size() < static_cast<std::size_t>(n)) kpf_.resize(static_cast<std::size_t>(n));
             float* kpf = kpf_.data();
             for (int j = 0; j < n; ++j) {
-              const double u = (ra + j - win_.cx) * inv_s;
+              const double u = (ra + j - win.cx) * inv_s;
               const double kp = kr + kx * u;
               kpf[j] = static_cast<float>(kp);
               jt[j] = static_cast<float>(kp * dBt[j]);

@@ -160,6 +160,7 @@ struct Window {
   double cx = 0.0, cy = 0.0;             // disc centre
   double radius = 0.0;                   // disc radius
   int side() const { return x1 - x0 + 1; }
+  double inv_radius() const { return radius > 0.0 ? 1.0 / radius : 1.0; }  // 1 / the disc's radius (the light's scale)
   std::size_t size() const { return static_cast<std::size_t>(side()) * static_cast<std::size_t>(y1 - y0 + 1); }
 };
 
@@ -175,14 +176,15 @@ inline bool disc_chord(const Window& w, int y, int* xa, int* xb) {
   return true;
 }
 
-// Runs of disc pixels, skipping those flagged in `excluded` (square-sized, row-major).
+// Runs of disc pixels, skipping those flagged in `excluded` (square-sized, row-major; null
+// or empty: none).
 inline std::vector<Span> disc_spans(const Window& w, const std::vector<std::uint8_t>* excluded) {
   std::vector<Span> spans;
   const int side = w.side();
   for (int y = w.y0; y <= w.y1; ++y) {
     int xa, xb;
     if (!disc_chord(w, y, &xa, &xb)) continue;
-    if (!excluded) {
+    if (!excluded || excluded->empty()) {
       if (xb >= xa) spans.push_back({y, xa, xb + 1});
       continue;
     }
@@ -205,7 +207,7 @@ struct Light {
   double cx = 0.0, cy = 0.0, inv_s = 1.0;
   Light(const Params& x, const Window& w)
       : h(x[kH]), k(x[kK]), hx(x[kHx]), hy(x[kHy]), kx(x[kKx]), ky(x[kKy]), cx(w.cx), cy(w.cy),
-        inv_s(w.radius > 0.0 ? 1.0 / w.radius : 1.0) {}
+        inv_s(w.inv_radius()) {}
   double background(double px, double py) const { return h + (hx * (px - cx) + hy * (py - cy)) * inv_s; }
   double contrast(double px, double py) const { return k + (kx * (px - cx) + ky * (py - cy)) * inv_s; }
 };
@@ -216,6 +218,7 @@ struct Light {
 // at [r * (side + 1), (r + 1) * (side + 1)).
 struct RowSums {
   Window win;
+  double inv_s = 1.0;  // win.inv_radius()
   std::vector<double> i, iu, ii;
   // The sums over the n pixels of row y from px0 (inside the window): Σ1, Σu and Σu² in
   // closed form, ΣI, ΣI u and ΣI² from the prefix sums.
@@ -225,7 +228,6 @@ struct RowSums {
   Run run(int y, int px0, int n) const {
     Run s;
     const int side = win.side();
-    const double inv_s = win.radius > 0.0 ? 1.0 / win.radius : 1.0;
     const std::size_t a = static_cast<std::size_t>(y - win.y0) * (side + 1) + (px0 - win.x0), b = a + n;
     s.si = i[b] - i[a];
     s.siu = iu[b] - iu[a];
@@ -266,6 +268,15 @@ struct RowRuns {
     off.reserve(static_cast<std::size_t>(rows) + 1);
   }
   void end_row() { off.push_back(static_cast<int>(runs.size())); }
+  // Appends cell q (after the current row's cells) to the current row: its last run grows
+  // when q is that run's end, else q starts a run.
+  void add_cell(int q) {
+    if (static_cast<int>(runs.size()) > off.back() && runs.back().b == q) {
+      ++runs.back().b;
+    } else {
+      runs.push_back({q, q + 1});
+    }
+  }
   // Appends [a, b) (clipped to [min, max)) to the current row, merging with its last run.
   void add(int a, int b, int min, int max) {
     a = std::max(a, min);
@@ -372,8 +383,7 @@ class Model {
   }
 
   const GrayImage* image_ = nullptr;
-  Window win_;
-  RowSums sums_;  // the constant pixels' cost and light gradient from them, O(1) per run
+  RowSums sums_;  // the bound window (sums_.win), and the constant pixels' cost and light gradient in O(1) per run
   // Grid buffers, row-major gw x gh (60 bytes a cell), reused across evaluations. T1_, TJ_
   // and Rg_ are zero outside the cells an evaluation writes, which it resets before
   // returning.
