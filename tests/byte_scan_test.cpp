@@ -1,8 +1,10 @@
-// util::find_forward / find_backward (lib/src/util/byte_scan.hpp) against a plain loop, and
+// util::find_forward / find_backward (lib/src/util/byte_scan.hpp) and util::first_not_below
+// (lib/src/util/row_extrema.hpp) against a plain loop, and
 // util::least_float_not_below / largest_float_not_above (lib/src/util/float_bounds.hpp)
 // against the double comparison they replace.
 #include "util/byte_scan.hpp"
 #include "util/float_bounds.hpp"
+#include "util/row_extrema.hpp"
 
 #include <gtest/gtest.h>
 
@@ -55,6 +57,34 @@ TEST(ByteScan, AgreesWithAPlainLoop) {
     }
   }
   EXPECT_GT(hits, 100000);  // the scans did find things, not only run off the range
+}
+
+// Rows up to 40 floats (the four-float lanes and the tail), the bound equal to some values,
+// and a NaN now and then (which is not below anything).
+TEST(FirstNotBelow, AgreesWithAPlainLoop) {
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> level(0, 9);
+  int hits = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    const int n = 1 + trial % 40;
+    std::vector<float> p(static_cast<std::size_t>(n));
+    for (auto& v : p) v = static_cast<float>(level(rng));
+    if (trial % 7 == 0) p[static_cast<std::size_t>(rng() % n)] = std::numeric_limits<float>::quiet_NaN();
+    const float t = 6.0f + 0.5f * static_cast<float>(trial % 3);  // 6, 6.5, 7
+    for (int a = 0; a <= n; ++a) {
+      for (int b = a; b <= n; ++b) {
+        int want = b;
+        for (int i = a; i < b; ++i)
+          if (!(p[static_cast<std::size_t>(i)] < t)) {
+            want = i;
+            break;
+          }
+        ASSERT_EQ(circlecal::util::first_not_below(p.data(), a, b, t), want) << trial << " [" << a << ", " << b << ")";
+        hits += want < b;
+      }
+    }
+  }
+  EXPECT_GT(hits, 50000);
 }
 
 // For thresholds that are floats, lie between two floats, or sit just beside a float, and

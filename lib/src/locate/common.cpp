@@ -112,13 +112,47 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
   const int cy = static_cast<int>(std::lround(hint.center_px.y()));
   // Medians need no more than a few hundred samples: every other pixel for larger dots.
   const int step = r > 12.0 ? 2 : 1;
+  // The samples of a row are the columns xs + k step, k in [0, kn]; the inner disk's and the
+  // ring's are the k where the pixel's computed d2 passes the test. d2 falls and then rises
+  // along the row, so each test holds on an interval of k: bounds from a square root, one
+  // column wider on each side, then narrowed by the test itself. Only the samples are read.
+  const int xs = std::max(0, cx - half);
+  const int kn = (std::min(image.width - 1, cx + half) - xs) / step;
   for (int y = std::max(0, cy - half); y <= std::min(image.height - 1, cy + half); y += step) {
     const double dy = y - hint.center_px.y();
-    for (int x = std::max(0, cx - half); x <= std::min(image.width - 1, cx + half); x += step) {
-      const double dx = x - hint.center_px.x();
-      const double d2 = dx * dx + dy * dy;
-      if (d2 <= inner_r2) inner.push_back(image.at(x, y));
-      else if (d2 >= ring_lo2 && d2 <= ring_hi2) ring.push_back(image.at(x, y));
+    const double dy2 = dy * dy;
+    const auto d2 = [&](int k) {
+      const double dx = (xs + k * step) - hint.center_px.x();
+      return dx * dx + dy2;
+    };
+    // [*ka, *kb] of the k with d2 <= t (strict: d2 < t); *ka > *kb when there is none.
+    const auto chord = [&](double t, bool strict, int* ka, int* kb) {
+      *ka = 0;
+      *kb = -1;
+      if (t - dy2 < 0.0) return;
+      const double s = std::sqrt(t - dy2);
+      const auto pass = [&](int k) { return strict ? d2(k) < t : d2(k) <= t; };
+      int a = std::max(0, static_cast<int>(std::floor((hint.center_px.x() - s - xs) / step)) - 1);
+      int b = std::min(kn, static_cast<int>(std::ceil((hint.center_px.x() + s - xs) / step)) + 1);
+      while (a <= b && !pass(a)) ++a;
+      while (b >= a && !pass(b)) --b;
+      *ka = a;
+      *kb = b;
+    };
+    const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width + xs;
+    const auto take = [&](std::vector<float>* out, int ka, int kb) {
+      for (int k = ka; k <= kb; ++k) out->push_back(row[k * step]);
+    };
+    int ia, ib, oa, ob, la, lb;
+    chord(inner_r2, false, &ia, &ib);
+    take(&inner, ia, ib);
+    chord(ring_hi2, false, &oa, &ob);  // the ring: d2 <= ring_hi2 but not d2 < ring_lo2
+    chord(ring_lo2, true, &la, &lb);
+    if (la > lb) {
+      take(&ring, oa, ob);
+    } else {
+      take(&ring, oa, std::min(ob, la - 1));
+      take(&ring, std::max(oa, lb + 1), ob);
     }
   }
   DotLevels levels;
@@ -219,9 +253,8 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     const float* m0 = &mag2[row];
     const float* mu = m0 - w;
     const float* md = m0 + w;
-    const auto edge_pixel = [&](int i) {
+    const auto edge_pixel = [&](int i) {  // m0[i] >= threshold2
       const float m = m0[i];
-      if (m < threshold2) return;
       const double dx = x0 + i - hint.center_px.x();
       const double d2 = dx * dx + dy * dy;
       const float sx = gx[row + i], sy = gy[row + i];
@@ -244,8 +277,13 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
       }
       if (m >= a && m >= b && m > 0.0f) edges.push_back({x0 + i, y0 + j, sx, sy});
     };
-    for (int i = o0; i < std::min(n0, o1 + 1); ++i) edge_pixel(i);
-    for (int i = std::max(n1 + 1, o0); i <= o1; ++i) edge_pixel(i);
+    // The pixels at or above the threshold, found four at a time.
+    const auto scan = [&](int a, int b) {
+      for (int i = util::first_not_below(m0, a, b, threshold2); i < b; i = util::first_not_below(m0, i + 1, b, threshold2))
+        edge_pixel(i);
+    };
+    scan(o0, std::min(n0, o1 + 1));
+    scan(std::max(n1 + 1, o0), o1 + 1);
   }
   return edges;
 }

@@ -1,7 +1,8 @@
 #pragma once
-// The least and largest float of a row, four lanes at a time (SSE2 on x86-64; the compiler
-// does not vectorise these reductions itself). Max and min are exact, so the lanes' order
-// does not change the result. Private.
+// The least and largest float of a row, and the next float of a row not below a bound, four
+// lanes at a time (SSE2 on x86-64; the compiler does not vectorise these reductions and
+// early-exit searches itself). Max and min are exact, so the lanes' order does not change
+// the result. Private.
 
 #include <algorithm>
 
@@ -31,6 +32,22 @@ float extreme_of(const float* p, int a, int b, float m) {
 #endif
   for (; i < b; ++i) m = pick(m, p[i]);
   return m;
+}
+
+// The first i in [a, b) with !(p[i] < t) (NaN counts as not below); b if there is none.
+inline int first_not_below(const float* p, int a, int b, float t) {
+  int i = a;
+#if defined(__SSE2__)
+  const __m128 vt = _mm_set1_ps(t);
+  for (; i + 4 <= b; i += 4) {
+    const int m = _mm_movemask_ps(_mm_cmpnlt_ps(_mm_loadu_ps(p + i), vt));
+    if (m != 0) return i + __builtin_ctz(static_cast<unsigned>(m));
+  }
+#endif
+  for (; i < b; ++i) {
+    if (!(p[i] < t)) return i;
+  }
+  return b;
 }
 
 inline float max_of(const float* p, int a, int b, float m) { return extreme_of<true>(p, a, b, m); }

@@ -1,0 +1,81 @@
+// locate_detail::estimate_levels (lib/src/locate/common.cpp) against its definition: the
+// medians of the samples (every pixel, or every other one in both axes for r > 12) of the
+// window around the hint whose distance from the hint's centre puts them in the inner disk
+// (d <= r / 2) or in the ring (1.3 r + 1 <= d <= 1.55 r + 1.5), tested pixel by pixel.
+#include "locate/common.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace {
+
+using circlecal::DotHint;
+using circlecal::GrayImage;
+using circlecal::Polarity;
+
+float brute_median(std::vector<float> v) {
+  if (v.empty()) return 0.0f;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The definition, one pixel at a time: (inner median, ring median, samples taken).
+void brute_levels(const GrayImage& image, const DotHint& hint, float* dot, float* background, std::size_t* taken) {
+  const double r = hint.radius_px;
+  const int half = static_cast<int>(std::ceil(1.55 * r)) + 2;
+  const int cx = static_cast<int>(std::lround(hint.center_px.x()));
+  const int cy = static_cast<int>(std::lround(hint.center_px.y()));
+  const int step = r > 12.0 ? 2 : 1;
+  std::vector<float> inner, ring;
+  for (int y = std::max(0, cy - half); y <= std::min(image.height - 1, cy + half); y += step)
+    for (int x = std::max(0, cx - half); x <= std::min(image.width - 1, cx + half); x += step) {
+      const double dx = x - hint.center_px.x(), dy = y - hint.center_px.y();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 <= 0.25 * r * r) inner.push_back(image.at(x, y));
+      else if (d2 >= (1.3 * r + 1.0) * (1.3 * r + 1.0) && d2 <= (1.55 * r + 1.5) * (1.55 * r + 1.5))
+        ring.push_back(image.at(x, y));
+    }
+  *dot = brute_median(inner);
+  *background = brute_median(ring);
+  *taken = inner.size() + ring.size();
+}
+
+// Every pixel a different grey (its index), so a median taken over a different set of
+// samples differs: hints at random sub-pixel centres, whole and half radii (where the
+// squared distances land on the bounds exactly), and dots cut by the image's edges.
+TEST(EstimateLevels, TakesExactlyTheSamplesOfItsDefinition) {
+  GrayImage image;
+  image.width = 97;
+  image.height = 83;
+  image.pixels.resize(static_cast<std::size_t>(image.width) * image.height);
+  std::mt19937 rng(17);
+  for (std::size_t i = 0; i < image.pixels.size(); ++i) image.pixels[i] = static_cast<float>(i);
+  std::shuffle(image.pixels.begin(), image.pixels.end(), rng);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t samples = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    DotHint hint;
+    const double r = trial % 3 == 0 ? 2 + trial % 30 : trial % 3 == 1 ? 0.5 * (4 + trial % 60) : 1.5 + 30.0 * unit(rng);
+    // Centres on whole and half pixels too, and anywhere in the image (also near its edges).
+    const double fx = trial % 5 == 0 ? 0.0 : trial % 5 == 1 ? 0.5 : unit(rng);
+    const double fy = trial % 7 == 0 ? 0.0 : trial % 7 == 1 ? 0.5 : unit(rng);
+    hint.center_px = {std::floor(image.width * unit(rng)) + fx, std::floor(image.height * unit(rng)) + fy};
+    hint.radius_px = r;
+    hint.polarity = Polarity::automatic;
+    float dot = 0, background = 0;
+    std::size_t taken = 0;
+    brute_levels(image, hint, &dot, &background, &taken);
+    const auto levels = circlecal::locate_detail::estimate_levels(image, hint);
+    ASSERT_EQ(levels.dot, dot) << "trial " << trial << " r " << r << " at " << hint.center_px.transpose();
+    ASSERT_EQ(levels.background, background) << "trial " << trial << " r " << r << " at " << hint.center_px.transpose();
+    ASSERT_EQ(levels.polarity, dot < background ? Polarity::dark : Polarity::light);
+    samples += taken;
+  }
+  EXPECT_GT(samples, 500000u);   // the dots did cover the image, not only its corners
+}
+
+}  // namespace
