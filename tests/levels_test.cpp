@@ -44,38 +44,51 @@ void brute_levels(const GrayImage& image, const DotHint& hint, float* dot, float
   *taken = inner.size() + ring.size();
 }
 
-// Every pixel a different grey (its index), so a median taken over a different set of
-// samples differs: hints at random sub-pixel centres, whole and half radii (where the
-// squared distances land on the bounds exactly), and dots cut by the image's edges.
+// Hints at random sub-pixel centres, whole and half radii (where the squared distances land
+// on the bounds exactly), and dots cut by the image's edges, on three images: every pixel a
+// different grey (its index, above 255: the medians by nth_element), so that a median of
+// a different set of samples differs; whole greys 0..255 with many ties (counted); greys
+// 1..255 with a non-whole one now and then (nth_element again); and greys 1..255 among a
+// majority of negative zeros, which are not counted (the median keeps its sign).
 TEST(EstimateLevels, TakesExactlyTheSamplesOfItsDefinition) {
-  GrayImage image;
-  image.width = 97;
-  image.height = 83;
-  image.pixels.resize(static_cast<std::size_t>(image.width) * image.height);
-  std::mt19937 rng(17);
-  for (std::size_t i = 0; i < image.pixels.size(); ++i) image.pixels[i] = static_cast<float>(i);
-  std::shuffle(image.pixels.begin(), image.pixels.end(), rng);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::size_t samples = 0;
-  for (int trial = 0; trial < 3000; ++trial) {
-    DotHint hint;
-    const double r = trial % 3 == 0 ? 2 + trial % 30 : trial % 3 == 1 ? 0.5 * (4 + trial % 60) : 1.5 + 30.0 * unit(rng);
-    // Centres on whole and half pixels too, and anywhere in the image (also near its edges).
-    const double fx = trial % 5 == 0 ? 0.0 : trial % 5 == 1 ? 0.5 : unit(rng);
-    const double fy = trial % 7 == 0 ? 0.0 : trial % 7 == 1 ? 0.5 : unit(rng);
-    hint.center_px = {std::floor(image.width * unit(rng)) + fx, std::floor(image.height * unit(rng)) + fy};
-    hint.radius_px = r;
-    hint.polarity = Polarity::automatic;
-    float dot = 0, background = 0;
-    std::size_t taken = 0;
-    brute_levels(image, hint, &dot, &background, &taken);
-    const auto levels = circlecal::locate_detail::estimate_levels(image, hint);
-    ASSERT_EQ(levels.dot, dot) << "trial " << trial << " r " << r << " at " << hint.center_px.transpose();
-    ASSERT_EQ(levels.background, background) << "trial " << trial << " r " << r << " at " << hint.center_px.transpose();
-    ASSERT_EQ(levels.polarity, dot < background ? Polarity::dark : Polarity::light);
-    samples += taken;
+  for (int kind = 0; kind < 4; ++kind) {
+    GrayImage image;
+    image.width = 97;
+    image.height = 83;
+    image.pixels.resize(static_cast<std::size_t>(image.width) * image.height);
+    std::mt19937 rng(17 + kind);
+    for (std::size_t i = 0; i < image.pixels.size(); ++i) {
+      const float grey = static_cast<float>(kind == 1 ? rng() % 256 : 1 + rng() % 255);
+      image.pixels[i] = kind == 0 ? static_cast<float>(i) : kind == 3 && rng() % 5 < 3 ? -0.0f : grey;
+    }
+    if (kind == 0) std::shuffle(image.pixels.begin(), image.pixels.end(), rng);
+    if (kind == 2)
+      for (std::size_t i = 0; i < image.pixels.size(); i += 7) image.pixels[i] = 100.5f;
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::size_t samples = 0;
+    for (int trial = 0; trial < 3000; ++trial) {
+      DotHint hint;
+      const double r = trial % 3 == 0 ? 2 + trial % 30 : trial % 3 == 1 ? 0.5 * (4 + trial % 60) : 1.5 + 30.0 * unit(rng);
+      // Centres on whole and half pixels too, and anywhere in the image (also near its edges).
+      const double fx = trial % 5 == 0 ? 0.0 : trial % 5 == 1 ? 0.5 : unit(rng);
+      const double fy = trial % 7 == 0 ? 0.0 : trial % 7 == 1 ? 0.5 : unit(rng);
+      hint.center_px = {std::floor(image.width * unit(rng)) + fx, std::floor(image.height * unit(rng)) + fy};
+      hint.radius_px = r;
+      hint.polarity = Polarity::automatic;
+      float dot = 0, background = 0;
+      std::size_t taken = 0;
+      brute_levels(image, hint, &dot, &background, &taken);
+      const auto levels = circlecal::locate_detail::estimate_levels(image, hint);
+      ASSERT_EQ(levels.dot, dot) << kind << " trial " << trial << " r " << r << " at " << hint.center_px.transpose();
+      ASSERT_EQ(levels.background, background)
+          << kind << " trial " << trial << " r " << r << " at " << hint.center_px.transpose();
+      ASSERT_EQ(std::signbit(levels.dot), std::signbit(dot)) << kind << " trial " << trial;
+      ASSERT_EQ(std::signbit(levels.background), std::signbit(background)) << kind << " trial " << trial;
+      ASSERT_EQ(levels.polarity, dot < background ? Polarity::dark : Polarity::light);
+      samples += taken;
+    }
+    EXPECT_GT(samples, 500000u) << kind;  // the dots did cover the image, not only its corners
   }
-  EXPECT_GT(samples, 500000u);   // the dots did cover the image, not only its corners
 }
 
 }  // namespace

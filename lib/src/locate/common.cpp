@@ -3,6 +3,8 @@
 #include "util/row_extrema.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 
@@ -91,9 +93,29 @@ void sobel_row(const float* up, const float* mid, const float* down, float* __re
   }
 }
 
+// The element of rank size / 2 (the upper median). Whole greys 0..255 (every 8-bit image)
+// are counted, four histograms in turn so that runs of one grey do not wait on each other's
+// increments: the same value as nth_element's, without its unpredictable branches (8% of
+// spatial_moment's time at r = 60 went to them). Other values take nth_element.
 double median(std::vector<float>* v) {
   if (v->empty()) return 0.0;
-  auto mid = v->begin() + static_cast<std::ptrdiff_t>(v->size() / 2);
+  const std::size_t n = v->size(), rank = n / 2;
+  std::array<std::array<std::uint32_t, 256>, 4> count{};
+  bool whole = true;
+  for (std::size_t i = 0; i < n && whole; ++i) {
+    const float f = (*v)[i];
+    const int g = f >= 0.0f && f <= 255.0f ? static_cast<int>(f) : 0;  // NaN fails the test
+    whole = f >= 0.0f && f <= 255.0f && static_cast<float>(g) == f && !std::signbit(f);
+    ++count[i & 3][static_cast<std::size_t>(g)];
+  }
+  if (whole) {
+    std::size_t below = 0;
+    for (int g = 0; g < 256; ++g) {
+      below += std::size_t{count[0][g]} + count[1][g] + count[2][g] + count[3][g];
+      if (below > rank) return g;
+    }
+  }
+  auto mid = v->begin() + static_cast<std::ptrdiff_t>(rank);
   std::nth_element(v->begin(), mid, v->end());
   return *mid;
 }
