@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace circlecal::locate_detail {
@@ -104,8 +104,9 @@ double median(std::vector<float>* v) {
   bool whole = true;
   for (std::size_t i = 0; i < n && whole; ++i) {
     const float f = (*v)[i];
-    const int g = f >= 0.0f && f <= 255.0f ? static_cast<int>(f) : 0;  // NaN fails the test
-    whole = f >= 0.0f && f <= 255.0f && static_cast<float>(g) == f && !std::signbit(f);
+    const bool in_range = f >= 0.0f && f <= 255.0f;  // false for NaN
+    const int g = in_range ? static_cast<int>(f) : 0;
+    whole = in_range && static_cast<float>(g) == f && !std::signbit(f);
     ++count[i & 3][static_cast<std::size_t>(g)];
   }
   if (whole) {
@@ -275,7 +276,7 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     const float* m0 = &mag2[row];
     const float* mu = m0 - w;
     const float* md = m0 + w;
-    const auto edge_pixel = [&](int i) {  // m0[i] >= threshold2
+    const auto edge_pixel = [&](int i) {  // i: a pixel not below the threshold (scan below)
       const float m = m0[i];
       const double dx = x0 + i - hint.center_px.x();
       const double d2 = dx * dx + dy * dy;
