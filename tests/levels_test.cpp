@@ -1,8 +1,11 @@
 // locate_detail::estimate_levels (lib/src/locate/common.cpp) against its definition: the
 // medians of the samples (every pixel, or every other one in both axes for r > 12) of the
 // window around the hint whose distance from the hint's centre puts them in the inner disk
-// (d <= r / 2) or in the ring (1.3 r + 1 <= d <= 1.55 r + 1.5), tested pixel by pixel.
+// (d <= r / 2) or in the ring (1.3 r + 1 <= d <= 1.55 r + 1.5), tested pixel by pixel; and
+// the order statistics under it and under model_fit's start (lib/src/util/stats.hpp)
+// against a sorted copy.
 #include "locate/common.hpp"
+#include "util/stats.hpp"
 
 #include <gtest/gtest.h>
 
@@ -89,6 +92,43 @@ TEST(EstimateLevels, TakesExactlyTheSamplesOfItsDefinition) {
     }
     EXPECT_GT(samples, 500000u) << kind;  // the dots did cover the image, not only its corners
   }
+}
+
+// Every rank, and the median (the mean of the two middle values for an even count), of
+// vectors of whole greys 0..255 with ties (counted), of the same with one value that is not
+// a whole grey (a half, 256, -1 or a negative zero: nth_element), of float and double
+// samples, against a sorted copy, to the bit.
+TEST(GreyRanks, AgreeWithASortedCopy) {
+  std::mt19937 rng(23);
+  int counted = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const std::size_t n = 1 + static_cast<std::size_t>(trial % 61);
+    std::vector<double> base(n);
+    for (double& x : base) x = static_cast<double>(rng() % (trial % 3 == 0 ? 4 : 256));
+    const int odd = trial % 5;  // 0: all whole greys; else one odd value
+    if (odd > 0) base[rng() % n] = odd == 1 ? 100.5 : odd == 2 ? 256.0 : odd == 3 ? -1.0 : -0.0;
+    std::vector<double> sorted = base;
+    std::sort(sorted.begin(), sorted.end());
+    circlecal::util::GreyCounts counts;
+    counted += circlecal::util::count_greys(base, &counts);
+    for (std::size_t k = 0; k < n; ++k) {
+      std::vector<double> d = base;
+      std::vector<float> f(base.begin(), base.end());
+      const double rd = circlecal::util::rank_value(&d, k);
+      const float rf = circlecal::util::rank_value(&f, k);
+      ASSERT_EQ(rd, sorted[k]) << trial << " rank " << k;
+      ASSERT_EQ(rf, static_cast<float>(sorted[k])) << trial << " rank " << k;
+      // -0.0 sorts beside 0.0: only the sign of a lone zero is defined.
+      if (sorted[k] == 0.0 && std::count(base.begin(), base.end(), 0.0) == 1) {
+        ASSERT_EQ(std::signbit(rd), std::signbit(sorted[k])) << trial << " rank " << k;
+      }
+    }
+    std::vector<double> m = base;
+    const double want = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2] + sorted[n / 2 - 1]);
+    ASSERT_EQ(circlecal::util::median(&m), want) << trial;
+  }
+  EXPECT_GT(counted, 60);   // the counted path ran
+  EXPECT_LT(counted, 340);  // and so did nth_element
 }
 
 }  // namespace

@@ -1,11 +1,10 @@
 #include "locate/common.hpp"
 #include "util/finite.hpp"
 #include "util/row_extrema.hpp"
+#include "util/stats.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <cstdint>
 #include <limits>
 
 namespace circlecal::locate_detail {
@@ -93,33 +92,8 @@ void sobel_row(const float* up, const float* mid, const float* down, float* __re
   }
 }
 
-// The element of rank size / 2 (the upper median). Whole greys 0..255 (every 8-bit image)
-// are counted, four histograms in turn so that runs of one grey do not wait on each other's
-// increments: the same value as nth_element's, without its unpredictable branches (8% of
-// spatial_moment's time at r = 60 went to them). Other values take nth_element.
-double median(std::vector<float>* v) {
-  if (v->empty()) return 0.0;
-  const std::size_t n = v->size(), rank = n / 2;
-  std::array<std::array<std::uint32_t, 256>, 4> count{};
-  bool whole = true;
-  for (std::size_t i = 0; i < n && whole; ++i) {
-    const float f = (*v)[i];
-    const bool in_range = f >= 0.0f && f <= 255.0f;  // false for NaN
-    const int g = in_range ? static_cast<int>(f) : 0;
-    whole = in_range && static_cast<float>(g) == f && !std::signbit(f);
-    ++count[i & 3][static_cast<std::size_t>(g)];
-  }
-  if (whole) {
-    std::size_t below = 0;
-    for (int g = 0; g < 256; ++g) {
-      below += std::size_t{count[0][g]} + count[1][g] + count[2][g] + count[3][g];
-      if (below > rank) return g;
-    }
-  }
-  auto mid = v->begin() + static_cast<std::ptrdiff_t>(rank);
-  std::nth_element(v->begin(), mid, v->end());
-  return *mid;
-}
+// The element of rank size / 2 (the upper median); 0 when empty.
+double median(std::vector<float>* v) { return v->empty() ? 0.0 : util::rank_value(v, v->size() / 2); }
 }  // namespace
 
 DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {

@@ -56,6 +56,7 @@
 #include "locate/model_fit_start.hpp"
 #include "util/finite.hpp"
 #include "util/row_extrema.hpp"
+#include "util/stats.hpp"
 
 namespace circlecal {
 
@@ -185,7 +186,9 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       // Greys: background around the component, dot from its upper quartile of contrast.
       // Sampled on a grid of about 1000 points (medians need no more).
       const int ext = std::max(3, (std::max(labels.bx1 - labels.bx0, labels.by1 - labels.by0) + 1) / 2);
-      std::vector<double> bg, fg;
+      thread_local std::vector<double> bg, fg;  // per-thread scratch: no allocation per dot
+      bg.clear();
+      fg.clear();
       const int side = search.side();
       const int ya = std::max(search.y0, labels.by0 - ext), yb = std::min(search.y1, labels.by1 + ext);
       const int xa = std::max(search.x0, labels.bx0 - ext), xb = std::min(search.x1, labels.bx1 + ext);
@@ -199,8 +202,11 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       }
       if (bg.empty() || fg.empty()) return fail(LocateStatus::no_contrast, "no background around the dot");
       h0 = median(&bg);
-      for (double& v : fg) v = dark ? h0 - v : v - h0;
-      k0 = quantile(&fg, 0.75) * (dark ? -1.0 : 1.0);
+      // The upper quartile of the contrast dark ? h0 - v : v - h0, from the greys' own order
+      // (h0 - v falls as v rises: its rank i is the greys' rank n - 1 - i).
+      const std::size_t q = quantile_rank(fg.size(), 0.75);
+      const double v_q = util::rank_value(&fg, dark ? fg.size() - 1 - q : q);
+      k0 = (dark ? h0 - v_q : v_q - h0) * (dark ? -1.0 : 1.0);
       if (!(std::abs(k0) >= options_.min_contrast)) {
         return fail(LocateStatus::no_contrast, "dot and background greys differ by less than min_contrast");
       }

@@ -15,12 +15,9 @@ namespace circlecal::model_fit_detail {
 
 double median(std::vector<double>* v) { return util::median(v); }
 
-// The q-quantile (0..1) of *v (reorders it).
-double quantile(std::vector<double>* v, double q) {
-  if (v->empty()) return 0.0;
-  const std::size_t i = std::min(v->size() - 1, static_cast<std::size_t>(q * static_cast<double>(v->size())));
-  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(i), v->end());
-  return (*v)[i];
+// The rank of *v's q-quantile (0..1) among n values: min(n - 1, floor(q n)).
+std::size_t quantile_rank(std::size_t n, double q) {
+  return std::min(n - 1, static_cast<std::size_t>(q * static_cast<double>(n)));
 }
 
 // Otsu's threshold of the square's pixels (256 bins between lo and hi).
