@@ -15,7 +15,7 @@ namespace circlecal::model_fit_detail {
 
 double median(std::vector<double>* v) { return util::median(v); }
 
-// The rank of *v's q-quantile (0..1) among n values: min(n - 1, floor(q n)).
+// The rank of the q-quantile (0..1) among n > 0 values: min(n - 1, floor(q n)).
 std::size_t quantile_rank(std::size_t n, double q) {
   return std::min(n - 1, static_cast<std::size_t>(q * static_cast<double>(n)));
 }
