@@ -92,6 +92,29 @@ void sobel_row(const float* up, const float* mid, const float* down, float* __re
   }
 }
 
+// The columns k in [k0, k1] (the pixels x = x_origin + k step of a row) whose computed
+// squared distance (x - cx)^2 + dy2 is <= t (strict: < t), as [*ka, *kb] (*ka > *kb: none).
+// It falls and then rises along the row, so they are an interval: bounds from a square
+// root, a column wider on each side, then narrowed by the test itself.
+void row_chord(double cx, double dy2, int x_origin, int step, int k0, int k1, double t, bool strict, int* ka,
+               int* kb) {
+  *ka = k0;
+  *kb = k0 - 1;
+  if (t - dy2 < 0.0) return;
+  const double s = std::sqrt(t - dy2);
+  const auto pass = [&](int k) {
+    const double dx = (x_origin + k * step) - cx;
+    const double d2 = dx * dx + dy2;
+    return strict ? d2 < t : d2 <= t;
+  };
+  int a = std::max(k0, static_cast<int>(std::floor((cx - s - x_origin) / step)) - 1);
+  int b = std::min(k1, static_cast<int>(std::ceil((cx + s - x_origin) / step)) + 1);
+  while (a <= b && !pass(a)) ++a;
+  while (b >= a && !pass(b)) --b;
+  *ka = a;
+  *kb = b;
+}
+
 // The element of rank size / 2 (the upper median); 0 when empty.
 double median(std::vector<float>* v) { return v->empty() ? 0.0 : util::rank_value(v, v->size() / 2); }
 }  // namespace
@@ -109,36 +132,19 @@ DotLevels estimate_levels(const GrayImage& image, const DotHint& hint) {
   const int cy = static_cast<int>(std::lround(hint.center_px.y()));
   // Medians need no more than a few hundred samples: every other pixel for larger dots.
   const int step = r > 12.0 ? 2 : 1;
-  // The samples of a row are the columns xs + k step, k in [0, kn]; the inner disk's and the
-  // ring's are the k where the pixel's computed d2 passes the test. d2 falls and then rises
-  // along the row, so each test holds on an interval of k: bounds from a square root, one
-  // column wider on each side, then narrowed by the test itself. Only the samples are read.
+  // A row's samples are the columns xs + k step, k in [0, kn]; the inner disk's and the
+  // ring's are intervals of them (row_chord), and only they are read.
   const int xs = std::max(0, cx - half);
   const int kn = (std::min(image.width - 1, cx + half) - xs) / step;
   for (int y = std::max(0, cy - half); y <= std::min(image.height - 1, cy + half); y += step) {
     const double dy = y - hint.center_px.y();
     const double dy2 = dy * dy;
-    const auto d2 = [&](int k) {
-      const double dx = (xs + k * step) - hint.center_px.x();
-      return dx * dx + dy2;
-    };
-    // [*ka, *kb] of the k with d2 <= t (strict: d2 < t); *ka > *kb when there is none.
-    const auto chord = [&](double t, bool strict, int* ka, int* kb) {
-      *ka = 0;
-      *kb = -1;
-      if (t - dy2 < 0.0) return;
-      const double s = std::sqrt(t - dy2);
-      const auto pass = [&](int k) { return strict ? d2(k) < t : d2(k) <= t; };
-      int a = std::max(0, static_cast<int>(std::floor((hint.center_px.x() - s - xs) / step)) - 1);
-      int b = std::min(kn, static_cast<int>(std::ceil((hint.center_px.x() + s - xs) / step)) + 1);
-      while (a <= b && !pass(a)) ++a;
-      while (b >= a && !pass(b)) --b;
-      *ka = a;
-      *kb = b;
-    };
     const float* row = image.pixels.data() + static_cast<std::size_t>(y) * image.width + xs;
     const auto take = [&](std::vector<float>* out, int ka, int kb) {
       for (int k = ka; k <= kb; ++k) out->push_back(row[k * step]);
+    };
+    const auto chord = [&](double t, bool strict, int* ka, int* kb) {
+      row_chord(hint.center_px.x(), dy2, xs, step, 0, kn, t, strict, ka, kb);
     };
     int ia, ib, oa, ob, la, lb;
     chord(inner_r2, false, &ia, &ib);
@@ -195,56 +201,32 @@ std::vector<EdgePixel> sobel_edge_pixels(const GrayImage& image, const DotHint& 
     sobel_row(up, up + image.width, up + 2 * image.width, &gx[row], &gy[row], &mag2[row], ia, ib);
   }
   // The annulus's pixels in row j: [o0, o1] minus the inner disc's chord [n0, n1] (n0 > n1:
-  // none), the exact tests r_in2 <= d2 <= r_out2 of the pixels' computed d2, which is
-  // monotone along the row on either side of the centre: the bounds from square roots,
-  // then moved until the tests agree.
-  const auto row_annulus = [&](int j, int* o0, int* o1, int* n0, int* n1) {
-    const double dy = y0 + j - hint.center_px.y();
-    const double dy2 = dy * dy;
-    const double half = r_out2 - dy2;
-    if (half < 0.0) return false;
-    const auto d2 = [&](int i) {
-      const double dx = x0 + i - hint.center_px.x();
-      return dx * dx + dy2;
-    };
-    const double s = std::sqrt(half);
-    int a = std::max(1, static_cast<int>(std::floor(hint.center_px.x() - s)) - x0);
-    int b = std::min(w - 2, static_cast<int>(std::ceil(hint.center_px.x() + s)) - x0);
-    while (a <= b && d2(a) > r_out2) ++a;
-    while (b >= a && d2(b) > r_out2) --b;
-    if (a > b) return false;
-    *o0 = a;
-    *o1 = b;
-    *n0 = b + 1;
-    *n1 = b;
-    const double inner = r_in2 - dy2;
-    if (inner > 0.0) {
-      const double t = std::sqrt(inner);
-      int p = std::max(a, static_cast<int>(std::lround(hint.center_px.x() - t)) - x0);
-      int q = std::min(b, static_cast<int>(std::lround(hint.center_px.x() + t)) - x0);
-      while (p > a && d2(p - 1) < r_in2) --p;
-      while (q < b && d2(q + 1) < r_in2) ++q;
-      while (p <= q && !(d2(p) < r_in2)) ++p;
-      while (q >= p && !(d2(q) < r_in2)) --q;
-      if (p <= q) *n0 = p, *n1 = q;
-    }
-    return true;
+  // none), by the exact tests r_in2 <= d2 <= r_out2 of the pixels' computed d2 (row_chord);
+  // found once per row (o0 > o1: the row has none) for both passes below.
+  struct Annulus {
+    int o0 = 0, o1 = -1, n0 = 0, n1 = -1;
   };
+  thread_local std::vector<Annulus> annulus;
+  annulus.assign(static_cast<std::size_t>(h), Annulus{});
   // The strongest magnitude in the annulus, then the pixels above a quarter of it.
   float max_mag2 = 0.0f;
   for (int j = 1; j < h - 1; ++j) {
-    int o0, o1, n0, n1;
-    if (!row_annulus(j, &o0, &o1, &n0, &n1)) continue;
+    Annulus& an = annulus[static_cast<std::size_t>(j)];
+    const double dy = y0 + j - hint.center_px.y();
+    row_chord(hint.center_px.x(), dy * dy, x0, 1, 1, w - 2, r_out2, false, &an.o0, &an.o1);
+    if (an.o0 > an.o1) continue;
+    row_chord(hint.center_px.x(), dy * dy, x0, 1, an.o0, an.o1, r_in2, true, &an.n0, &an.n1);
+    if (an.n0 > an.n1) an.n0 = an.o1 + 1, an.n1 = an.o1;
     const float* m0 = &mag2[static_cast<std::size_t>(j) * w];
-    max_mag2 = util::max_of(m0, o0, std::min(n0, o1 + 1), max_mag2);
-    max_mag2 = util::max_of(m0, std::max(n1 + 1, o0), o1 + 1, max_mag2);
+    max_mag2 = util::max_of(m0, an.o0, std::min(an.n0, an.o1 + 1), max_mag2);
+    max_mag2 = util::max_of(m0, std::max(an.n1 + 1, an.o0), an.o1 + 1, max_mag2);
   }
   const float threshold2 = 0.0625f * max_mag2;  // magnitude above a quarter of the strongest
   constexpr float kTan22_5 = 0.41421356f;
   const double outward = polarity == Polarity::light ? -1.0 : 1.0;
   for (int j = 1; j < h - 1; ++j) {
-    int o0, o1, n0, n1;
-    if (!row_annulus(j, &o0, &o1, &n0, &n1)) continue;
+    const auto [o0, o1, n0, n1] = annulus[static_cast<std::size_t>(j)];
+    if (o0 > o1) continue;
     const double dy = y0 + j - hint.center_px.y();
     const std::size_t row = static_cast<std::size_t>(j) * w;
     const float* m0 = &mag2[row];

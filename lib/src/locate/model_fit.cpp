@@ -201,10 +201,10 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
         }
       }
       if (bg.empty() || fg.empty()) return fail(LocateStatus::no_contrast, "no background around the dot");
-      h0 = median(&bg);
+      h0 = util::median(&bg);
       // The upper quartile of the contrast dark ? h0 - v : v - h0, from the greys' own order
       // (h0 - v falls as v rises: its rank i is the greys' rank n - 1 - i).
-      const std::size_t q = quantile_rank(fg.size(), 0.75);
+      const std::size_t q = util::quantile_rank(fg.size(), 0.75);
       const double v_q = util::rank_value(&fg, dark ? fg.size() - 1 - q : q);
       k0 = (dark ? h0 - v_q : v_q - h0) * (dark ? -1.0 : 1.0);
       if (!(std::abs(k0) >= options_.min_contrast)) {
@@ -331,7 +331,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
     // bench/locator_check by 2e-4 px.
     std::vector<std::uint8_t> mask, new_mask;
     build_mask(image, win, x, &mask);
-    spans = disc_spans(win, &mask);
+    spans = disc_spans(win, mask);
     model.bind(&image, win);
     Curvature curvature;  // carried from a fit to its refit
     for (int round = 0; round < 3; ++round) {
@@ -342,7 +342,7 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       if (new_mask == mask) break;
       // A change outside the fit disc (the window's corners) leaves the fit's pixels as
       // they are: no refit.
-      std::vector<Span> new_spans = disc_spans(win, &new_mask);
+      std::vector<Span> new_spans = disc_spans(win, new_mask);
       if (new_spans == spans) break;
       mask.swap(new_mask);
       spans.swap(new_spans);

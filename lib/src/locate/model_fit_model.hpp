@@ -176,20 +176,20 @@ inline bool disc_chord(const Window& w, int y, int* xa, int* xb) {
   return true;
 }
 
-// Runs of disc pixels, skipping those flagged in `excluded` (square-sized, row-major; null
-// or empty: none).
-inline std::vector<Span> disc_spans(const Window& w, const std::vector<std::uint8_t>* excluded) {
+// Runs of disc pixels, skipping those flagged in `excluded` (square-sized, row-major; empty:
+// none).
+inline std::vector<Span> disc_spans(const Window& w, const std::vector<std::uint8_t>& excluded) {
   std::vector<Span> spans;
   const int side = w.side();
   for (int y = w.y0; y <= w.y1; ++y) {
     int xa, xb;
     if (!disc_chord(w, y, &xa, &xb)) continue;
-    if (!excluded || excluded->empty()) {
+    if (excluded.empty()) {
       if (xb >= xa) spans.push_back({y, xa, xb + 1});
       continue;
     }
     // In the row's columns q = x - x0: runs of kept (0) flags in [qa, qb].
-    const std::uint8_t* row = excluded->data() + static_cast<std::size_t>(y - w.y0) * side;
+    const std::uint8_t* row = excluded.data() + static_cast<std::size_t>(y - w.y0) * side;
     const int qa = xa - w.x0, qb = xb - w.x0;
     for (int q = qa; q <= qb;) {
       const int begin = util::find_forward<true>(row, q, qb + 1, 0);  // the next kept pixel

@@ -3,7 +3,6 @@
 
 #include "util/byte_scan.hpp"
 #include "util/float_bounds.hpp"
-#include "util/stats.hpp"
 
 #include <algorithm>
 #include <cstdint>
@@ -12,13 +11,6 @@ namespace circlecal::model_fit_detail {
 
 // ---------------------------------------------------------------------------------------
 // Start: threshold, connected component, moments, edge width.
-
-double median(std::vector<double>* v) { return util::median(v); }
-
-// The rank of the q-quantile (0..1) among n > 0 values: min(n - 1, floor(q n)).
-std::size_t quantile_rank(std::size_t n, double q) {
-  return std::min(n - 1, static_cast<std::size_t>(q * static_cast<double>(n)));
-}
 
 // Otsu's threshold of the square's pixels (256 bins between lo and hi).
 double otsu_threshold(const GrayImage& image, const Window& s, double lo, double hi) {

@@ -28,8 +28,6 @@ struct EllipseGuess {
   }
 };
 
-double median(std::vector<double>* v);
-std::size_t quantile_rank(std::size_t n, double q);  // min(n - 1, floor(q n)), n > 0
 double otsu_threshold(const GrayImage& image, const Window& s, double lo, double hi);
 Labels label_component(const GrayImage& image, const Window& s, double threshold, bool dark, int seed_x, int seed_y);
 // Chessboard dilation by r of a side x height image of flags given as runs per row (rows

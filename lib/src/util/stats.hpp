@@ -53,6 +53,11 @@ T rank_value(std::vector<T>* v, std::size_t k) {
   return (*v)[k];
 }
 
+// The rank of the q-quantile (0..1) among n > 0 values: min(n - 1, floor(q n)).
+inline std::size_t quantile_rank(std::size_t n, double q) {
+  return std::min(n - 1, static_cast<std::size_t>(q * static_cast<double>(n)));
+}
+
 // The median of *v (reorders it): the middle value, or the mean of the two middle ones for
 // an even count; 0 when empty.
 inline double median(std::vector<double>* v) {
