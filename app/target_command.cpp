@@ -32,7 +32,7 @@ int usage(const std::string& message) {
 }
 
 int run_target(const TargetArgs& a) {
-  if (!target_format_from_path(a.out)) return usage("--out: expected a file name ending in .pdf or .svg, got '" + a.out + "'");
+  if (!print_format_from_path(a.out)) return usage("--out: expected a file name ending in .pdf or .svg, got '" + a.out + "'");
   if (a.grid.empty() == a.config.empty()) return usage("give the grid either as --grid KIND:COLSxROWS or as --config FILE");
   if (!a.config.empty() && (a.spacing_m > 0.0 || a.radius_m > 0.0))
     return usage("--spacing-m and --radius-m go with --grid; with --config the grid section gives them");

@@ -1,8 +1,6 @@
 // Renders a few views of a circle grid through a known camera, detects the grid in each
 // image and calibrates; prints fx and exits 0 only if it is within 1% of the true value.
-#include <circlecal/calibrate.hpp>
-#include <circlecal/grid_detect.hpp>
-#include <circlecal/synth.hpp>
+#include <circlecal/circlecal.hpp>  // the whole library, as an installed program includes it
 
 #include <cmath>
 #include <cstdio>

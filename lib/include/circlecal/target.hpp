@@ -37,10 +37,12 @@ enum class PageOrientation {
   landscape,  // the longer page side horizontal
 };
 
-enum class TargetFormat { pdf, svg };
+// The file format of a printable target (not TargetFormat, target_formats.hpp: the tool
+// whose target description file is read).
+enum class PrintFormat { pdf, svg };
 
 // From the file name's extension (.pdf, .svg, case-insensitive); nullopt for any other.
-std::optional<TargetFormat> target_format_from_path(std::string_view path);
+std::optional<PrintFormat> print_format_from_path(std::string_view path);
 
 struct TargetOptions {
   GridSpec grid;  // kind, cols, rows, spacing_m, radius_m (GridSpec::IsValid)

@@ -115,14 +115,14 @@ std::optional<PageSize> parse_page_size(std::string_view text, std::string* erro
   return p;
 }
 
-std::optional<TargetFormat> target_format_from_path(std::string_view path) {
+std::optional<PrintFormat> print_format_from_path(std::string_view path) {
   const std::string p = lower(path);
   auto ends = [&](const char* ext) {
     const std::size_t n = std::char_traits<char>::length(ext);
     return p.size() > n && p.compare(p.size() - n, n, ext) == 0;
   };
-  if (ends(".pdf")) return TargetFormat::pdf;
-  if (ends(".svg")) return TargetFormat::svg;
+  if (ends(".pdf")) return PrintFormat::pdf;
+  if (ends(".svg")) return PrintFormat::svg;
   return std::nullopt;
 }
 
@@ -330,7 +330,7 @@ cairo_status_t append_bytes(void* closure, const unsigned char* data, unsigned i
 }  // namespace
 
 TargetResult write_target(const std::string& path, const TargetOptions& options) {
-  const std::optional<TargetFormat> format = target_format_from_path(path);
+  const std::optional<PrintFormat> format = print_format_from_path(path);
   if (!format) {
     TargetResult r;
     r.message = "'" + path + "': expected a file name ending in .pdf or .svg";
@@ -342,7 +342,7 @@ TargetResult write_target(const std::string& path, const TargetOptions& options)
   std::string bytes;
   {
     SurfacePtr surface;
-    if (*format == TargetFormat::pdf) {
+    if (*format == PrintFormat::pdf) {
       surface.reset(cairo_pdf_surface_create_for_stream(append_bytes, &bytes, L.page_width_mm * kPointsPerMm,
                                                         L.page_height_mm * kPointsPerMm));
     } else {
@@ -350,7 +350,7 @@ TargetResult write_target(const std::string& path, const TargetOptions& options)
       cairo_svg_surface_set_document_unit(surface.get(), CAIRO_SVG_UNIT_MM);
     }
     CairoPtr cr(cairo_create(surface.get()));
-    if (*format == TargetFormat::pdf) cairo_scale(cr.get(), kPointsPerMm, kPointsPerMm);
+    if (*format == PrintFormat::pdf) cairo_scale(cr.get(), kPointsPerMm, kPointsPerMm);
     draw_target(cr.get(), L, options.polarity);
     cairo_show_page(cr.get());
     const cairo_status_t drawn = cairo_status(cr.get());
