@@ -278,6 +278,11 @@ int main(int argc, char** argv) {
   const Target board4x3{"symmetric 4x3, r ~ 30-65 px, dark dots", grid("symmetric:4x3", 0.05, 0.015), Polarity::dark,
                         0.45, 0.8, 25.0, 140.0};
 
+  // BoofCV's hexagonal target (dots 1.0 across, 1.2 apart): neighbours a sixth of the
+  // spacing away, whose rims lie in every dot's fit disc (docs/locators.md, "Close-packed dots").
+  const Target hex{"hexagonal 12x28, close-packed as BoofCV's (dots 1.0 across, 1.2 apart), r ~ 8-12 px, dark dots",
+                   grid("hexagonal:12x28", 0.012, 0.005), Polarity::dark, 0.3, 0.5};
+
   auto effect = [](const std::string& label, auto set) {
     Effect e{label, {}};
     set(e.photometric);
@@ -330,7 +335,7 @@ int main(int argc, char** argv) {
              }),
   };
   // Medium dots under every effect; big dots under the uneven-light ones; the 4x3 board
-  // under straight ramps.
+  // under straight ramps; the close-packed hexagonal board under even and real light.
   std::vector<Scene> scenes;
   for (const Effect& e : effects) scenes.push_back({&medium, &e});
   if (!quick) {
@@ -338,6 +343,8 @@ int main(int argc, char** argv) {
       if (e.label == "even light" || e.photometric.vignetting > 0.0 || e.photometric.gradient > 0.0)
         scenes.push_back({&big, &e});
     for (const Effect& e : linear_effects) scenes.push_back({&board4x3, &e});
+    scenes.push_back({&hex, &effects.front()});  // even light
+    scenes.push_back({&hex, &effects.back()});   // real light
   }
   if (!only.empty())
     scenes.erase(std::remove_if(scenes.begin(), scenes.end(),

@@ -277,6 +277,46 @@ TEST(DetectBadInput, HugeImageWithoutAGridEndsWithAStatus) {
   EXPECT_FALSE(obs.message.empty() && obs.status != GridStatus::no_dots);
 }
 
+TEST(DetectRendered, CloselyPackedHexagonalDotsKeepTheirNeighboursOutOfTheFit) {
+  // BoofCV's hexagonal target: dots 1.0 across at 1.2 apart, so neighbours are a sixth of the
+  // spacing (~3 px) away and their rims lie in every dot's fit disc, some cut by the fit
+  // window's edge. The clutter mask must take those out too: before it looked for a
+  // neighbour's seeds inside the window only, and a neighbour cut by the window's edge
+  // stayed in the fit as a dark sliver at its rim, which the light's slopes then bent the
+  // centre towards (0.056 px RMS over the dots inside the board, 0.56 px at worst; now 0.020 and
+  // 0.09).
+  const GridSpec grid{GridKind::hexagonal, 12, 28, 0.012, 0.005};
+  const CameraIntrinsics cam{CameraModel::opencv5, 640, 480, {576, 576, 319.5, 239.5, -0.25, 0.08, 0.0005, -0.0003, -0.01}};
+  PoseSamplingOptions poses;
+  poses.count = 3;
+  poses.max_tilt_deg = 30.0;
+  poses.min_fill = 0.75;
+  poses.max_fill = 0.9;
+  poses.seed = 11;
+  ViewRenderOptions ro;
+  ro.blur_sigma_px = 0.8;
+  ro.noise.snr_db = 34;
+  double sum2 = 0.0, worst = 0.0;
+  int n = 0;
+  for (const Pose& pose : sample_board_poses(cam, grid, poses)) {
+    const RenderedView view = render_grid_view(cam, pose, grid, ro);
+    const GridObservation obs = detect_grid(view.image, grid, {});
+    ASSERT_TRUE(obs.found()) << to_string(obs.status) << ": " << obs.message;
+    const std::vector<int> t = truth_index(obs, view);
+    for (int row = 1; row + 1 < grid.rows; ++row)  // the dots inside the board (the outer ones
+      for (int col = 1; col + 1 < grid.cols; ++col) {  // have a board edge in their windows)
+        const std::size_t k = static_cast<std::size_t>(row * grid.cols + col);
+        const double e = (obs.points_px[k] - view.dots[static_cast<std::size_t>(t[k])].region_centroid_px).norm();
+        sum2 += e * e;
+        worst = std::max(worst, e);
+        ++n;
+      }
+  }
+  ASSERT_GT(n, 600);
+  EXPECT_LT(std::sqrt(sum2 / n), 0.03) << n << " dots";
+  EXPECT_LT(worst, 0.2);
+}
+
 TEST(DetectRendered, BigAndSmallDots) {
   // Fronto-parallel-ish pinhole views: dots of radius ~80 px (OpenCV's blob detector drops
   // anything above 5000 px^2) and ~4 px.

@@ -498,19 +498,25 @@ TEST(ModelFit, ClutterMaskDilationIsTheChessboardDilation) {
 TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
   // build_mask (model_fit_mask.cpp) skips chords, rows and columns it can prove hold no seed
   // or are wholly inside or outside a zone; checked here against the definition (model_fit_mask.hpp)
-  // tested at every pixel: seeds beyond far_u with v > 0.5 and a 3x3 sum of v above 4.5,
-  // dilated, kept beyond near_u. Dark and light dots, tilted, with neighbours and a board edge
-  // in the window, under even light and under light slopes strong enough that some rows of
-  // the window hold no dot-like pixel and others do.
+  // tested at every pixel: seeds beyond far_u with v > 0.5 and a 3x3 sum of v above 4.5, in
+  // the window grown by the dilation and one pixel (within the image), dilated, kept beyond
+  // near_u within the window. Dark and light dots, tilted, with neighbours and a board edge
+  // in the window and beyond its edges, under even light and under light slopes strong
+  // enough that some rows of the window hold no dot-like pixel and others do; some windows
+  // at the image's edge (clipped, as the locator clips them).
   namespace mf = circlecal::model_fit_detail;
   std::mt19937 rng(29);
   std::normal_distribution<double> noise(0.0, 2.0);
-  int seeded_cases = 0;
-  for (int trial = 0; trial < 16; ++trial) {
+  int seeded_cases = 0, outside_seeded = 0;
+  for (int trial = 0; trial < 20; ++trial) {
     const bool dark = trial % 2 == 0;
     const double slope = trial % 4 < 2 ? 0.0 : 25.0;  // grey per window radius
-    const double r = 12.0 + trial, spacing = (2.3 + 0.03 * (trial % 8)) * r, angle = 0.3 * trial;
-    const Vector2d c(80.3 + 0.11 * trial, 79.6 - 0.07 * trial);
+    const double r = 12.0 + (trial % 16), spacing = (2.3 + 0.03 * (trial % 8)) * r, angle = 0.3 * trial;
+    const int half = static_cast<int>(std::ceil(1.6 * r + 2.0));
+    // Trials 16..19: the dot near a corner of the image, so its window is clipped there.
+    const bool at_edge = trial >= 16;
+    const Vector2d c = at_edge ? Vector2d(trial % 2 ? half - 3.4 : 169.0 - half + 3.3, trial < 18 ? half - 2.6 : 169.0 - half + 2.8)
+                               : Vector2d(80.3 + 0.11 * trial, 79.6 - 0.07 * trial);
     const double bg = dark ? 160.0 : 60.0, dot = dark ? 50.0 : 190.0;
     GrayImage img(170, 170, 0.0f);
     for (int y = 0; y < 170; ++y)
@@ -525,11 +531,10 @@ TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
         img.at(x, y) = static_cast<float>(light * (bg + (dot - bg) * std::min(cov, 1.0)) + noise(rng));
       }
     mf::Window w;
-    const int half = static_cast<int>(std::ceil(1.6 * r + 2.0));
-    w.x0 = static_cast<int>(c.x()) - half;
-    w.y0 = static_cast<int>(c.y()) - half;
-    w.x1 = w.x0 + 2 * half;
-    w.y1 = w.y0 + 2 * half;
+    w.x0 = std::max(0, static_cast<int>(c.x()) - half);
+    w.y0 = std::max(0, static_cast<int>(c.y()) - half);
+    w.x1 = std::min(169, static_cast<int>(c.x()) + half);
+    w.y1 = std::min(169, static_cast<int>(c.y()) + half);
     w.cx = c.x();
     w.cy = c.y();
     w.radius = 1.6 * r + 2.0;
@@ -537,7 +542,7 @@ TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
     x[mf::kCx] = c.x();
     x[mf::kCy] = c.y();
     mf::set_axes(r * (1.0 + 0.02 * trial), r, angle, &x);
-    x[mf::kT] = mf::t_of_sigma(0.6 + 0.1 * trial);
+    x[mf::kT] = mf::t_of_sigma(0.6 + 0.1 * (trial % 16));
     x[mf::kH] = bg;
     x[mf::kK] = dot - bg;
     const double g = slope / 200.0;  // the light's gain per window radius along x and y
@@ -547,44 +552,53 @@ TEST(ModelFit, ClutterMaskIsItsDefinitionPixelByPixel) {
     x[mf::kKy] = -0.5 * (dot - bg) * g * w.radius / r;
     std::vector<std::uint8_t> mask;
     mf::build_mask(img, w, x, &mask);
-    // The definition.
+    // The definition, on the frame E: the window grown by the dilation + 1, within the image.
     const int side = w.side(), height = w.y1 - w.y0 + 1;
     const Eigen::Matrix2d M = mf::matrix_of(x).inverse();
     const mf::SymEigen e = mf::sym_eigen(x[mf::kS11], x[mf::kS12], x[mf::kS22]);
     const double sigma = mf::sigma_of_t(x[mf::kT]);
+    const int grow = 2 + static_cast<int>(std::ceil(2.0 * sigma));
     const double bb = std::max(e.small, 0.5);
     const double far_u = 1.0 + (3.0 + 2.0 * sigma) / bb, near_u = 1.0 + (1.0 + sigma) / bb;
     const mf::Light light(x, w);
-    const auto unit_d2 = [&](int q, int rr) { return (M * (Vector2d(w.x0 + q, w.y0 + rr) - c)).squaredNorm(); };
-    const auto v = [&](int q, int rr) {
-      const int px = w.x0 + q, py = w.y0 + rr;
-      return (img.at(px, py) - light.background(px, py)) / light.contrast(px, py);
-    };
-    std::vector<std::uint8_t> seed(w.size(), 0);
+    const int ex0 = std::max(0, w.x0 - grow - 1), ey0 = std::max(0, w.y0 - grow - 1);
+    const int ex1 = std::min(169, w.x1 + grow + 1), ey1 = std::min(169, w.y1 + grow + 1);
+    const int eside = ex1 - ex0 + 1, eheight = ey1 - ey0 + 1;
+    const auto unit_d2 = [&](int px, int py) { return (M * (Vector2d(px, py) - c)).squaredNorm(); };
+    const auto v = [&](int px, int py) { return (img.at(px, py) - light.background(px, py)) / light.contrast(px, py); };
+    std::vector<std::uint8_t> seed(static_cast<std::size_t>(eside) * eheight, 0);
     int seeds = 0;
-    for (int rr = 1; rr + 1 < height; ++rr)
-      for (int q = 1; q + 1 < side; ++q) {
-        if (!(unit_d2(q, rr) > far_u * far_u) || !(v(q, rr) > 0.5)) continue;
+    for (int er = 1; er + 1 < eheight; ++er)
+      for (int eq = 1; eq + 1 < eside; ++eq) {
+        const int px = ex0 + eq, py = ey0 + er;
+        if (!(unit_d2(px, py) > far_u * far_u) || !(v(px, py) > 0.5)) continue;
         double sum = 0.0;
-        for (int dr = -1; dr <= 1; ++dr) sum += v(q - 1, rr + dr) + v(q, rr + dr) + v(q + 1, rr + dr);
-        if (sum > 4.5) seed[static_cast<std::size_t>(rr) * side + q] = 1, ++seeds;
+        for (int dr = -1; dr <= 1; ++dr) sum += v(px - 1, py + dr) + v(px, py + dr) + v(px + 1, py + dr);
+        if (sum > 4.5) {
+          seed[static_cast<std::size_t>(er) * eside + eq] = 1, ++seeds;
+          outside_seeded += px < w.x0 || px > w.x1 || py < w.y0 || py > w.y1;
+        }
       }
     seeded_cases += seeds > 0;
-    const std::vector<std::uint8_t> grown = chessboard_dilation(seed, side, height, 2 + static_cast<int>(std::ceil(2.0 * sigma)));
+    const std::vector<std::uint8_t> grown = chessboard_dilation(seed, eside, eheight, grow);
     // An empty mask leaves nothing out.
-    ASSERT_TRUE(mask.empty() || mask.size() == grown.size()) << mask.size();
-    if (mask.empty()) mask.assign(grown.size(), 0);
+    ASSERT_TRUE(mask.empty() || mask.size() == w.size()) << mask.size();
+    if (mask.empty()) mask.assign(w.size(), 0);
     int mismatches = 0, masked = 0;
     for (int rr = 0; rr < height; ++rr)
       for (int q = 0; q < side; ++q) {
         const std::size_t k = static_cast<std::size_t>(rr) * side + q;
-        const bool want = grown[k] && unit_d2(q, rr) > near_u * near_u;
+        const int px = w.x0 + q, py = w.y0 + rr;
+        if ((px - w.cx) * (px - w.cx) + (py - w.cy) * (py - w.cy) > w.radius * w.radius) continue;  // off the fit disc
+        const bool want =
+            grown[static_cast<std::size_t>(py - ey0) * eside + (px - ex0)] && unit_d2(px, py) > near_u * near_u;
         mismatches += (mask[k] != 0) != want;
         masked += want;
       }
     EXPECT_EQ(mismatches, 0) << "trial " << trial << ": " << seeds << " seeds, " << masked << " masked pixels";
   }
-  EXPECT_GE(seeded_cases, 12);  // the neighbours do reach into the windows
+  EXPECT_GE(seeded_cases, 15);  // the neighbours do reach into the windows
+  EXPECT_GT(outside_seeded, 100);  // and beyond their edges
 }
 
 TEST(ModelFit, WindowUnionIsTheUnionOverRows) {
