@@ -203,10 +203,11 @@ LocateResult ModelFitLocator::locate(const GrayImage& image, const DotHint& hint
       if (bg.empty() || fg.empty()) return fail(LocateStatus::no_contrast, "no background around the dot");
       h0 = util::median(&bg);
       // The upper quartile of the contrast dark ? h0 - v : v - h0, from the greys' own order
-      // (h0 - v falls as v rises: its rank i is the greys' rank n - 1 - i).
+      // (h0 - v falls as v rises: its rank i is the greys' rank n - 1 - i), signed as the
+      // dot's contrast k (negative for a dark dot): v - h0 either way.
       const std::size_t q = util::quantile_rank(fg.size(), 0.75);
       const double v_q = util::rank_value(&fg, dark ? fg.size() - 1 - q : q);
-      k0 = (dark ? h0 - v_q : v_q - h0) * (dark ? -1.0 : 1.0);
+      k0 = v_q - h0;
       if (!(std::abs(k0) >= options_.min_contrast)) {
         return fail(LocateStatus::no_contrast, "dot and background greys differ by less than min_contrast");
       }

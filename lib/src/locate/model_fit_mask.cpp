@@ -54,13 +54,16 @@ void build_mask(const GrayImage& image, const Window& w, const Params& x, std::v
   const std::size_t eh = static_cast<std::size_t>(eheight);
   std::vector<int> lo(eh, 0), hi(eh, 0), skip_a(eh, eside), skip_b(eh, eside);
   std::vector<double> far_a(eh), far_b(eh);
+  Window reachable = w;  // the disc of radius `reach`, within E's columns that have both neighbours
+  reachable.x0 = ex0 + 1;
+  reachable.x1 = ex1 - 1;
+  reachable.radius = reach;
   for (int r = 1; r + 1 < eheight; ++r) {
     const std::size_t ri = static_cast<std::size_t>(r);
-    const double ry = ey0 + r - w.cy, rem = reach * reach - ry * ry;
-    if (!(rem >= 0.0)) continue;
-    const double half = std::sqrt(rem);
-    lo[ri] = clamped_ceil(w.cx - half - ex0, 1, eside - 1);
-    hi[ri] = clamped_floor(w.cx + half - ex0, lo[ri] - 1, eside - 2) + 1;
+    int xa, xb;
+    if (!disc_chord(reachable, ey0 + r, &xa, &xb)) continue;
+    lo[ri] = xa - ex0;
+    hi[ri] = std::max(lo[ri], xb - ex0 + 1);
     double qa, qb;
     far_a[ri] = -std::numeric_limits<double>::infinity();  // no chord: every pixel tested
     far_b[ri] = std::numeric_limits<double>::infinity();
